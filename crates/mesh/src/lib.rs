@@ -1,0 +1,37 @@
+//! Triangle meshes for konstrukt: the [`Mesh`] type, OBJ loading with clear errors,
+//! smooth normal generation and the generators of the standard parts.
+//!
+//! A part is always a [`Mesh`]: one index per vertex (positions, normals and UVs share
+//! it), so renderers can read a vertex with a single lookup. The standard parts (cube,
+//! cylinder, pyramid, cone, sphere) are written by [`StandardPart::generate`] into
+//! `assets/parts/*.obj` and loaded back through [`load_obj`], the same path a user's
+//! own part takes; what the loader accepts is therefore what the kit is made of.
+//!
+//! [`load_obj`] never panics: the bytes are checked line by line before tobj parses
+//! them, so a bad file yields a [`MeshError`] that names the file, the line where it
+//! is known, and the problem.
+//!
+//! ```
+//! use konstrukt_mesh::{StandardPart, parse_obj};
+//!
+//! let sphere = StandardPart::Sphere.generate();
+//! assert_eq!(sphere.triangle_count(), 7080);
+//!
+//! let text = sphere.to_obj_string();
+//! let back = parse_obj(text.as_bytes(), "sphere.obj".as_ref(), &Default::default())
+//!     .expect("a generated part loads");
+//! assert_eq!(back.triangle_count(), 7080);
+//! ```
+#![deny(missing_docs)]
+
+mod error;
+mod mesh;
+mod obj;
+mod primitives;
+mod texture;
+
+pub use error::MeshError;
+pub use mesh::Mesh;
+pub use obj::{LoadOptions, load_obj, load_obj_with, parse_obj};
+pub use primitives::{StandardPart, cone, cube, cylinder, pyramid, uv_sphere};
+pub use texture::{Texture, TextureError};
