@@ -1,1 +1,69 @@
-fn main() {}
+//! The `konstrukt` binary: glue between the command line, the editor window and the
+//! library crates. `main` only turns `run`'s error into a message and an exit code.
+
+mod bench;
+mod cli;
+mod inspect;
+mod output;
+mod parts;
+mod raster_cmds;
+mod scene_cmds;
+mod trace_cmds;
+
+use anyhow::Result;
+use clap::Parser;
+use cli::{Cli, Command, Mode};
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => code,
+        Err(err) => {
+            // One line: the chain of causes joined, the first naming the file.
+            let msg = format!("{err:#}").replace('\n', " ");
+            eprintln!("konstrukt: {msg}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run() -> Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        None => {
+            anyhow::bail!(
+                "the editor window is not built yet; use `konstrukt render` for headless use"
+            )
+        }
+        Some(Command::Inspect { file }) => inspect::run(&file)?,
+        Some(Command::Render(args)) => match args.mode {
+            Mode::Raster => raster_cmds::render(&args)?,
+            Mode::Trace => trace_cmds::render(&args)?,
+        },
+        Some(Command::Bench(args)) => match args.task {
+            Mode::Raster => raster_cmds::bench(&args)?,
+            Mode::Trace => trace_cmds::bench(&args)?,
+        },
+        Some(Command::New { output }) => scene_cmds::new(&output)?,
+        Some(Command::Phantoms(args)) => scene_cmds::phantoms(&args)?,
+        Some(Command::Place(args)) => scene_cmds::place(&args)?,
+        Some(Command::Check { scene }) => scene_cmds::check(&scene)?,
+        Some(Command::Export { scene, output }) => scene_cmds::export(&scene, &output)?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `f` on a rayon pool of `threads` workers (all cores when `None`), and returns
+/// the number of workers with its result.
+pub fn with_threads<T: Send>(
+    threads: Option<u32>,
+    f: impl FnOnce() -> T + Send,
+) -> Result<(usize, T)> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        builder = builder.num_threads(n as usize);
+    }
+    let pool = builder.build()?;
+    let n = pool.current_num_threads();
+    Ok((n, pool.install(f)))
+}

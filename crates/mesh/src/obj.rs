@@ -121,7 +121,7 @@ fn merge(models: Vec<tobj::Model>) -> Mesh {
             mesh.normals.extend(
                 m.normals
                     .chunks_exact(3)
-                    .map(|p| Vec3::new(p[0], p[1], p[2]).normalize_or_zero()),
+                    .map(|p| unit(Vec3::new(p[0], p[1], p[2]))),
             );
         }
         if uvs_complete {
@@ -143,6 +143,16 @@ fn merge(models: Vec<tobj::Model>) -> Mesh {
         mesh.generate_normals();
     }
     mesh
+}
+
+/// Normalises `n` unless it already is unit length, so that normals written by
+/// [`Mesh::to_obj_string`] load back bit for bit.
+fn unit(n: Vec3) -> Vec3 {
+    if (n.length_squared() - 1.0).abs() < 1e-6 {
+        n
+    } else {
+        n.normalize_or_zero()
+    }
 }
 
 /// The first pass: validation with line numbers, and a clean copy for tobj.

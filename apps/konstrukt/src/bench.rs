@@ -1,0 +1,108 @@
+//! What `konstrukt bench raster` and `bench trace` share: the protocol's camera file,
+//! its mesh, and the statistics of the one JSON line (`shared/bench/PROTOCOL.md`).
+
+use anyhow::{Context, Result};
+use konstrukt_math::Camera;
+use konstrukt_math::glam::Vec3;
+use konstrukt_mesh::{LoadOptions, Mesh, load_obj_with};
+use serde::Deserialize;
+use std::path::Path;
+
+/// The protocol's camera file, exactly.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProtocolCamera {
+    /// Eye point.
+    pub eye: [f32; 3],
+    /// Look-at point.
+    pub target: [f32; 3],
+    /// Up vector.
+    pub up: [f32; 3],
+    /// Vertical field of view in degrees.
+    pub vfov_deg: f32,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Near plane.
+    pub near: f32,
+    /// Far plane.
+    pub far: f32,
+    /// The one white point light.
+    pub light: [f32; 3],
+    /// Ambient term.
+    pub ambient: f32,
+}
+
+impl ProtocolCamera {
+    /// Reads and checks a camera file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let cam: Self = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a protocol camera file", path.display()))?;
+        let ok = cam.width > 0
+            && cam.height > 0
+            && cam.width <= 16384
+            && cam.height <= 16384
+            && cam.vfov_deg > 0.0
+            && cam.vfov_deg < 180.0
+            && cam.near > 0.0
+            && cam.far > cam.near
+            && Vec3::from(cam.eye) != Vec3::from(cam.target)
+            && [cam.eye, cam.target, cam.up, cam.light]
+                .iter()
+                .flatten()
+                .all(|v| v.is_finite());
+        anyhow::ensure!(ok, "{}: camera values out of range", path.display());
+        Ok(cam)
+    }
+
+    /// The camera as konstrukt's own type.
+    pub fn camera(&self) -> Camera {
+        Camera::look_at(
+            self.eye.into(),
+            self.target.into(),
+            self.up.into(),
+            self.vfov_deg,
+            self.near,
+            self.far,
+        )
+    }
+}
+
+/// Loads the benchmark mesh (normals generated where the file has none).
+pub fn load_mesh(path: &Path) -> Result<Mesh> {
+    Ok(load_obj_with(path, &LoadOptions::from_env())?)
+}
+
+/// Median and minimum of frame times in milliseconds.
+pub fn median_min(times: &[f64]) -> (f64, f64) {
+    let mut v = times.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    let median = if n == 0 {
+        0.0
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
+    (median, v.first().copied().unwrap_or(0.0))
+}
+
+/// Rounds to 3 decimals for the JSON line.
+pub fn round3(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_and_even() {
+        assert_eq!(median_min(&[3.0, 1.0, 2.0]), (2.0, 1.0));
+        assert_eq!(median_min(&[4.0, 1.0, 2.0, 3.0]), (2.5, 1.0));
+    }
+}

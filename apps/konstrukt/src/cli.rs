@@ -1,0 +1,197 @@
+//! The command line, as `DESIGN.md` gives it (a stable surface: tests and scripts rely on it).
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// konstrukt: a children's construction set. Without a subcommand, opens the editor.
+#[derive(Debug, Parser)]
+#[command(
+    name = "konstrukt",
+    version,
+    about,
+    args_conflicts_with_subcommands = true
+)]
+pub struct Cli {
+    /// What to do; none opens the editor window.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// A scene file to open in the editor.
+    pub scene: Option<PathBuf>,
+    /// Open the built-in demo model.
+    #[arg(long)]
+    pub demo: bool,
+}
+
+/// The headless subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Render a still image of a scene.
+    Render(RenderArgs),
+    /// Time a renderer by shared/bench/PROTOCOL.md; prints one JSON line.
+    Bench(BenchArgs),
+    /// Describe an OBJ file as one JSON line.
+    Inspect {
+        /// The OBJ file.
+        file: PathBuf,
+    },
+    /// Write an empty scene (default camera, one light, ambient).
+    New {
+        /// Where to write it.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+    },
+    /// List the places a new part can attach to a scene.
+    Phantoms(PhantomArgs),
+    /// Place a part at one of its phantoms and write the scene.
+    Place(PlaceArgs),
+    /// Report overlapping and floating parts as JSON.
+    Check {
+        /// The scene file.
+        scene: PathBuf,
+    },
+    /// Write the whole model as a world-space OBJ with an MTL beside it.
+    Export {
+        /// The scene file.
+        scene: PathBuf,
+        /// The OBJ file to write.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+    },
+}
+
+/// Which renderer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Mode {
+    /// The z-buffer design view.
+    Raster,
+    /// The Whitted ray tracer.
+    Trace,
+}
+
+/// Shading of the design view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ShadingArg {
+    /// Lighting per vertex, interpolated.
+    Gouraud,
+    /// Lighting per face.
+    Flat,
+}
+
+/// `konstrukt render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The scene file (or --demo).
+    #[arg(required_unless_present = "demo")]
+    pub scene: Option<PathBuf>,
+    /// Render the built-in demo model.
+    #[arg(long, conflicts_with = "scene")]
+    pub demo: bool,
+    /// Which renderer.
+    #[arg(long, value_enum)]
+    pub mode: Mode,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 1280, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 720, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub height: u32,
+    /// Supersampling: N×N samples per pixel (1, 2 or 4).
+    #[arg(long, default_value_t = 1, value_parser = parse_ssaa)]
+    pub ssaa: u32,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+    /// Design-view shading.
+    #[arg(long, value_enum, default_value_t = ShadingArg::Gouraud)]
+    pub shading: ShadingArg,
+    /// Ray tracer: intersect standard spheres exactly instead of as triangles.
+    #[arg(long)]
+    pub analytic_spheres: bool,
+    /// Ray tracer: maximum recursion depth.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(0..=64))]
+    pub max_depth: u32,
+    /// The PNG file to write.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+}
+
+fn parse_ssaa(s: &str) -> Result<u32, String> {
+    match s {
+        "1" => Ok(1),
+        "2" => Ok(2),
+        "4" => Ok(4),
+        _ => Err(format!("`{s}` is not 1, 2 or 4 (N×N samples per pixel)")),
+    }
+}
+
+/// `konstrukt bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Which renderer.
+    #[arg(value_enum)]
+    pub task: Mode,
+    /// The mesh, already in world space.
+    #[arg(long)]
+    pub obj: PathBuf,
+    /// The camera file of the protocol.
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// Timed frames.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100000))]
+    pub frames: u32,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+    /// Write the last frame as a PNG.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// The part a `phantoms` or `place` command adds, and how it is turned and scaled.
+#[derive(Debug, Args)]
+pub struct NewPartArgs {
+    /// A standard part (cube, cylinder, pyramid, cone, sphere) or an OBJ file.
+    #[arg(long)]
+    pub part: String,
+    /// Degrees about X, Y and Z, as `X,Y,Z`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub rotate: Option<String>,
+    /// Scale: one factor, or `X,Y,Z`.
+    #[arg(long)]
+    pub scale: Option<String>,
+}
+
+/// `konstrukt phantoms`.
+#[derive(Debug, Args)]
+pub struct PhantomArgs {
+    /// The scene file.
+    pub scene: PathBuf,
+    /// The part to add.
+    #[command(flatten)]
+    pub part: NewPartArgs,
+    /// Print JSON (the only format; accepted for scripts).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `konstrukt place`.
+#[derive(Debug, Args)]
+pub struct PlaceArgs {
+    /// The scene file.
+    pub scene: PathBuf,
+    /// The part to add.
+    #[command(flatten)]
+    pub part: NewPartArgs,
+    /// Index in the phantoms list (not needed for the first part of a scene).
+    #[arg(long)]
+    pub at: Option<usize>,
+    /// Colour as `#RRGGBB`.
+    #[arg(long)]
+    pub color: Option<String>,
+    /// A texture image for the part.
+    #[arg(long)]
+    pub texture: Option<PathBuf>,
+    /// Where to write the scene (may be the input file).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+}
