@@ -1,2 +1,75 @@
-//! Placeholder: filled by its own issue.
+//! The konstrukt design view: a parallel, deterministic z-buffer rasterizer.
+//!
+//! It draws a [`RenderScene`] (parts, lights, ambient light, camera) and an [`Overlay`]
+//! (phantoms, the selected part, light markers) into a [`Frame`]: RGBA8 colour, `f32`
+//! window depth and a `u32` part-id buffer, so the editor can ask which part is under
+//! the cursor ([`Frame::part_at`]) and which phantom ([`Frame::phantom_at`]).
+//!
+//! # Why it is built this way
+//!
+//! - **A software pipeline, the classic one.** Model–view–projection, clipping in
+//!   homogeneous space against the near and far planes and a guard band (a triangle
+//!   reaching behind the eye is cut, never dropped or wrapped around), perspective
+//!   divide, viewport, then triangle setup in fixed point with the Direct3D/OpenGL
+//!   top-left fill rule, a `LESS` depth test, and perspective-correct interpolation.
+//!   The conventions are Mesa's and the protocol's in `shared/bench/PROTOCOL.md`, so
+//!   the picture can be compared with Mesa's llvmpipe pixel for pixel.
+//! - **Exact coverage.** Vertices snap to 1/256 of a sample and edge functions are
+//!   evaluated in `i64`: two triangles sharing an edge cover every sample on it exactly
+//!   once, so meshes have no cracks and translucent phantoms no double-blended seams.
+//! - **Sort-middle parallelism with rayon.** Vertices are transformed in parallel jobs,
+//!   triangles are binned in parallel chunks into horizontal bands of 16 sample rows,
+//!   and each band is rasterized by one worker that owns its rows of every buffer
+//!   (`par_chunks_mut`-style splitting, no locks, no `unsafe`). Work units are fixed by
+//!   the scene and frame size and each band draws in submission order, so **the output
+//!   does not depend on the number of threads**: one core or sixteen give the same bytes.
+//! - **Lambert lighting**, ambient plus every point light in its colour, either per
+//!   vertex and interpolated ([`Shading::Gouraud`], the default) or per face
+//!   ([`Shading::Flat`]); a part's texture (bilinear, perspective-correct UVs) multiplies
+//!   its colour. Supersampling ([`RenderSettings::ssaa`]: 1, 2×2 or 4×4) draws at the
+//!   higher resolution and box-filters.
+//! - **Overlays last.** Phantoms are blended after every opaque part, depth-tested but
+//!   not writing depth, the highlighted one brighter; the selected part gets an outline
+//!   and lights small markers, both drawn at sample resolution before the filter.
+//!
+//! The references: Juan Pineda, *A Parallel Algorithm for Polygon Rasterization*
+//! (SIGGRAPH 1988) for edge functions; Fabian Giesen, *Triangle rasterization in
+//! practice* (2013) for the fixed-point setup and fill rule; Sutherland and Hodgman,
+//! *Reentrant Polygon Clipping* (1974) for the clipper.
+//!
+//! # Example
+//!
+//! ```
+//! use std::sync::Arc;
+//! use konstrukt_math::{Camera, Color, Transform, glam::Vec3};
+//! use konstrukt_mesh::StandardPart;
+//! use konstrukt_raster::{Overlay, Rasterizer, RenderSettings};
+//! use konstrukt_scene::{Light, Material, RenderScene};
+//!
+//! let camera = Camera::look_at(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 60.0, 0.1, 100.0);
+//! let mut scene = RenderScene::new(vec![Light::white(Vec3::new(2.0, 3.0, 4.0))], 0.2, camera);
+//! let red = Material { color: Color::rgb(1.0, 0.0, 0.0), ..Material::default() };
+//! let cube = Arc::new(StandardPart::Cube.generate());
+//! scene.push(7, cube, Transform::IDENTITY, red, None);
+//!
+//! let mut raster = Rasterizer::new(); // keep it: it reuses its buffers every frame
+//! let frame = raster.render(&scene, &Overlay::none(), &RenderSettings::new(64, 48));
+//! assert_eq!(frame.part_at(32, 24), Some(7)); // picking
+//! assert_eq!(frame.part_at(0, 0), None);
+//! let [r, g, b, _] = frame.pixel(32, 24);
+//! assert!(r > 100 && g == 0 && b == 0);
+//! ```
+//!
+//! [`RenderScene`]: konstrukt_scene::RenderScene
 #![deny(missing_docs)]
+
+mod clip;
+mod frame;
+mod overlay;
+mod pipeline;
+mod post;
+mod setup;
+
+pub use frame::{Frame, NO_PART, NO_PHANTOM, RenderSettings, Shading};
+pub use overlay::{Overlay, Phantom};
+pub use pipeline::{Rasterizer, render};

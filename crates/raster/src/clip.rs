@@ -1,0 +1,190 @@
+//! Clipping of triangles in homogeneous clip space (Sutherland–Hodgman).
+//!
+//! Only triangles that cross the near or far plane or leave the guard band come here;
+//! everything else is projected directly. Clipping happens before the perspective
+//! divide, so a triangle that reaches behind the eye is cut at the near plane instead
+//! of wrapping around through infinity, and attributes are interpolated linearly in
+//! clip space, which is what perspective-correct interpolation expects.
+
+use crate::setup::{ATTRS, Viewport, plane};
+use konstrukt_math::glam::Vec4;
+
+/// A vertex in clip space with its attributes (not divided by `w`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct ClipVertex {
+    /// Clip-space position.
+    pub pos: Vec4,
+    /// Red, green, blue, u, v.
+    pub attrs: [f32; ATTRS],
+}
+
+/// At most 3 corners plus one per plane.
+pub(crate) const MAX_CORNERS: usize = 9;
+
+/// A convex polygon of at most [`MAX_CORNERS`] corners.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Polygon {
+    /// The corners; only the first `len` are used.
+    pub corners: [ClipVertex; MAX_CORNERS],
+    /// How many corners there are.
+    pub len: usize,
+}
+
+impl Polygon {
+    /// The corners in use.
+    pub fn corners(&self) -> &[ClipVertex] {
+        &self.corners[..self.len]
+    }
+}
+
+/// Signed distance of `p` to a clip plane, positive inside.
+#[inline]
+fn distance(vp: &Viewport, bit: u8, p: Vec4) -> f32 {
+    match bit {
+        plane::LEFT => p.x + vp.gx * p.w,
+        plane::RIGHT => vp.gx * p.w - p.x,
+        plane::BOTTOM => p.y + vp.gy * p.w,
+        plane::TOP => vp.gy * p.w - p.y,
+        plane::NEAR => p.z + p.w,
+        _ => p.w - p.z,
+    }
+}
+
+/// Clips `tri` against the planes in `planes` (outcode bits), near plane first. The
+/// result may be empty. A triangle with a non-finite coordinate is dropped whole.
+pub(crate) fn clip_triangle(tri: [ClipVertex; 3], planes: u8, vp: &Viewport) -> Polygon {
+    let mut poly = Polygon {
+        corners: [ClipVertex::default(); MAX_CORNERS],
+        len: 0,
+    };
+    if !tri.iter().all(|v| v.pos.is_finite()) {
+        return poly;
+    }
+    poly.corners[..3].copy_from_slice(&tri);
+    poly.len = 3;
+    for bit in [
+        plane::NEAR,
+        plane::FAR,
+        plane::LEFT,
+        plane::RIGHT,
+        plane::BOTTOM,
+        plane::TOP,
+    ] {
+        if planes & bit != 0 {
+            poly = clip_against(&poly, bit, vp);
+            if poly.len < 3 {
+                poly.len = 0;
+                break;
+            }
+        }
+    }
+    poly
+}
+
+fn clip_against(input: &Polygon, bit: u8, vp: &Viewport) -> Polygon {
+    let mut out = Polygon {
+        corners: [ClipVertex::default(); MAX_CORNERS],
+        len: 0,
+    };
+    let n = input.len;
+    for i in 0..n {
+        let a = input.corners[i];
+        let b = input.corners[(i + 1) % n];
+        let (da, db) = (distance(vp, bit, a.pos), distance(vp, bit, b.pos));
+        let (a_in, b_in) = (da >= 0.0, db >= 0.0);
+        if a_in {
+            out.corners[out.len] = a;
+            out.len += 1;
+        }
+        if a_in != b_in {
+            // Always interpolate from the inside corner, so that two triangles sharing
+            // this edge (walked in opposite directions) get bit-identical new corners.
+            let (p, dp, o, dout) = if a_in { (a, da, b, db) } else { (b, db, a, da) };
+            let t = dp / (dp - dout);
+            let mut attrs = p.attrs;
+            for (x, y) in attrs.iter_mut().zip(o.attrs) {
+                *x += (y - *x) * t;
+            }
+            out.corners[out.len] = ClipVertex {
+                pos: p.pos + (o.pos - p.pos) * t,
+                attrs,
+            };
+            out.len += 1;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cv(x: f32, y: f32, z: f32, w: f32) -> ClipVertex {
+        ClipVertex {
+            pos: Vec4::new(x, y, z, w),
+            attrs: [x, y, z, w, 1.0],
+        }
+    }
+
+    #[test]
+    fn a_triangle_through_the_near_plane_becomes_a_quad_on_it() {
+        let vp = Viewport::new(64, 64);
+        // One corner in front of the near plane (z < -w), two behind it.
+        let tri = [
+            cv(0.0, 0.0, -3.0, 1.0),
+            cv(1.0, 0.0, 0.0, 2.0),
+            cv(0.0, 1.0, 0.0, 2.0),
+        ];
+        let codes: Vec<u8> = tri.iter().map(|v| vp.outcode(v.pos)).collect();
+        assert_eq!(codes, vec![plane::NEAR, 0, 0]);
+        let p = clip_triangle(tri, plane::NEAR, &vp);
+        assert_eq!(p.len, 4);
+        for c in p.corners() {
+            assert!(c.pos.z + c.pos.w >= -1e-6, "{c:?} inside the near plane");
+            // Attributes follow the position linearly.
+            assert!((c.attrs[0] - c.pos.x).abs() < 1e-6 && (c.attrs[3] - c.pos.w).abs() < 1e-6);
+        }
+        // The two cut points lie exactly on the plane.
+        let on_plane = p
+            .corners()
+            .iter()
+            .filter(|c| (c.pos.z + c.pos.w).abs() < 1e-6)
+            .count();
+        assert_eq!(on_plane, 2);
+    }
+
+    #[test]
+    fn wholly_outside_or_non_finite_gives_nothing() {
+        let vp = Viewport::new(64, 64);
+        let behind = [
+            cv(0.0, 0.0, -3.0, 1.0),
+            cv(1.0, 0.0, -3.0, 1.0),
+            cv(0.0, 1.0, -3.0, 1.0),
+        ];
+        assert_eq!(clip_triangle(behind, plane::NEAR, &vp).len, 0);
+        let nan = [
+            cv(f32::NAN, 0.0, 0.0, 1.0),
+            cv(1.0, 0.0, 0.0, 1.0),
+            cv(0.0, 1.0, 0.0, 1.0),
+        ];
+        assert_eq!(clip_triangle(nan, plane::LEFT, &vp).len, 0);
+    }
+
+    #[test]
+    fn shared_edges_clip_to_the_same_corners() {
+        let vp = Viewport::new(64, 64);
+        let (a, b) = (cv(0.3, 0.1, -5.0, 1.0), cv(0.7, -0.2, 1.0, 3.0));
+        let t1 = clip_triangle([a, b, cv(0.0, 1.0, 0.0, 2.0)], plane::NEAR, &vp);
+        let t2 = clip_triangle([b, a, cv(1.0, 1.0, 0.5, 2.0)], plane::NEAR, &vp);
+        let cut = |p: &Polygon| {
+            p.corners()
+                .iter()
+                .copied()
+                .filter(|c| (c.pos.z + c.pos.w).abs() < 1e-5)
+                .map(|c| c.pos)
+                .collect::<Vec<_>>()
+        };
+        let (c1, c2) = (cut(&t1), cut(&t2));
+        assert!(c1.iter().any(|p| c2.contains(p)), "{c1:?} vs {c2:?}");
+    }
+}

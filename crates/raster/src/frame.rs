@@ -1,0 +1,200 @@
+//! What a frame is drawn with (settings) and what it produces (colour, depth, part ids).
+
+use konstrukt_math::Color;
+use konstrukt_scene::PartId;
+
+/// The value of the part-id buffer where no part was drawn.
+pub const NO_PART: u32 = u32::MAX;
+
+/// The value of the phantom buffer where no phantom was drawn.
+pub const NO_PHANTOM: u32 = u32::MAX;
+
+/// How lighting is spread over a triangle.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Shading {
+    /// Lighting computed at each vertex and interpolated (perspective-correct) across
+    /// the triangle: smooth on curved parts. The design view's default.
+    #[default]
+    Gouraud,
+    /// Lighting computed once per triangle from its geometric normal at its centroid:
+    /// every face one colour, as the coursework's faceted mode.
+    Flat,
+}
+
+/// How to draw a frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Image width in pixels (≥ 1).
+    pub width: u32,
+    /// Image height in pixels (≥ 1).
+    pub height: u32,
+    /// Supersampling: `ssaa × ssaa` samples per pixel, box-filtered; 1, 2 or 4.
+    pub ssaa: u32,
+    /// Gouraud or flat lighting.
+    pub shading: Shading,
+    /// Skip triangles facing away from the camera. Off by default: a user's OBJ need not
+    /// be closed, and the benchmark protocol draws every triangle.
+    pub cull_back_faces: bool,
+    /// Where nothing is drawn.
+    pub background: Color,
+}
+
+impl RenderSettings {
+    /// `width × height`, no supersampling, Gouraud shading, black background.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self {
+            width,
+            height,
+            ssaa: 1,
+            shading: Shading::Gouraud,
+            cull_back_faces: false,
+            background: Color::BLACK,
+        }
+    }
+
+    /// The same settings with `n × n` supersampling.
+    pub fn with_ssaa(mut self, n: u32) -> Self {
+        self.ssaa = n;
+        self
+    }
+
+    /// The same settings with another shading.
+    pub fn with_shading(mut self, shading: Shading) -> Self {
+        self.shading = shading;
+        self
+    }
+
+    /// Panics unless the settings describe a frame that can be drawn.
+    pub(crate) fn check(&self) {
+        assert!(
+            self.width > 0 && self.height > 0,
+            "a frame needs at least one pixel"
+        );
+        assert!(
+            matches!(self.ssaa, 1 | 2 | 4),
+            "ssaa must be 1, 2 or 4, not {}",
+            self.ssaa
+        );
+        // The fixed-point rasterizer keeps sample coordinates below 2^16 (see `setup`).
+        assert!(
+            self.width * self.ssaa <= 32768 && self.height * self.ssaa <= 32768,
+            "at most 32768 samples on a side ({}×{} at ssaa {})",
+            self.width,
+            self.height,
+            self.ssaa
+        );
+    }
+}
+
+/// A drawn frame: RGBA8 colour, window depth and the part under every pixel.
+///
+/// Row-major, pixel `(0, 0)` at the top left. Depth is the window depth in `0..=1`
+/// (`1` where nothing was drawn). With supersampling, colour is the box-filtered
+/// average of the pixel's samples, while depth, part id and phantom come from the
+/// sample nearest the pixel's centre, so picking answers with what is under the cursor.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Frame {
+    pub(crate) width: u32,
+    pub(crate) height: u32,
+    pub(crate) color: Vec<[u8; 4]>,
+    pub(crate) depth: Vec<f32>,
+    pub(crate) ids: Vec<u32>,
+    pub(crate) phantoms: Vec<u32>,
+}
+
+impl Frame {
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// The colour as RGBA8 bytes, `4 · width · height` of them (alpha is 255).
+    pub fn rgba(&self) -> &[u8] {
+        self.color.as_flattened()
+    }
+
+    /// The colour of pixel `(x, y)`.
+    pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
+        self.color[self.index(x, y)]
+    }
+
+    /// Window depth per pixel, `0..=1`, row-major.
+    pub fn depth(&self) -> &[f32] {
+        &self.depth
+    }
+
+    /// Part id per pixel, row-major; [`NO_PART`] where no part was drawn.
+    pub fn ids(&self) -> &[u32] {
+        &self.ids
+    }
+
+    /// The part drawn at pixel `(x, y)`, for picking; `None` for background or outside
+    /// the frame.
+    pub fn part_at(&self, x: u32, y: u32) -> Option<PartId> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let id = self.ids[self.index(x, y)];
+        (id != NO_PART).then_some(id)
+    }
+
+    /// The nearest visible phantom at pixel `(x, y)`, as an index into
+    /// [`crate::Overlay::phantoms`]; `None` where no phantom is seen or outside the frame.
+    /// Use it to choose which phantom to highlight under the cursor.
+    pub fn phantom_at(&self, x: u32, y: u32) -> Option<usize> {
+        if x >= self.width || y >= self.height || self.phantoms.is_empty() {
+            return None;
+        }
+        let p = self.phantoms[self.index(x, y)];
+        (p != NO_PHANTOM).then_some(p as usize)
+    }
+
+    /// The window depth at pixel `(x, y)` (`1` for background).
+    pub fn depth_at(&self, x: u32, y: u32) -> f32 {
+        self.depth[self.index(x, y)]
+    }
+
+    fn index(&self, x: u32, y: u32) -> usize {
+        assert!(
+            x < self.width && y < self.height,
+            "pixel ({x}, {y}) outside a {}×{} frame",
+            self.width,
+            self.height
+        );
+        y as usize * self.width as usize + x as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn picking_outside_the_frame_is_none() {
+        let f = Frame {
+            width: 2,
+            height: 1,
+            color: vec![[0, 0, 0, 255]; 2],
+            depth: vec![1.0, 0.5],
+            ids: vec![NO_PART, 7],
+            phantoms: Vec::new(),
+        };
+        assert_eq!(f.part_at(0, 0), None);
+        assert_eq!(f.part_at(1, 0), Some(7));
+        assert_eq!(f.part_at(2, 0), None);
+        assert_eq!(f.phantom_at(1, 0), None);
+        assert_eq!(f.depth_at(1, 0), 0.5);
+        assert_eq!(f.rgba().len(), 8);
+    }
+
+    #[test]
+    #[should_panic(expected = "ssaa must be 1, 2 or 4")]
+    fn bad_ssaa_is_refused() {
+        RenderSettings::new(4, 4).with_ssaa(3).check();
+    }
+}
