@@ -1,0 +1,303 @@
+//! The bottom level: one compressed wide BVH per distinct mesh, in object space.
+
+use crate::triangle::RtTri;
+use konstrukt_math::glam::{UVec2, Vec2, Vec3, Vec3A};
+use konstrukt_mesh::Mesh;
+use obvhs::BvhBuildParams;
+use obvhs::cwbvh::CwBvh;
+use obvhs::ray::Ray;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// What shading needs to know about a point on a mesh, in object space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshSurface {
+    /// The vertex normals interpolated by the barycentrics (unit length).
+    pub normal: Vec3,
+    /// The triangle's unit geometric normal, turned to the side its vertex normals
+    /// point to, so that it points out of a closed part whatever the file's winding.
+    pub geometric: Vec3,
+    /// The interpolated texture coordinate (zero when the mesh has none).
+    pub uv: Vec2,
+}
+
+/// A mesh with its BVH: an obvhs [`CwBvh`] (PLOC build, 8-wide compressed nodes), the
+/// triangles precomputed for intersection and reordered into the BVH's leaf order, so a
+/// leaf's triangles lie next to each other in memory and need no index lookup.
+#[derive(Clone, Debug)]
+pub struct MeshBvh {
+    bvh: CwBvh,
+    tris: Vec<RtTri>,
+    /// Vertex indices of each triangle, in BVH order.
+    indices: Vec<[u32; 3]>,
+    mesh: Arc<Mesh>,
+}
+
+/// The build settings used for every mesh: obvhs's "fast" preset (PLOC with a short
+/// search radius and a little reinsertion), which on the benchmark meshes builds in
+/// about half of Embree's MEDIUM time and traces as fast as the slower presets; see
+/// docs/perf-trace.md.
+pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::fast_build();
+
+impl MeshBvh {
+    /// Builds the BVH of `mesh` (in parallel on the current rayon pool).
+    pub fn build(mesh: Arc<Mesh>) -> Self {
+        Self::build_with(mesh, BUILD_PARAMS)
+    }
+
+    /// Builds with explicit obvhs settings (for benchmarks of the presets).
+    pub fn build_with(mesh: Arc<Mesh>, params: BvhBuildParams) -> Self {
+        assert!(mesh.is_consistent(), "mesh indices and attributes must agree");
+        let input: Vec<RtTri> = mesh
+            .indices
+            .iter()
+            .map(|&[a, b, c]| {
+                let p = |i: u32| mesh.positions[i as usize];
+                RtTri::new(p(a), p(b), p(c))
+            })
+            .collect();
+        if input.is_empty() {
+            return Self {
+                bvh: CwBvh::default(),
+                tris: Vec::new(),
+                indices: Vec::new(),
+                mesh,
+            };
+        }
+        let mut params = params;
+        // Spatial splits would put a triangle in several leaves; shadow rays through
+        // glass count every crossing, so each triangle must appear once.
+        params.pre_split = false;
+        let bvh = obvhs::cwbvh::builder::build_cwbvh(&input, params, &mut Duration::default());
+        let tris = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| input[i as usize])
+            .collect();
+        let indices = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| mesh.indices[i as usize])
+            .collect();
+        Self {
+            bvh,
+            tris,
+            indices,
+            mesh,
+        }
+    }
+
+    /// The mesh this BVH was built over.
+    pub fn mesh(&self) -> &Arc<Mesh> {
+        &self.mesh
+    }
+
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.tris.len()
+    }
+
+    /// The index in [`Mesh::indices`] of the triangle in BVH slot `slot`.
+    pub fn original_index(&self, slot: u32) -> usize {
+        self.bvh.primitive_indices[slot as usize] as usize
+    }
+
+    /// The vertex indices of the triangle in BVH slot `slot`.
+    #[inline]
+    pub fn vertex_indices(&self, slot: u32) -> [u32; 3] {
+        self.indices[slot as usize]
+    }
+
+    /// The precomputed triangle in BVH slot `slot`.
+    #[inline]
+    pub fn triangle(&self, slot: u32) -> &RtTri {
+        &self.tris[slot as usize]
+    }
+
+    /// The nearest hit along `ray` within `[ray.tmin, ray.tmax]`: its distance and BVH
+    /// slot, or `None`.
+    #[inline]
+    pub fn closest(&self, ray: &Ray) -> Option<(f32, u32)> {
+        if self.tris.is_empty() {
+            return None;
+        }
+        let mut r = *ray;
+        let mut slot = u32::MAX;
+        let mut state = self.bvh.new_traversal(r.direction);
+        let mut node;
+        obvhs::traverse!(
+            self.bvh,
+            node,
+            state,
+            node.intersect_ray(&r, state.oct_inv4),
+            {
+                // `tris` is in BVH order, so the slot indexes it directly.
+                let t = self.tris[state.primitive_id as usize].intersect(&r);
+                if t < r.tmax {
+                    r.tmax = t;
+                    slot = state.primitive_id;
+                }
+            }
+        );
+        (slot != u32::MAX).then_some((r.tmax, slot))
+    }
+
+    /// Whether anything lies along `ray` within `[ray.tmin, ray.tmax]`; stops at the
+    /// first hit found.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        if self.tris.is_empty() {
+            return false;
+        }
+        let mut state = self.bvh.new_traversal(ray.direction);
+        let mut node;
+        let mut hit = false;
+        'search: {
+            obvhs::traverse!(
+                self.bvh,
+                node,
+                state,
+                node.intersect_ray(ray, state.oct_inv4),
+                {
+                    if self.tris[state.primitive_id as usize].intersect(ray) < f32::INFINITY {
+                        hit = true;
+                        break 'search;
+                    }
+                }
+            );
+        }
+        hit
+    }
+
+    /// Calls `f(t, slot)` for every triangle along `ray` within its range, in no
+    /// particular order, until `f` returns `false`.
+    pub fn for_each_hit(&self, ray: &Ray, mut f: impl FnMut(f32, u32) -> bool) {
+        if self.tris.is_empty() {
+            return;
+        }
+        let mut state = self.bvh.new_traversal(ray.direction);
+        let mut node;
+        'search: {
+            obvhs::traverse!(
+                self.bvh,
+                node,
+                state,
+                node.intersect_ray(ray, state.oct_inv4),
+                {
+                    let t = self.tris[state.primitive_id as usize].intersect(ray);
+                    if t < f32::INFINITY && !f(t, state.primitive_id) {
+                        break 'search;
+                    }
+                }
+            );
+        }
+    }
+
+    /// The surface at barycentrics `uv` of the triangle in slot `slot`.
+    #[inline]
+    pub fn surface(&self, slot: u32, uv: Vec2) -> MeshSurface {
+        let [a, b, c] = self.indices[slot as usize];
+        let (a, b, c) = (a as usize, b as usize, c as usize);
+        let w = 1.0 - uv.x - uv.y;
+        let m = &*self.mesh;
+        let (na, nb, nc) = (m.normals[a], m.normals[b], m.normals[c]);
+        let normal = na * w + nb * uv.x + nc * uv.y;
+        let geometric = Vec3::from(self.tris[slot as usize].unit_normal());
+        let geometric = if geometric.dot(na + nb + nc) < 0.0 {
+            -geometric
+        } else {
+            geometric
+        };
+        let normal = normal.try_normalize().unwrap_or(geometric);
+        let uv = if m.has_uvs() {
+            m.uvs[a] * w + m.uvs[b] * uv.x + m.uvs[c] * uv.y
+        } else {
+            Vec2::ZERO
+        };
+        MeshSurface {
+            normal,
+            geometric,
+            uv,
+        }
+    }
+
+    /// The box around the mesh in object space.
+    pub fn bounds(&self) -> obvhs::aabb::Aabb {
+        if self.tris.is_empty() {
+            obvhs::aabb::Aabb::INVALID
+        } else {
+            self.bvh.total_aabb
+        }
+    }
+
+    /// The interpolated position at barycentrics `uv` of slot `slot`.
+    #[inline]
+    pub fn position(&self, slot: u32, uv: Vec2) -> Vec3A {
+        let t = &self.tris[slot as usize];
+        t.v0 - t.e1 * uv.x + t.e2 * uv.y
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_mesh::StandardPart;
+
+    fn ray(o: Vec3, d: Vec3) -> Ray {
+        Ray::new(o.into(), d.into(), 0.0, f32::INFINITY)
+    }
+
+    #[test]
+    fn cube_hits_from_outside_and_inside() {
+        let bvh = MeshBvh::build(Arc::new(StandardPart::Cube.generate()));
+        assert_eq!(bvh.triangle_count(), 12);
+        let (t, slot) = bvh
+            .closest(&ray(Vec3::new(0.1, 0.2, 3.0), Vec3::NEG_Z))
+            .expect("hits the front face");
+        assert!((t - 2.5).abs() < 1e-6);
+        let uv = bvh.triangle(slot).barycentrics(&ray(Vec3::new(0.1, 0.2, 3.0), Vec3::NEG_Z));
+        let s = bvh.surface(slot, uv);
+        assert!((s.normal - Vec3::Z).length() < 1e-6);
+        assert!((s.geometric - Vec3::Z).length() < 1e-6);
+        let p = bvh.position(slot, uv);
+        assert!((Vec3::from(p) - Vec3::new(0.1, 0.2, 0.5)).length() < 1e-6);
+        // From inside (off the faces' diagonals, where a ray may slip between the
+        // two triangles, as Embree's default test also lets it).
+        let inside = Vec3::new(0.1, 0.2, 0.05);
+        let (t, _) = bvh.closest(&ray(inside, Vec3::X)).expect("exits");
+        assert!((t - 0.4).abs() < 1e-6);
+        assert!(bvh.occluded(&ray(inside, Vec3::Y)));
+        let mut away = ray(Vec3::new(0.0, 2.0, 0.0), Vec3::Y);
+        assert!(!bvh.occluded(&away));
+        away.direction = Vec3A::NEG_Y;
+        away.tmax = 1.0;
+        assert!(!bvh.occluded(&away), "the cube's top is 1.5 away");
+        let mut n = 0;
+        bvh.for_each_hit(&ray(Vec3::new(0.1, 0.2, 3.0), Vec3::NEG_Z), |_, _| {
+            n += 1;
+            true
+        });
+        assert_eq!(n, 2, "front and back face");
+    }
+
+    #[test]
+    fn empty_mesh_never_hits() {
+        let bvh = MeshBvh::build(Arc::new(Mesh::default()));
+        assert!(bvh.closest(&ray(Vec3::ZERO, Vec3::X)).is_none());
+        assert!(!bvh.occluded(&ray(Vec3::ZERO, Vec3::X)));
+    }
+
+    #[test]
+    fn one_triangle() {
+        let mesh = Mesh {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            normals: vec![Vec3::Z; 3],
+            indices: vec![[0, 1, 2]],
+            ..Default::default()
+        };
+        let bvh = MeshBvh::build(Arc::new(mesh));
+        let hit = bvh.closest(&ray(Vec3::new(0.25, 0.25, 1.0), Vec3::NEG_Z));
+        assert_eq!(hit, Some((1.0, 0)));
+        assert_eq!(bvh.original_index(0), 0);
+    }
+}

@@ -1,0 +1,132 @@
+//! The benchmark protocol's frame (`shared/bench/PROTOCOL.md`, task `trace`): one mesh
+//! in world space, one primary ray per pixel and one shadow ray per hit.
+
+use crate::blas::MeshBvh;
+use crate::shade::offset_scale;
+use konstrukt_math::Camera;
+use konstrukt_math::glam::{Vec3, Vec3A};
+use obvhs::ray::Ray;
+use rayon::prelude::*;
+
+/// The protocol's view of a mesh: camera, image size, the one white light and the
+/// ambient term.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProtocolView {
+    /// The pinhole camera.
+    pub camera: Camera,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// The white point light.
+    pub light: Vec3,
+    /// The ambient term.
+    pub ambient: f32,
+}
+
+/// Rows per parallel work item; each band is traced in 8×8-pixel blocks so that
+/// neighbouring rays walk the same BVH nodes.
+const BAND: usize = 8;
+
+/// Renders one protocol frame into `rgba` (`width × height × 4` bytes) on the current
+/// rayon pool and returns the number of shadow rays traced.
+///
+/// Per pixel: the ray through its centre; on a hit at barycentrics `(u, v)`, the point
+/// `P` from the barycentrics, the shading normal `N` interpolated from the vertex
+/// normals, and one shadow ray from `P` moved `1e-4·(1 + max|P|)` along the geometric
+/// normal to the side the ray came from, towards the light, up to the light's distance.
+/// Colour `0.8·(ambient + vis·max(0, N·L))` with `L = normalize(light − P)`, written as
+/// `round(c·255)`; background black.
+pub fn protocol_frame(bvh: &MeshBvh, view: &ProtocolView, rgba: &mut [u8]) -> u64 {
+    let (w, h) = (view.width as usize, view.height as usize);
+    assert_eq!(rgba.len(), w * h * 4, "the buffer must hold the image");
+    let rays = view.camera.ray_generator(view.width, view.height);
+    let light = Vec3A::from(view.light);
+    let mesh = bvh.mesh();
+    rgba.par_chunks_mut(w * 4 * BAND)
+        .enumerate()
+        .map(|(band, out)| {
+            let y0 = band * BAND;
+            let rows = out.len() / (w * 4);
+            let mut shadow_rays = 0u64;
+            for bx in (0..w).step_by(8) {
+                for j in 0..rows {
+                    for x in bx..(bx + 8).min(w) {
+                        let y = y0 + j;
+                        let r = rays.ray(x as f32 + 0.5, y as f32 + 0.5);
+                        let ray = Ray::new(r.origin.into(), r.dir.into(), 0.0, f32::INFINITY);
+                        let px = &mut out[(j * w + x) * 4..(j * w + x) * 4 + 4];
+                        let Some((_, slot)) = bvh.closest(&ray) else {
+                            px.copy_from_slice(&[0, 0, 0, 255]);
+                            continue;
+                        };
+                        let tri = bvh.triangle(slot);
+                        let uv = tri.barycentrics(&ray);
+                        let p = bvh.position(slot, uv);
+                        let [a, b, c] = bvh.vertex_indices(slot);
+                        let n = Vec3A::from(
+                            mesh.normals[a as usize] * (1.0 - uv.x - uv.y)
+                                + mesh.normals[b as usize] * uv.x
+                                + mesh.normals[c as usize] * uv.y,
+                        )
+                        .normalize_or_zero();
+                        // `ng` is minus the counter-clockwise normal; either way round,
+                        // turn it to the side the ray came from.
+                        let ng = tri.ng.normalize_or_zero();
+                        let ng = if ng.dot(ray.direction) > 0.0 { -ng } else { ng };
+                        let origin = p + ng * offset_scale(p);
+                        let to_light = light - origin;
+                        let dist = to_light.length();
+                        let shadow = Ray::new(origin, to_light / dist, 0.0, dist);
+                        shadow_rays += 1;
+                        let lit = !bvh.occluded(&shadow);
+                        let l = (light - p).normalize_or_zero();
+                        let diffuse = if lit { n.dot(l).max(0.0) } else { 0.0 };
+                        let v = ((0.8 * (view.ambient + diffuse)).clamp(0.0, 1.0) * 255.0).round()
+                            as u8;
+                        px.copy_from_slice(&[v, v, v, 255]);
+                    }
+                }
+            }
+            shadow_rays
+        })
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_mesh::StandardPart;
+    use std::sync::Arc;
+
+    #[test]
+    fn a_lit_sphere_and_its_counts() {
+        let bvh = MeshBvh::build(Arc::new(StandardPart::Sphere.generate()));
+        let view = ProtocolView {
+            camera: Camera::look_at(
+                Vec3::new(0.0, 0.0, 3.0),
+                Vec3::ZERO,
+                Vec3::Y,
+                30.0,
+                0.1,
+                100.0,
+            ),
+            width: 64,
+            height: 48,
+            light: Vec3::new(0.0, 0.0, 10.0),
+            ambient: 0.15,
+        };
+        let mut rgba = vec![0u8; 64 * 48 * 4];
+        let shadow = protocol_frame(&bvh, &view, &mut rgba);
+        let lit = rgba.chunks(4).filter(|p| p[0] > 0).count() as u64;
+        assert_eq!(shadow, lit, "one shadow ray per hit, and every hit is lit");
+        // Near the centre the sphere faces the light: 0.8·(0.15 + ~1) ≈ 0.92 → 234.6.
+        let centre = (24 * 64 + 32) * 4;
+        assert!((233..=235).contains(&rgba[centre]), "{}", rgba[centre]);
+        assert_eq!(&rgba[0..4], &[0, 0, 0, 255]);
+        // A disc of angular radius asin(0.5/3) in a 30° field of view.
+        let r = (0.5f32 / 3.0).asin().tan() / 15f32.to_radians().tan() * 24.0;
+        let expect = std::f32::consts::PI * r * r;
+        assert!((lit as f32 - expect).abs() / expect < 0.05, "{lit} vs {expect}");
+    }
+}
