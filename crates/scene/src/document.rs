@@ -87,6 +87,31 @@ impl Default for Material {
 }
 
 impl Material {
+    /// What is wrong with the material, if anything: the first number that is not
+    /// finite or not within its range.
+    pub fn problem(&self) -> Option<String> {
+        let unit = |name: &str, v: f32| {
+            (!(0.0..=1.0).contains(&v)).then(|| format!("{name} {v} is not within 0..=1"))
+        };
+        if !self.color.is_finite() || self.color.0.cmplt(Vec3::ZERO).any() {
+            return Some(format!(
+                "colour {:?} is not three finite numbers >= 0",
+                self.color.0.to_array()
+            ));
+        }
+        unit("specular", self.specular)
+            .or_else(|| {
+                (!(self.shininess.is_finite() && self.shininess >= 0.0))
+                    .then(|| format!("shininess {} is not a finite number >= 0", self.shininess))
+            })
+            .or_else(|| unit("reflectivity", self.reflectivity))
+            .or_else(|| unit("transparency", self.transparency))
+            .or_else(|| {
+                (!(self.ior.is_finite() && self.ior >= 1.0))
+                    .then(|| format!("ior {} is not a finite number >= 1", self.ior))
+            })
+    }
+
     /// Whether every number is finite and within its range.
     pub fn is_valid(&self) -> bool {
         let unit = |v: f32| (0.0..=1.0).contains(&v);
@@ -155,6 +180,28 @@ impl Light {
     pub fn radiance(&self) -> Color {
         self.color * self.intensity
     }
+
+    /// What is wrong with the light, if anything.
+    pub fn problem(&self) -> Option<String> {
+        if !self.position.is_finite() {
+            Some(format!(
+                "position {:?} is not finite",
+                self.position.to_array()
+            ))
+        } else if !self.color.is_finite() || self.color.0.cmplt(Vec3::ZERO).any() {
+            Some(format!(
+                "colour {:?} is not three finite numbers >= 0",
+                self.color.0.to_array()
+            ))
+        } else if !(self.intensity.is_finite() && self.intensity >= 0.0) {
+            Some(format!(
+                "intensity {} is not a finite number >= 0",
+                self.intensity
+            ))
+        } else {
+            None
+        }
+    }
 }
 
 /// The scene document: everything a scene file holds except the connection graph's
@@ -173,6 +220,43 @@ pub struct Scene {
     pub camera: Camera,
     /// The next part id to hand out.
     pub next_id: PartId,
+    /// The connection graph's edges: which face of which part each part was attached
+    /// to, in the order they were made.
+    pub connections: Vec<Connection>,
+}
+
+/// One edge of the connection graph: the child part was attached with its face
+/// `child_face` flush against face `parent_face` of the parent part. Face numbers index
+/// [`crate::attach_faces`] of each part's mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Connection {
+    /// The part that was there first.
+    pub parent: PartId,
+    /// Its attach face.
+    pub parent_face: u32,
+    /// The part attached to it.
+    pub child: PartId,
+    /// The child's attach face.
+    pub child_face: u32,
+}
+
+impl Connection {
+    /// Whether the edge touches `id`.
+    pub fn involves(&self, id: PartId) -> bool {
+        self.parent == id || self.child == id
+    }
+
+    /// The face of `id` this edge uses, if `id` is one of its ends.
+    pub fn face_of(&self, id: PartId) -> Option<u32> {
+        if self.parent == id {
+            Some(self.parent_face)
+        } else if self.child == id {
+            Some(self.child_face)
+        } else {
+            None
+        }
+    }
 }
 
 impl Default for Scene {
@@ -185,6 +269,7 @@ impl Default for Scene {
             ambient: 0.2,
             camera: Camera::default(),
             next_id: 0,
+            connections: Vec::new(),
         }
     }
 }
@@ -198,5 +283,89 @@ impl Scene {
     /// The part with id `id`, mutably.
     pub fn part_mut(&mut self, id: PartId) -> Option<&mut Part> {
         self.parts.iter_mut().find(|p| p.id == id)
+    }
+
+    /// Where the part with id `id` is in [`Self::parts`].
+    pub fn part_index(&self, id: PartId) -> Option<usize> {
+        self.parts.iter().position(|p| p.id == id)
+    }
+
+    /// The display name a new part from `source` gets when it receives id `id`:
+    /// "Cube 0", "Cylinder 3", like the coursework's object list.
+    pub fn part_name(source: &PartSource, id: PartId) -> String {
+        format!("{} {id}", source.display_name())
+    }
+
+    /// Checks everything a scene file could get wrong that serde does not: unique ids
+    /// below `next_id`, finite transforms with no zero scale, materials and lights in
+    /// range, a usable camera, and connections between existing parts. The message
+    /// says which item is wrong and how.
+    pub fn problem(&self) -> Option<String> {
+        let mut seen = std::collections::HashSet::new();
+        for (i, part) in self.parts.iter().enumerate() {
+            let what = format!("part {i} (id {}, `{}`)", part.id, part.name);
+            if !seen.insert(part.id) {
+                return Some(format!("{what}: id {} is used twice", part.id));
+            }
+            if part.id >= self.next_id {
+                return Some(format!(
+                    "{what}: id {} is not below next_id {}",
+                    part.id, self.next_id
+                ));
+            }
+            if let Some(p) = transform_problem(&part.transform) {
+                return Some(format!("{what}: transform: {p}"));
+            }
+            if let Some(p) = part.material.problem() {
+                return Some(format!("{what}: material: {p}"));
+            }
+        }
+        for (i, light) in self.lights.iter().enumerate() {
+            if let Some(p) = light.problem() {
+                return Some(format!("light {i}: {p}"));
+            }
+        }
+        if !(self.ambient.is_finite() && (0.0..=1.0).contains(&self.ambient)) {
+            return Some(format!("ambient {} is not within 0..=1", self.ambient));
+        }
+        if !self.camera.is_valid() {
+            return Some("camera: non-finite numbers, or near/far planes out of order".into());
+        }
+        for (i, c) in self.connections.iter().enumerate() {
+            for end in [c.parent, c.child] {
+                if !seen.contains(&end) {
+                    return Some(format!("connection {i}: there is no part with id {end}"));
+                }
+            }
+            if c.parent == c.child {
+                return Some(format!(
+                    "connection {i}: part {} is connected to itself",
+                    c.parent
+                ));
+            }
+        }
+        None
+    }
+}
+
+/// What is wrong with a part's transform, if anything.
+pub fn transform_problem(t: &Transform) -> Option<String> {
+    if !t.translation.is_finite() {
+        Some(format!(
+            "translation {:?} is not finite",
+            t.translation.to_array()
+        ))
+    } else if !t.rotation.is_finite() || (t.rotation.length() - 1.0).abs() >= 1e-3 {
+        Some(format!(
+            "rotation {:?} is not a unit quaternion",
+            t.rotation.to_array()
+        ))
+    } else if !t.scale.is_finite() || t.scale.cmpeq(Vec3::ZERO).any() {
+        Some(format!(
+            "scale {:?} is not finite or has a zero",
+            t.scale.to_array()
+        ))
+    } else {
+        None
     }
 }

@@ -8,9 +8,21 @@
 #![deny(missing_docs)]
 
 mod atomic;
+mod attach;
+mod collide;
 mod document;
+mod file;
+mod history;
 mod render;
+mod snap;
 
 pub use atomic::{WriteError, check_writable, write_atomic};
-pub use document::{Light, Material, Part, PartId, PartSource, Scene};
+pub use attach::{AttachFace, MIN_FACE_FRACTION, attach_faces, bounds_faces};
+pub use collide::{PartShape, REL_TOL};
+pub use document::{
+    Connection, Light, Material, Part, PartId, PartSource, Scene, transform_problem,
+};
+pub use file::{SCENE_VERSION, SceneFileError};
+pub use history::{Document, Edit, EditError};
 pub use render::{AssetError, Assets, Instance, RenderScene};
+pub use snap::{Attachment, MAX_GRID_STEPS, NewPart, Phantom, SnapError, Snapper, faces_touch};

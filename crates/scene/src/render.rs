@@ -1,6 +1,8 @@
 //! What a renderer reads: the scene with every mesh and texture resolved.
 
-use crate::{Light, Material, PartId, PartSource, Scene};
+use crate::collide::Collider;
+use crate::{Light, Material, PartId, PartShape, PartSource, Scene};
+use konstrukt_math::glam::Vec3;
 use konstrukt_math::{Camera, Transform};
 use konstrukt_mesh::{LoadOptions, Mesh, MeshError, StandardPart, Texture, TextureError};
 use std::collections::HashMap;
@@ -29,6 +31,8 @@ pub struct Assets {
     options: LoadOptions,
     meshes: HashMap<PathBuf, Arc<Mesh>>,
     textures: HashMap<PathBuf, Arc<Texture>>,
+    shapes: HashMap<PathBuf, Arc<PartShape>>,
+    colliders: HashMap<(PathBuf, [u32; 3]), Arc<Collider>>,
 }
 
 impl Assets {
@@ -41,6 +45,8 @@ impl Assets {
             options: LoadOptions::from_env(),
             meshes: HashMap::new(),
             textures: HashMap::new(),
+            shapes: HashMap::new(),
+            colliders: HashMap::new(),
         }
     }
 
@@ -90,6 +96,43 @@ impl Assets {
         let mesh = Arc::new(konstrukt_mesh::load_obj_with(&path, &self.options)?);
         self.meshes.insert(path, mesh.clone());
         Ok(mesh)
+    }
+
+    /// The snapping data of `source`'s mesh (attach faces, hull, convexity), computed
+    /// on first use and shared by every part made from it.
+    pub fn shape(&mut self, source: &PartSource) -> Result<Arc<PartShape>, MeshError> {
+        let path = self.source_path(source);
+        if let Some(s) = self.shapes.get(&path) {
+            return Ok(s.clone());
+        }
+        let shape = Arc::new(PartShape::new(self.mesh(source)?));
+        self.shapes.insert(path, shape.clone());
+        Ok(shape)
+    }
+
+    /// The attach faces of `source`'s mesh, in its own space.
+    pub fn attach_faces(
+        &mut self,
+        source: &PartSource,
+    ) -> Result<Vec<crate::AttachFace>, MeshError> {
+        Ok(self.shape(source)?.faces.clone())
+    }
+
+    /// The collision shape of `source` under `scale`, built once per distinct mesh and
+    /// scale and reused under every pose.
+    pub(crate) fn collider(
+        &mut self,
+        source: &PartSource,
+        scale: Vec3,
+    ) -> Result<Arc<Collider>, MeshError> {
+        let path = self.source_path(source);
+        let key = (path, scale.to_array().map(f32::to_bits));
+        if let Some(c) = self.colliders.get(&key) {
+            return Ok(c.clone());
+        }
+        let collider = Arc::new(self.shape(source)?.collider(scale));
+        self.colliders.insert(key, collider.clone());
+        Ok(collider)
     }
 
     /// The mesh of a standard part.

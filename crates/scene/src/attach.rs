@@ -1,0 +1,710 @@
+//! Attach faces: the flat places on a part's surface where other parts snap on, found
+//! from the geometry rather than written per shape.
+//!
+//! A face is a maximal connected region of coplanar triangles that lies on the part's
+//! convex hull (so nothing of the part sticks out beyond it) and is large enough for the
+//! part's size (so the thin side strips of a cylinder are not faces, but its caps are).
+//! A part with no such region (a sphere, most scanned meshes) gets the six faces of its
+//! bounding box instead, as virtual faces.
+
+use konstrukt_math::Transform;
+use konstrukt_math::glam::{Vec2, Vec3};
+use konstrukt_mesh::Mesh;
+use std::collections::HashMap;
+
+/// A region smaller than this fraction of the part's smallest bounding-box extent, in
+/// either in-plane direction, is not an attach face. It keeps the facets of a curved
+/// surface out (a 32-sided cylinder's side strips are a tenth of its diameter wide)
+/// while a beam's narrow end or a wall's top edge stays in.
+pub const MIN_FACE_FRACTION: f32 = 0.25;
+
+/// Relative tolerance (of the part's bounding-box diagonal) for "on the same plane" and
+/// "on the hull".
+const PLANE_EPS: f32 = 1e-5;
+/// Two triangles are coplanar when their unit normals differ by less than this.
+const NORMAL_EPS: f32 = 1e-5;
+
+/// A flat place on a part where another part can attach, in the part's own space (or in
+/// world space after [`AttachFace::transformed`]).
+///
+/// The face's frame is `u`, `v`, `normal` (right-handed, `v = normal × u`); `u` follows
+/// the face's most axis-aligned long edge, so plates and cubes line up. The outline is
+/// the convex polygon around the region, counter-clockwise seen from outside.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AttachFace {
+    /// The area centroid, on the face's plane.
+    pub center: Vec3,
+    /// Outward unit normal.
+    pub normal: Vec3,
+    /// First in-plane unit axis.
+    pub u: Vec3,
+    /// Second in-plane unit axis, `normal × u`.
+    pub v: Vec3,
+    /// Lower corner of the outline's bounding rectangle, in `(u, v)` from `center`.
+    pub min: Vec2,
+    /// Upper corner of the outline's bounding rectangle, in `(u, v)` from `center`.
+    pub max: Vec2,
+    /// The region's area.
+    pub area: f32,
+    /// The convex outline's corners, counter-clockwise seen from outside.
+    pub outline: Vec<Vec3>,
+    /// Whether this is a virtual face of the bounding box (the part has no usable plane).
+    pub from_bounds: bool,
+}
+
+impl AttachFace {
+    /// Width and height of the outline's bounding rectangle along `u` and `v`.
+    pub fn size(&self) -> Vec2 {
+        self.max - self.min
+    }
+
+    /// The centre of the outline's bounding rectangle (not always `center`: a triangle's
+    /// centroid lies a third of the way up).
+    pub fn rect_center(&self) -> Vec3 {
+        let m = (self.min + self.max) * 0.5;
+        self.center + self.u * m.x + self.v * m.y
+    }
+
+    /// Coordinates of `p` in the face's `(u, v)` frame, from `center`.
+    pub fn to_plane(&self, p: Vec3) -> Vec2 {
+        let d = p - self.center;
+        Vec2::new(d.dot(self.u), d.dot(self.v))
+    }
+
+    /// Whether the in-plane point `q` (from [`Self::to_plane`]) lies inside the outline
+    /// or within `eps` of it.
+    pub fn contains(&self, q: Vec2, eps: f32) -> bool {
+        let pts: Vec<Vec2> = self.outline.iter().map(|&p| self.to_plane(p)).collect();
+        if pts.len() < 3 {
+            return false;
+        }
+        (0..pts.len()).all(|i| {
+            let a = pts[i];
+            let b = pts[(i + 1) % pts.len()];
+            let e = b - a;
+            let len = e.length();
+            len == 0.0 || e.perp_dot(q - a) / len >= -eps
+        })
+    }
+
+    /// The face under a part's transform: positions and the outline go through `t`, the
+    /// normal through its inverse transpose, and the frame and bounds are recomputed, so
+    /// non-uniform scale and mirroring come out right.
+    pub fn transformed(&self, t: &Transform) -> AttachFace {
+        let normal = t.transform_normal(self.normal);
+        let u0 = t.transform_vector(self.u);
+        let u = (u0 - normal * normal.dot(u0)).normalize_or_zero();
+        let u = if u == Vec3::ZERO {
+            any_perpendicular(normal)
+        } else {
+            u
+        };
+        let v = normal.cross(u);
+        let mut outline: Vec<Vec3> = self.outline.iter().map(|&p| t.transform_point(p)).collect();
+        if t.scale.x * t.scale.y * t.scale.z < 0.0 {
+            // A mirror reverses the outline's turning direction.
+            outline.reverse();
+        }
+        let det = (t.scale.x * t.scale.y * t.scale.z).abs();
+        let area = self.area * det * (self.normal / t.scale).length();
+        let mut face = AttachFace {
+            center: t.transform_point(self.center),
+            normal,
+            u,
+            v,
+            min: Vec2::ZERO,
+            max: Vec2::ZERO,
+            area,
+            outline,
+            from_bounds: self.from_bounds,
+        };
+        face.fit_bounds();
+        face
+    }
+
+    /// Bounds of `points` (world or local, like the face) in this face's `(u, v)` frame.
+    pub fn footprint(&self, points: &[Vec3], origin: Vec3) -> (Vec2, Vec2) {
+        let mut lo = Vec2::splat(f32::INFINITY);
+        let mut hi = Vec2::splat(f32::NEG_INFINITY);
+        for &p in points {
+            let d = p - origin;
+            let q = Vec2::new(d.dot(self.u), d.dot(self.v));
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+        (lo, hi)
+    }
+
+    /// The same region seen from its other side.
+    fn flipped(&self) -> AttachFace {
+        let normal = -self.normal;
+        let v = normal.cross(self.u);
+        let mut outline = self.outline.clone();
+        outline.reverse();
+        let mut face = AttachFace {
+            normal,
+            v,
+            outline,
+            ..self.clone()
+        };
+        face.fit_bounds();
+        face
+    }
+
+    fn fit_bounds(&mut self) {
+        let (lo, hi) = self.footprint(&self.outline, self.center);
+        if lo.is_finite() && hi.is_finite() {
+            self.min = lo;
+            self.max = hi;
+        }
+    }
+}
+
+/// A unit vector perpendicular to `n`, the first of X, Z and Y that is not parallel.
+fn any_perpendicular(n: Vec3) -> Vec3 {
+    for axis in [Vec3::X, Vec3::Z, Vec3::Y] {
+        let p = axis - n * n.dot(axis);
+        if p.length_squared() > 1e-6 {
+            return p.normalize();
+        }
+    }
+    Vec3::X
+}
+
+/// The attach faces of `mesh`, in its own space: the large flat regions on its convex
+/// hull, or the six faces of its bounding box when it has none. Faces come in a fixed
+/// order for a given mesh, so their numbers can be stored in scene files.
+pub fn attach_faces(mesh: &Mesh) -> Vec<AttachFace> {
+    let hull = crate::collide::hull_of(&mesh.positions);
+    let points = hull.as_ref().map_or(&mesh.positions[..], |(v, _)| &v[..]);
+    attach_faces_with_hull(mesh, points)
+}
+
+/// [`attach_faces`] with the convex hull's vertices already computed (any superset of
+/// them, such as all the mesh's positions, gives the same faces, only slower).
+pub(crate) fn attach_faces_with_hull(mesh: &Mesh, hull_points: &[Vec3]) -> Vec<AttachFace> {
+    let bounds = mesh.bounds();
+    let diag = bounds.diagonal();
+    if mesh.indices.is_empty() || !diag.is_finite() || diag <= 0.0 {
+        return Vec::new();
+    }
+    let mut faces = flat_regions(mesh, hull_points, diag);
+    if faces.is_empty() {
+        faces = bounds_faces(bounds.min, bounds.max);
+    }
+    faces
+}
+
+/// The six faces of the box `min..max`, outward, in the order +X, −X, +Y, −Y, +Z, −Z.
+pub fn bounds_faces(min: Vec3, max: Vec3) -> Vec<AttachFace> {
+    let c = (min + max) * 0.5;
+    let h = (max - min) * 0.5;
+    let axes = [
+        (Vec3::X, Vec3::Z),
+        (Vec3::NEG_X, Vec3::Z),
+        (Vec3::Y, Vec3::X),
+        (Vec3::NEG_Y, Vec3::X),
+        (Vec3::Z, Vec3::X),
+        (Vec3::NEG_Z, Vec3::X),
+    ];
+    axes.into_iter()
+        .map(|(n, u)| {
+            let v = n.cross(u);
+            let center = c + n * (n.abs().dot(h));
+            let hu = u.abs().dot(h);
+            let hv = v.abs().dot(h);
+            let outline = vec![
+                center - u * hu - v * hv,
+                center + u * hu - v * hv,
+                center + u * hu + v * hv,
+                center - u * hu + v * hv,
+            ];
+            AttachFace {
+                center,
+                normal: n,
+                u,
+                v,
+                min: Vec2::new(-hu, -hv),
+                max: Vec2::new(hu, hv),
+                area: 4.0 * hu * hv,
+                outline,
+                from_bounds: true,
+            }
+        })
+        .collect()
+}
+
+/// Union–find over triangle indices.
+struct Regions {
+    parent: Vec<u32>,
+}
+
+impl Regions {
+    fn new(n: usize) -> Self {
+        Self {
+            parent: (0..n as u32).collect(),
+        }
+    }
+
+    fn find(&mut self, mut i: u32) -> u32 {
+        while self.parent[i as usize] != i {
+            let up = self.parent[self.parent[i as usize] as usize];
+            self.parent[i as usize] = up;
+            i = up;
+        }
+        i
+    }
+
+    fn union(&mut self, a: u32, b: u32) {
+        let (a, b) = (self.find(a), self.find(b));
+        if a != b {
+            // The smaller index wins, so regions are numbered by their first triangle.
+            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+            self.parent[hi as usize] = lo;
+        }
+    }
+}
+
+fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace> {
+    let eps = PLANE_EPS * diag;
+    // Weld positions: vertices split for UV or normal seams are one corner here.
+    let quantum = diag * 1e-6;
+    let mut weld: HashMap<[i64; 3], u32> = HashMap::with_capacity(mesh.positions.len());
+    let corner: Vec<u32> = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let k = (*p / quantum).round();
+            let key = [k.x as i64, k.y as i64, k.z as i64];
+            let n = weld.len() as u32;
+            *weld.entry(key).or_insert(n)
+        })
+        .collect();
+
+    // Unit normals and plane offsets; degenerate triangles take part in nothing.
+    let tri_count = mesh.indices.len();
+    let mut normal = vec![Vec3::ZERO; tri_count];
+    let mut area = vec![0.0f32; tri_count];
+    for t in 0..tri_count {
+        let c = mesh.face_cross(t);
+        let len = c.length();
+        if len.is_finite() && len > diag * diag * 1e-12 {
+            normal[t] = c / len;
+            area[t] = 0.5 * len;
+        }
+    }
+
+    // Join triangles across shared edges when they are coplanar.
+    let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(tri_count * 3);
+    for (t, tri) in mesh.indices.iter().enumerate() {
+        if area[t] == 0.0 {
+            continue;
+        }
+        for k in 0..3 {
+            let a = corner[tri[k] as usize];
+            let b = corner[tri[(k + 1) % 3] as usize];
+            if a != b {
+                edges.push((a.min(b), a.max(b), t as u32));
+            }
+        }
+    }
+    edges.sort_unstable();
+    let mut regions = Regions::new(tri_count);
+    let coplanar = |a: usize, b: usize| {
+        let na = normal[a];
+        if na.dot(normal[b]) < 1.0 - NORMAL_EPS {
+            return false;
+        }
+        let pa = mesh.triangle(a)[0];
+        mesh.triangle(b)
+            .iter()
+            .all(|&p| na.dot(p - pa).abs() <= eps)
+    };
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
+            j += 1;
+        }
+        for x in i..j {
+            for y in x + 1..j {
+                let (a, b) = (edges[x].2 as usize, edges[y].2 as usize);
+                if coplanar(a, b) {
+                    regions.union(a as u32, b as u32);
+                }
+            }
+        }
+        i = j;
+    }
+
+    // Gather each region's triangles in order of their first triangle.
+    let mut members: Vec<(u32, u32)> = (0..tri_count as u32)
+        .filter(|&t| area[t as usize] > 0.0)
+        .map(|t| (regions.find(t), t))
+        .collect();
+    members.sort_unstable();
+
+    let bounds = mesh.bounds();
+    let smallest = bounds.size().min_element().max(diag * 1e-3);
+    let min_width = MIN_FACE_FRACTION * smallest;
+    let mut faces = Vec::new();
+    let mut start = 0;
+    while start < members.len() {
+        let root = members[start].0;
+        let mut end = start;
+        while end < members.len() && members[end].0 == root {
+            end += 1;
+        }
+        let tris: Vec<usize> = members[start..end]
+            .iter()
+            .map(|&(_, t)| t as usize)
+            .collect();
+        start = end;
+        let Some(face) = region_face(mesh, &tris, &normal, &area, &corner, min_width, eps) else {
+            continue;
+        };
+        // Winding may be inside out: the hull decides which side is outside.
+        if on_hull(&face, hull_points, eps * 10.0) {
+            faces.push(face);
+        } else {
+            let back = face.flipped();
+            if on_hull(&back, hull_points, eps * 10.0) {
+                faces.push(back);
+            }
+        }
+    }
+    faces
+}
+
+/// The face of one coplanar region, if it is large enough; its normal points to the
+/// side where the hull test (done by the caller) expects the outside.
+fn region_face(
+    mesh: &Mesh,
+    tris: &[usize],
+    normal: &[Vec3],
+    area: &[f32],
+    corner: &[u32],
+    min_width: f32,
+    eps: f32,
+) -> Option<AttachFace> {
+    let total: f32 = tris.iter().map(|&t| area[t]).sum();
+    if total.is_nan() || total <= 0.0 {
+        return None;
+    }
+    let mut n = Vec3::ZERO;
+    let mut centroid = Vec3::ZERO;
+    for &t in tris {
+        let [a, b, c] = mesh.triangle(t);
+        n += normal[t] * area[t];
+        centroid += (a + b + c) / 3.0 * area[t];
+    }
+    let n = n.normalize_or_zero();
+    if n == Vec3::ZERO {
+        return None;
+    }
+    let centroid = centroid / total;
+
+    // Boundary edges (used once within the region) give the in-plane direction.
+    let mut count: HashMap<(u32, u32), (u32, Vec3, Vec3)> = HashMap::new();
+    for &t in tris {
+        let idx = mesh.indices[t];
+        for k in 0..3 {
+            let (ia, ib) = (idx[k] as usize, idx[(k + 1) % 3] as usize);
+            let (a, b) = (corner[ia], corner[ib]);
+            let key = (a.min(b), a.max(b));
+            let e = count
+                .entry(key)
+                .or_insert((0, mesh.positions[ia], mesh.positions[ib]));
+            e.0 += 1;
+        }
+    }
+    let mut boundary: Vec<(Vec3, Vec3)> = count
+        .values()
+        .filter(|e| e.0 == 1)
+        .map(|e| (e.1, e.2))
+        .collect();
+    // HashMap order is not fixed: sort so the chosen edge never depends on it.
+    boundary.sort_by(|a, b| {
+        let ka = [a.0.to_array(), a.1.to_array()];
+        let kb = [b.0.to_array(), b.1.to_array()];
+        ka.partial_cmp(&kb).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let u = pick_u(n, &boundary).unwrap_or_else(|| any_perpendicular(n));
+    let v = n.cross(u);
+
+    let mut points: Vec<Vec3> = Vec::new();
+    for &t in tris {
+        points.extend(mesh.triangle(t));
+    }
+    let plane: Vec<Vec2> = points
+        .iter()
+        .map(|&p| {
+            let d = p - centroid;
+            Vec2::new(d.dot(u), d.dot(v))
+        })
+        .collect();
+    let hull = convex_hull_2d(&plane, eps);
+    if hull.len() < 3 {
+        return None;
+    }
+    let outline: Vec<Vec3> = hull.iter().map(|q| centroid + u * q.x + v * q.y).collect();
+    let mut face = AttachFace {
+        center: centroid,
+        normal: n,
+        u,
+        v,
+        min: Vec2::ZERO,
+        max: Vec2::ZERO,
+        area: total,
+        outline,
+        from_bounds: false,
+    };
+    face.fit_bounds();
+    let size = face.size();
+    if size.min_element() < min_width || total < 0.5 * min_width * min_width {
+        return None;
+    }
+    Some(face)
+}
+
+/// Whether no hull point lies in front of the face's plane by more than `eps`.
+fn on_hull(face: &AttachFace, hull_points: &[Vec3], eps: f32) -> bool {
+    let d = face.normal.dot(face.center);
+    hull_points.iter().all(|&p| face.normal.dot(p) <= d + eps)
+}
+
+/// Among the boundary edges at least half as long as the longest, the one closest to a
+/// coordinate axis (X before Z before Y on ties), signed so its largest component is
+/// positive.
+fn pick_u(n: Vec3, boundary: &[(Vec3, Vec3)]) -> Option<Vec3> {
+    let longest = boundary
+        .iter()
+        .map(|(a, b)| (*b - *a).length())
+        .fold(0.0f32, f32::max);
+    if longest.is_nan() || longest <= 0.0 {
+        return None;
+    }
+    let mut best: Option<(f32, usize, Vec3)> = None;
+    for (a, b) in boundary {
+        let d = *b - *a;
+        if d.length() < 0.5 * longest {
+            continue;
+        }
+        let d = (d - n * n.dot(d)).normalize_or_zero();
+        if d == Vec3::ZERO {
+            continue;
+        }
+        let abs = d.abs();
+        // Axis preference: X, then Z, then Y.
+        let (score, axis) = [(abs.x, 0), (abs.z, 1), (abs.y, 2)].into_iter().fold(
+            (f32::NEG_INFINITY, 3),
+            |acc, (s, i)| {
+                if s > acc.0 + 1e-4 { (s, i) } else { acc }
+            },
+        );
+        let better = match best {
+            None => true,
+            Some((s, ax, _)) => score > s + 1e-4 || ((score - s).abs() <= 1e-4 && axis < ax),
+        };
+        if better {
+            let comp = [d.x, d.z, d.y][axis];
+            best = Some((score, axis, if comp < 0.0 { -d } else { d }));
+        }
+    }
+    best.map(|(_, _, d)| d)
+}
+
+/// Andrew's monotone chain: the convex hull of `points`, counter-clockwise, without
+/// collinear points (within `eps`).
+fn convex_hull_2d(points: &[Vec2], eps: f32) -> Vec<Vec2> {
+    let mut pts: Vec<Vec2> = points.iter().copied().filter(|p| p.is_finite()).collect();
+    pts.sort_by(|a, b| {
+        a.x.partial_cmp(&b.x)
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(a.y.partial_cmp(&b.y).unwrap_or(std::cmp::Ordering::Equal))
+    });
+    pts.dedup_by(|a, b| (*a - *b).length() <= eps);
+    if pts.len() < 3 {
+        return pts;
+    }
+    let cross = |o: Vec2, a: Vec2, b: Vec2| (a - o).perp_dot(b - o);
+    let turn_eps = eps * eps;
+    let mut hull: Vec<Vec2> = Vec::with_capacity(pts.len() * 2);
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &Vec2>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= turn_eps
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_math::glam::Quat;
+    use konstrukt_mesh::StandardPart;
+
+    fn count(part: StandardPart) -> (usize, bool) {
+        let faces = attach_faces(&part.generate());
+        (faces.len(), faces.iter().any(|f| f.from_bounds))
+    }
+
+    #[test]
+    fn standard_parts_have_the_faces_the_issue_names() {
+        assert_eq!(count(StandardPart::Cube), (6, false));
+        assert_eq!(count(StandardPart::Cylinder), (2, false));
+        assert_eq!(count(StandardPart::Cone), (1, false));
+        assert_eq!(count(StandardPart::Pyramid), (5, false));
+        assert_eq!(count(StandardPart::Sphere), (6, true));
+    }
+
+    #[test]
+    fn cube_faces_are_unit_squares_with_outward_normals() {
+        let faces = attach_faces(&StandardPart::Cube.generate());
+        for f in &faces {
+            assert!((f.area - 1.0).abs() < 1e-5, "{f:?}");
+            assert!((f.size() - Vec2::ONE).abs().max_element() < 1e-5);
+            assert!((f.center - f.normal * 0.5).length() < 1e-5);
+            assert!((f.u.cross(f.v) - f.normal).length() < 1e-5);
+            assert_eq!(f.outline.len(), 4);
+            assert!(f.normal.abs().max_element() > 0.9999);
+            assert!(
+                f.u.abs().max_element() > 0.9999,
+                "u is axis-aligned: {:?}",
+                f.u
+            );
+        }
+        let mut normals: Vec<[i32; 3]> = faces
+            .iter()
+            .map(|f| f.normal.round().as_ivec3().to_array())
+            .collect();
+        normals.sort();
+        normals.dedup();
+        assert_eq!(normals.len(), 6);
+    }
+
+    #[test]
+    fn pyramid_sides_are_slanted_triangles() {
+        let faces = attach_faces(&StandardPart::Pyramid.generate());
+        let base: Vec<_> = faces.iter().filter(|f| f.normal.y < -0.99).collect();
+        assert_eq!(base.len(), 1);
+        assert!((base[0].area - 1.0).abs() < 1e-5);
+        for side in faces.iter().filter(|f| f.normal.y > 0.0) {
+            assert_eq!(side.outline.len(), 3);
+            assert!((side.area - 0.5 * 1.25f32.sqrt()).abs() < 1e-4, "{side:?}");
+        }
+    }
+
+    #[test]
+    fn cylinder_caps_are_round() {
+        let faces = attach_faces(&StandardPart::Cylinder.generate());
+        for f in &faces {
+            assert!(f.normal.y.abs() > 0.9999);
+            assert_eq!(f.outline.len(), 32);
+            assert!((f.size() - Vec2::ONE).abs().max_element() < 0.02);
+            assert!(f.contains(Vec2::new(0.3, 0.3), 0.0));
+            assert!(!f.contains(Vec2::new(0.4, 0.4), 0.0));
+        }
+    }
+
+    #[test]
+    fn inverted_winding_gives_the_same_faces() {
+        let mut cube = StandardPart::Cube.generate();
+        for t in &mut cube.indices {
+            t.swap(1, 2);
+        }
+        let faces = attach_faces(&cube);
+        assert_eq!(faces.len(), 6);
+        assert!(faces.iter().all(|f| !f.from_bounds));
+        // Normals came from the reversed triangles, so they point in; still 6 distinct.
+        let on_hull = faces
+            .iter()
+            .filter(|f| f.center.dot(f.normal) > 0.0)
+            .count();
+        assert_eq!(on_hull, 6, "the outward side is found from the hull");
+    }
+
+    #[test]
+    fn transformed_faces_follow_scale_and_rotation() {
+        let faces = attach_faces(&StandardPart::Cube.generate());
+        let top = faces.iter().find(|f| f.normal.y > 0.99).expect("top");
+        let t = Transform::new(
+            Vec3::new(1.0, 2.0, 3.0),
+            Quat::from_rotation_z(std::f32::consts::FRAC_PI_2),
+            Vec3::new(4.0, 2.0, 1.0),
+        );
+        let w = top.transformed(&t);
+        // Local +Y, scaled by 2, turned a quarter about Z, goes to −X.
+        assert!((w.normal - Vec3::NEG_X).length() < 1e-5);
+        assert!((w.center - Vec3::new(0.0, 2.0, 3.0)).length() < 1e-5);
+        let mut size = [w.size().x, w.size().y];
+        size.sort_by(f32::total_cmp);
+        assert!((size[0] - 1.0).abs() < 1e-5 && (size[1] - 4.0).abs() < 1e-5);
+        assert!((w.area - 4.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn mirrored_face_keeps_outward_normal() {
+        let faces = attach_faces(&StandardPart::Cube.generate());
+        let px = faces.iter().find(|f| f.normal.x > 0.99).expect("+x");
+        let t = Transform::new(Vec3::ZERO, Quat::IDENTITY, Vec3::new(-1.0, 1.0, 1.0));
+        let w = px.transformed(&t);
+        assert!((w.normal - Vec3::NEG_X).length() < 1e-5);
+        assert!((w.center - Vec3::new(-0.5, 0.0, 0.0)).length() < 1e-5);
+    }
+
+    #[test]
+    fn degenerate_meshes_give_no_faces_and_no_panic() {
+        assert!(attach_faces(&Mesh::default()).is_empty());
+        let m = Mesh {
+            positions: vec![Vec3::ZERO; 3],
+            normals: vec![Vec3::Y; 3],
+            indices: vec![[0, 1, 2]],
+            ..Mesh::default()
+        };
+        assert!(attach_faces(&m).is_empty());
+        // A single flat quad: one face (its back is not a triangle).
+        let q = Mesh {
+            positions: vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(1.0, 0.0, -1.0),
+                Vec3::new(0.0, 0.0, -1.0),
+            ],
+            normals: vec![Vec3::Y; 4],
+            indices: vec![[0, 1, 2], [0, 2, 3]],
+            ..Mesh::default()
+        };
+        let faces = attach_faces(&q);
+        assert!(!faces.is_empty());
+    }
+
+    #[test]
+    fn hull_2d_drops_interior_and_collinear_points() {
+        let pts = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.5, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::new(0.5, 0.5),
+        ];
+        let h = convex_hull_2d(&pts, 1e-6);
+        assert_eq!(h.len(), 4);
+        // Counter-clockwise: positive signed area.
+        let area: f32 = (0..4).map(|i| h[i].perp_dot(h[(i + 1) % 4])).sum::<f32>() * 0.5;
+        assert!((area - 1.0).abs() < 1e-6);
+    }
+}

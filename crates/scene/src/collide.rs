@@ -1,0 +1,653 @@
+//! Exact overlap tests between posed parts, on parry3d. parry speaks glam 0.33 (through
+//! glamx) and the workspace glam 0.34: vectors cross here, component by component, and
+//! no parry type leaves this module.
+//!
+//! **Overlap** means the parts' solids interpenetrate by more than a tolerance relative
+//! to the smaller part ([`REL_TOL`] of its bounding-box diagonal); parts that only touch
+//! (flush faces, an edge on a face) do not overlap. The test per pair:
+//!
+//! - both convex (every standard part): parry's convex–convex `contact`, whose depth is
+//!   the true penetration depth (GJK, then EPA);
+//! - otherwise: parry's `contact` of the shapes with the non-convex ones as `TriMesh`es,
+//!   which through parry's BVH finds the deepest penetration of any triangle into the
+//!   other shape (a convex shape is solid, so a triangle inside it counts), plus point
+//!   containment for a part wholly inside a non-convex one: sample points deep inside
+//!   each part are tested against the other's solid.
+
+use crate::attach::{AttachFace, attach_faces_with_hull};
+use konstrukt_math::glam::{Quat, Vec3};
+use konstrukt_math::{Aabb, Transform};
+use konstrukt_mesh::Mesh;
+use parry3d::math::{Pose, Vector as PVec};
+use parry3d::query::PointQuery;
+use parry3d::shape::{ConvexPolyhedron, Shape, TriMesh, TriMeshFlags};
+use std::collections::HashMap;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
+
+/// Penetration allowed between touching parts, as a fraction of the smaller part's
+/// bounding-box diagonal.
+pub const REL_TOL: f32 = 1e-3;
+
+/// How far inside its own part a containment sample lies, in units of [`REL_TOL`] ×
+/// the part's diagonal: deep enough that a sample of a part that merely touches another
+/// is never inside the other.
+const SAMPLE_DEPTH: f32 = 4.0;
+/// Containment samples per non-convex part.
+const SAMPLES: usize = 24;
+
+fn pv(v: Vec3) -> PVec {
+    PVec::new(v.x, v.y, v.z)
+}
+
+fn gv(v: PVec) -> Vec3 {
+    Vec3::new(v.x, v.y, v.z)
+}
+
+fn pose(rotation: Quat, translation: Vec3) -> Pose {
+    let r = parry3d::math::Rotation::from_xyzw(rotation.x, rotation.y, rotation.z, rotation.w);
+    Pose::from_parts(pv(translation), r)
+}
+
+/// Runs a parry constructor, turning a panic inside it (on input parry did not expect)
+/// into `None`, so that no mesh can crash the program.
+fn guarded<T>(f: impl FnOnce() -> Option<T>) -> Option<T> {
+    catch_unwind(AssertUnwindSafe(f)).ok().flatten()
+}
+
+/// The convex hull of `points` as parry computes it: vertices and outward triangles, or
+/// `None` for degenerate input (fewer than four points off one plane).
+pub(crate) fn hull_of(points: &[Vec3]) -> Option<(Vec<Vec3>, Vec<[u32; 3]>)> {
+    if points.len() < 4 || !points.iter().all(|p| p.is_finite()) {
+        return None;
+    }
+    let pts: Vec<PVec> = points.iter().map(|&p| pv(p)).collect();
+    let (v, i) = guarded(|| parry3d::transformation::try_convex_hull(&pts).ok())?;
+    if i.len() < 4 {
+        return None;
+    }
+    Some((v.into_iter().map(gv).collect(), i))
+}
+
+fn signed_volume(points: &[Vec3], tris: &[[u32; 3]]) -> f64 {
+    tris.iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| points[i as usize].as_dvec3());
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum()
+}
+
+/// What the snapping graph knows of one distinct mesh, computed once: its attach faces,
+/// its convex hull and whether it is convex. A part's collision shape is derived from
+/// it per distinct scale ([`PartShape::collider`]).
+#[derive(Debug)]
+pub struct PartShape {
+    /// The mesh.
+    pub mesh: Arc<Mesh>,
+    /// Its attach faces, in its own space; connections refer to them by index.
+    pub faces: Vec<AttachFace>,
+    /// Whether the mesh is its own convex hull (within a relative 1e-4 of its volume),
+    /// which lets overlap tests use convex–convex contact.
+    pub convex: bool,
+    hull: Option<(Vec<Vec3>, Vec<[u32; 3]>)>,
+    /// Whether every edge joins exactly two triangles, turning opposite ways.
+    closed: bool,
+}
+
+impl PartShape {
+    /// Computes the hull, the attach faces and convexity of `mesh`.
+    pub fn new(mesh: Arc<Mesh>) -> Self {
+        let hull = hull_of(&mesh.positions);
+        let faces = match &hull {
+            Some((v, _)) => attach_faces_with_hull(&mesh, v),
+            None => attach_faces_with_hull(&mesh, &mesh.positions),
+        };
+        let closed = is_closed(&mesh);
+        let convex = match &hull {
+            Some((hv, hi)) => {
+                let hull_volume = signed_volume(hv, hi).abs();
+                let volume = signed_volume(&mesh.positions, &mesh.indices).abs();
+                closed && hull_volume > 0.0 && (hull_volume - volume).abs() <= 1e-4 * hull_volume
+            }
+            None => false,
+        };
+        Self {
+            mesh,
+            faces,
+            convex,
+            hull,
+            closed,
+        }
+    }
+
+    /// The collision shape of this mesh under `scale` (built here; [`crate::Assets`]
+    /// keeps one per distinct mesh and scale).
+    pub(crate) fn collider(&self, scale: Vec3) -> Collider {
+        let mirrored = scale.x * scale.y * scale.z < 0.0;
+        let fix = |t: &[u32; 3]| if mirrored { [t[0], t[2], t[1]] } else { *t };
+        let local_aabb = self.mesh.bounds();
+        let local_aabb = Aabb::from_points([local_aabb.min * scale, local_aabb.max * scale]);
+        let size = local_aabb.diagonal();
+        if self.convex
+            && let Some((hv, hi)) = &self.hull
+        {
+            let pts: Vec<PVec> = hv.iter().map(|&p| pv(p * scale)).collect();
+            let tris: Vec<[u32; 3]> = hi.iter().map(fix).collect();
+            if let Some(poly) = guarded(|| ConvexPolyhedron::from_convex_mesh(pts, &tris)) {
+                let planes: Vec<(Vec3, f32)> = poly
+                    .faces()
+                    .iter()
+                    .map(|f| {
+                        let n = gv(f.normal);
+                        let vid = poly.vertices_adj_to_face()[f.first_vertex_or_edge as usize];
+                        (n, n.dot(gv(poly.points()[vid as usize])))
+                    })
+                    .collect();
+                let centre = poly.points().iter().map(|&p| gv(p)).sum::<Vec3>()
+                    / poly.points().len().max(1) as f32;
+                let depth = planes
+                    .iter()
+                    .map(|&(n, d)| d - n.dot(centre))
+                    .fold(f32::INFINITY, f32::min);
+                return Collider {
+                    kind: Kind::Convex { poly, planes },
+                    local_aabb,
+                    size,
+                    samples: vec![(centre, depth)],
+                };
+            }
+        }
+        let verts: Vec<PVec> = self.mesh.positions.iter().map(|&p| pv(p * scale)).collect();
+        let mut tris: Vec<[u32; 3]> = self.mesh.indices.iter().map(fix).collect();
+        // A closed mesh wound inside out is turned the right way for pseudo-normals.
+        let positions: Vec<Vec3> = verts.iter().map(|&p| gv(p)).collect();
+        if self.closed && signed_volume(&positions, &tris) < 0.0 {
+            tris.iter_mut().for_each(|t| t.swap(1, 2));
+        }
+        let flags = if self.closed {
+            TriMeshFlags::MERGE_DUPLICATE_VERTICES | TriMeshFlags::ORIENTED
+        } else {
+            TriMeshFlags::MERGE_DUPLICATE_VERTICES
+        };
+        let oriented = self.closed;
+        let soup = tris.clone();
+        let Some(mesh) = guarded(|| TriMesh::with_flags(verts, tris, flags).ok()) else {
+            return Collider {
+                kind: Kind::Empty,
+                local_aabb,
+                size,
+                samples: Vec::new(),
+            };
+        };
+        let mut collider = Collider {
+            kind: Kind::Mesh {
+                mesh,
+                oriented,
+                positions,
+                tris: soup,
+            },
+            local_aabb,
+            size,
+            samples: Vec::new(),
+        };
+        collider.samples = collider.interior_samples(&self.mesh, scale);
+        collider
+    }
+}
+
+/// Whether every edge (between positions welded to a millionth of the part's size) has
+/// exactly two triangles, running along it in opposite directions.
+fn is_closed(mesh: &Mesh) -> bool {
+    let quantum = mesh.bounds().diagonal() * 1e-6;
+    if quantum.is_nan() || quantum <= 0.0 {
+        return false;
+    }
+    let mut id: HashMap<[i64; 3], u32> = HashMap::new();
+    let corner: Vec<u32> = mesh
+        .positions
+        .iter()
+        .map(|&p| {
+            let k = (p / quantum).round();
+            let n = id.len() as u32;
+            *id.entry([k.x as i64, k.y as i64, k.z as i64]).or_insert(n)
+        })
+        .collect();
+    // Per undirected edge: how many triangles use it, and forward minus backward uses.
+    let mut edges: HashMap<(u32, u32), (u32, i32)> = HashMap::new();
+    for t in &mesh.indices {
+        for k in 0..3 {
+            let a = corner[t[k] as usize];
+            let b = corner[t[(k + 1) % 3] as usize];
+            if a == b {
+                return false;
+            }
+            let (key, dir) = if a < b { ((a, b), 1) } else { ((b, a), -1) };
+            let e = edges.entry(key).or_insert((0, 0));
+            e.0 += 1;
+            e.1 += dir;
+        }
+    }
+    !edges.is_empty()
+        && edges
+            .values()
+            .all(|&(uses, balance)| uses == 2 && balance == 0)
+}
+
+/// One collision shape: a mesh at one scale, in the part's scaled local frame (the pose
+/// adds rotation and translation only).
+#[derive(Debug)]
+pub(crate) struct Collider {
+    kind: Kind,
+    /// Bounds in the scaled local frame.
+    pub(crate) local_aabb: Aabb,
+    /// The bounds' diagonal: the part's size for tolerances.
+    pub(crate) size: f32,
+    /// Points inside the solid with their depth below its surface (scaled local frame).
+    samples: Vec<(Vec3, f32)>,
+}
+
+#[derive(Debug)]
+enum Kind {
+    Convex {
+        poly: ConvexPolyhedron,
+        /// Face planes `(n, d)`: inside where `n·p < d`.
+        planes: Vec<(Vec3, f32)>,
+    },
+    Mesh {
+        mesh: TriMesh,
+        /// Whether parry's pseudo-normals decide inside (closed meshes); otherwise the
+        /// generalised winding number does.
+        oriented: bool,
+        /// The triangles as loaded (parry merges duplicate vertices in its copy), for
+        /// the winding number.
+        positions: Vec<Vec3>,
+        tris: Vec<[u32; 3]>,
+    },
+    /// Nothing parry can build a shape from (all triangles degenerate).
+    Empty,
+}
+
+impl Collider {
+    fn shape(&self) -> Option<&dyn Shape> {
+        match &self.kind {
+            Kind::Convex { poly, .. } => Some(poly),
+            Kind::Mesh { mesh, .. } => Some(mesh),
+            Kind::Empty => None,
+        }
+    }
+
+    fn is_mesh(&self) -> bool {
+        matches!(self.kind, Kind::Mesh { .. })
+    }
+
+    /// How deep below the surface the local point `p` lies, or `None` if it is outside.
+    fn depth(&self, p: Vec3) -> Option<f32> {
+        if !self.local_aabb.contains(p) {
+            return None;
+        }
+        match &self.kind {
+            Kind::Convex { planes, .. } => {
+                let d = planes
+                    .iter()
+                    .map(|&(n, d)| d - n.dot(p))
+                    .fold(f32::INFINITY, f32::min);
+                (d > 0.0).then_some(d)
+            }
+            Kind::Mesh {
+                mesh,
+                oriented,
+                positions,
+                tris,
+            } => {
+                let q = pv(p);
+                let inside = if *oriented {
+                    mesh.contains_local_point(q)
+                } else {
+                    winding_number(positions, tris, p).abs() > 0.5
+                };
+                if !inside {
+                    return None;
+                }
+                let proj = mesh.project_local_point(q, false);
+                Some((gv(proj.point) - p).length())
+            }
+            Kind::Empty => None,
+        }
+    }
+
+    /// Points spread over a non-convex part, each pushed inside from a triangle's
+    /// centroid and kept only if it really lies that deep in the solid.
+    fn interior_samples(&self, mesh: &Mesh, scale: Vec3) -> Vec<(Vec3, f32)> {
+        let n = mesh.indices.len();
+        let step = (n / SAMPLES).max(1);
+        let push = SAMPLE_DEPTH * REL_TOL * self.size;
+        let mut out = Vec::new();
+        for t in (0..n).step_by(step) {
+            let [a, b, c] = mesh.triangle(t).map(|p| p * scale);
+            let cross = (b - a).cross(c - a);
+            let Some(normal) = cross.try_normalize() else {
+                continue;
+            };
+            let centroid = (a + b + c) / 3.0;
+            // Try both sides: winding may not say which is outside.
+            for p in [centroid - normal * push, centroid + normal * push] {
+                if let Some(d) = self.depth(p)
+                    && d >= 0.5 * push
+                {
+                    out.push((p, d));
+                    break;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The generalised winding number of a triangle soup around `p` (van Oosterom and
+/// Strackee's solid angle): about ±1 inside a closed surface, 0 outside, and a graceful
+/// answer for surfaces with holes.
+fn winding_number(positions: &[Vec3], tris: &[[u32; 3]], p: Vec3) -> f64 {
+    let mut total = 0.0f64;
+    for t in tris {
+        let [a, b, c] = t.map(|i| (positions[i as usize] - p).as_dvec3());
+        let (la, lb, lc) = (a.length(), b.length(), c.length());
+        let num = a.dot(b.cross(c));
+        let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+        total += 2.0 * num.atan2(den);
+    }
+    total / (4.0 * std::f64::consts::PI)
+}
+
+/// A collider under a part's rotation and translation.
+#[derive(Clone, Debug)]
+pub(crate) struct Posed {
+    pub(crate) collider: Arc<Collider>,
+    rotation: Quat,
+    translation: Vec3,
+    pose: Pose,
+    /// World bounds (of the rotated local bounds: conservative).
+    pub(crate) aabb: Aabb,
+}
+
+impl Posed {
+    /// `collider` (built for `t.scale`) placed by `t`'s rotation and translation.
+    pub(crate) fn new(collider: Arc<Collider>, t: &Transform) -> Self {
+        let b = collider.local_aabb;
+        let corners = (0..8).map(|i| {
+            let c = Vec3::new(
+                if i & 1 == 0 { b.min.x } else { b.max.x },
+                if i & 2 == 0 { b.min.y } else { b.max.y },
+                if i & 4 == 0 { b.min.z } else { b.max.z },
+            );
+            t.rotation * c + t.translation
+        });
+        let aabb = Aabb::from_points(corners);
+        Self {
+            pose: pose(t.rotation, t.translation),
+            rotation: t.rotation,
+            translation: t.translation,
+            collider,
+            aabb,
+        }
+    }
+
+    fn to_local(&self, world: Vec3) -> Vec3 {
+        self.rotation.inverse() * (world - self.translation)
+    }
+
+    fn to_world(&self, local: Vec3) -> Vec3 {
+        self.rotation * local + self.translation
+    }
+
+    /// Whether some sample deep inside `self` lies deeper than `tol` inside `other`.
+    fn sample_inside(&self, other: &Posed, tol: f32) -> bool {
+        self.collider.samples.iter().any(|&(p, d)| {
+            d > tol
+                && other
+                    .collider
+                    .depth(other.to_local(self.to_world(p)))
+                    .is_some_and(|e| e > tol)
+        })
+    }
+}
+
+/// Whether boxes `a` and `b` overlap by more than `tol` along every axis. Separating
+/// the parts needs a move no longer than the boxes' overlap along any axis, so when
+/// this is false their penetration is at most `tol`.
+pub(crate) fn boxes_overlap(a: &Aabb, b: &Aabb, tol: f32) -> bool {
+    let lo = a.min.max(b.min);
+    let hi = a.max.min(b.max);
+    (hi - lo).cmpgt(Vec3::splat(tol)).all()
+}
+
+/// The tolerance for a pair of parts.
+pub(crate) fn tolerance(a: &Posed, b: &Posed) -> f32 {
+    REL_TOL * a.collider.size.min(b.collider.size)
+}
+
+/// Whether the two posed parts overlap (interpenetrate by more than [`tolerance`]).
+pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
+    let tol = tolerance(a, b);
+    if !boxes_overlap(&a.aabb, &b.aabb, tol) {
+        return false;
+    }
+    let (Some(sa), Some(sb)) = (a.collider.shape(), b.collider.shape()) else {
+        return false;
+    };
+    // A sample deep in both settles it cheaply (a ball of radius `tol` lies in both).
+    if a.sample_inside(b, tol) || b.sample_inside(a, tol) {
+        return true;
+    }
+    match parry3d::query::contact(&a.pose, sa, &b.pose, sb, 0.0) {
+        Ok(Some(c)) if c.dist < -tol => return true,
+        Ok(_) => {}
+        // No pair of our shape kinds is unsupported; if one were, assume the worst.
+        Err(_) => return true,
+    }
+    // Only a part wholly inside a non-convex one is left; the samples above were the
+    // containment test, so nothing more can overlap here.
+    let _ = (a.collider.is_mesh(), b.collider.is_mesh());
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_mesh::StandardPart;
+
+    fn posed(part: StandardPart, t: Transform) -> Posed {
+        let shape = PartShape::new(Arc::new(part.generate()));
+        Posed::new(Arc::new(shape.collider(t.scale)), &t)
+    }
+
+    fn at(x: f32, y: f32, z: f32) -> Transform {
+        Transform::new(Vec3::new(x, y, z), Quat::IDENTITY, Vec3::ONE)
+    }
+
+    #[test]
+    fn standard_parts_are_convex_and_closed() {
+        for part in StandardPart::ALL {
+            let s = PartShape::new(Arc::new(part.generate()));
+            assert!(s.closed, "{part:?}");
+            assert!(s.convex, "{part:?}");
+        }
+    }
+
+    #[test]
+    fn touching_cubes_do_not_overlap_sunk_ones_do() {
+        let a = posed(StandardPart::Cube, at(0.0, 0.0, 0.0));
+        assert!(!overlap(&a, &posed(StandardPart::Cube, at(0.0, 1.0, 0.0))));
+        assert!(!overlap(&a, &posed(StandardPart::Cube, at(1.0, 0.3, 0.2))));
+        assert!(overlap(&a, &posed(StandardPart::Cube, at(0.0, 0.9, 0.0))));
+        assert!(overlap(&a, &posed(StandardPart::Cube, at(0.0, 0.0, 0.0))));
+        let small = Transform::new(Vec3::ZERO, Quat::IDENTITY, Vec3::splat(0.25));
+        assert!(
+            overlap(&a, &posed(StandardPart::Cube, small)),
+            "wholly inside"
+        );
+        let turned = Transform::new(
+            Vec3::new(0.0, 0.5 + 0.5f32.sqrt() - 0.05, 0.0),
+            Quat::from_rotation_z(std::f32::consts::FRAC_PI_4),
+            Vec3::ONE,
+        );
+        assert!(
+            overlap(&a, &posed(StandardPart::Cube, turned)),
+            "corner sunk 0.05"
+        );
+    }
+
+    #[test]
+    fn sphere_resting_on_cube_does_not_overlap() {
+        let a = posed(StandardPart::Cube, at(0.0, 0.0, 0.0));
+        assert!(!overlap(
+            &a,
+            &posed(StandardPart::Sphere, at(0.0, 1.0, 0.0))
+        ));
+        assert!(overlap(
+            &a,
+            &posed(StandardPart::Sphere, at(0.0, 0.95, 0.0))
+        ));
+    }
+
+    /// A non-convex test part: a cube with a square tunnel through it along Z.
+    fn tunnel() -> Mesh {
+        // Outer box ±1 in x, y; inner hole ±0.5; z from −1 to 1. Build as four boxes'
+        // worth of quads by hand: outer sides, inner sides, and the two framed ends.
+        let mut m = Mesh::default();
+        let mut quad = |a: Vec3, b: Vec3, c: Vec3, d: Vec3| {
+            let base = m.positions.len() as u32;
+            m.positions.extend([a, b, c, d]);
+            m.indices.push([base, base + 1, base + 2]);
+            m.indices.push([base, base + 2, base + 3]);
+        };
+        let (o, i) = (1.0f32, 0.5f32);
+        for z in [1.0f32, -1.0] {
+            // Ends: four trapezoids between the outer and inner squares.
+            let ring = |r: f32| {
+                [
+                    Vec3::new(-r, -r, z),
+                    Vec3::new(r, -r, z),
+                    Vec3::new(r, r, z),
+                    Vec3::new(-r, r, z),
+                ]
+            };
+            let (out, inn) = (ring(o), ring(i));
+            for k in 0..4 {
+                let (a, b) = (out[k], out[(k + 1) % 4]);
+                let (c, d) = (inn[(k + 1) % 4], inn[k]);
+                if z > 0.0 {
+                    quad(a, b, c, d);
+                } else {
+                    quad(a, d, c, b);
+                }
+            }
+        }
+        for (r, outward) in [(o, true), (i, false)] {
+            let c = [
+                Vec3::new(-r, -r, 0.0),
+                Vec3::new(r, -r, 0.0),
+                Vec3::new(r, r, 0.0),
+                Vec3::new(-r, r, 0.0),
+            ];
+            for k in 0..4 {
+                let (a, b) = (c[k], c[(k + 1) % 4]);
+                let (a0, a1) = (a - Vec3::Z, a + Vec3::Z);
+                let (b0, b1) = (b - Vec3::Z, b + Vec3::Z);
+                if outward {
+                    quad(a0, b0, b1, a1);
+                } else {
+                    quad(a0, a1, b1, b0);
+                }
+            }
+        }
+        m.normals = vec![Vec3::Y; m.positions.len()];
+        m
+    }
+
+    #[test]
+    fn tunnel_is_closed_but_not_convex() {
+        let s = PartShape::new(Arc::new(tunnel()));
+        assert!(s.closed);
+        assert!(!s.convex);
+        // Its outer sides and framed ends are on the hull; the tunnel's walls are not.
+        assert_eq!(s.faces.len(), 6, "{:?}", s.faces);
+    }
+
+    fn posed_mesh(mesh: &Mesh, t: Transform) -> Posed {
+        let shape = PartShape::new(Arc::new(mesh.clone()));
+        Posed::new(Arc::new(shape.collider(t.scale)), &t)
+    }
+
+    #[test]
+    fn cube_in_the_tunnel_is_free_in_the_wall_is_not() {
+        let tunnel = posed_mesh(&tunnel(), Transform::IDENTITY);
+        let fits = Transform::new(Vec3::ZERO, Quat::IDENTITY, Vec3::splat(0.9));
+        assert!(!overlap(&tunnel, &posed(StandardPart::Cube, fits)));
+        let exact = Transform::new(Vec3::ZERO, Quat::IDENTITY, Vec3::new(1.0, 1.0, 3.0));
+        assert!(
+            !overlap(&tunnel, &posed(StandardPart::Cube, exact)),
+            "flush inside"
+        );
+        let wide = Transform::new(Vec3::ZERO, Quat::IDENTITY, Vec3::splat(1.1));
+        assert!(overlap(&tunnel, &posed(StandardPart::Cube, wide)));
+        // Wholly inside the wall: no triangle crosses, containment must see it.
+        let in_wall = Transform::new(Vec3::new(0.75, 0.0, 0.0), Quat::IDENTITY, Vec3::splat(0.2));
+        assert!(overlap(&tunnel, &posed(StandardPart::Cube, in_wall)));
+        // The wall wholly inside a big cube.
+        let big = Transform::new(Vec3::ZERO, Quat::IDENTITY, Vec3::splat(3.0));
+        assert!(overlap(&tunnel, &posed(StandardPart::Cube, big)));
+        // Resting on the tunnel's top.
+        assert!(!overlap(
+            &tunnel,
+            &posed(StandardPart::Cube, at(0.0, 1.5, 0.0))
+        ));
+        // Sunk 0.1 into its top, aligned: no triangle pair crosses deeply.
+        assert!(overlap(
+            &tunnel,
+            &posed(StandardPart::Cube, at(0.0, 1.4, 0.0))
+        ));
+    }
+
+    #[test]
+    fn tunnels_against_each_other() {
+        let a = posed_mesh(&tunnel(), Transform::IDENTITY);
+        assert!(
+            overlap(&a, &posed_mesh(&tunnel(), Transform::IDENTITY)),
+            "same place"
+        );
+        assert!(
+            !overlap(&a, &posed_mesh(&tunnel(), at(2.0, 0.0, 0.0))),
+            "side by side"
+        );
+        assert!(overlap(&a, &posed_mesh(&tunnel(), at(1.8, 0.0, 0.0))));
+        let small = Transform::new(Vec3::ZERO, Quat::IDENTITY, Vec3::splat(0.4));
+        assert!(
+            !overlap(&a, &posed_mesh(&tunnel(), small)),
+            "inside the hole"
+        );
+    }
+
+    #[test]
+    fn open_mesh_uses_winding_number() {
+        // The tunnel without its two framed ends: an open tube.
+        let mut open = tunnel();
+        open.indices.drain(0..16);
+        let s = PartShape::new(Arc::new(open.clone()));
+        assert!(!s.closed);
+        let tube = posed_mesh(&open, Transform::IDENTITY);
+        let in_wall = Transform::new(Vec3::new(0.75, 0.0, 0.0), Quat::IDENTITY, Vec3::splat(0.2));
+        assert!(overlap(&tube, &posed(StandardPart::Cube, in_wall)));
+        let in_hole = Transform::new(Vec3::ZERO, Quat::IDENTITY, Vec3::splat(0.5));
+        assert!(!overlap(&tube, &posed(StandardPart::Cube, in_hole)));
+    }
+
+    #[test]
+    fn winding_number_of_a_cube() {
+        let cube = StandardPart::Cube.generate();
+        let w = winding_number(&cube.positions, &cube.indices, Vec3::ZERO);
+        assert!((w - 1.0).abs() < 1e-9, "{w}");
+        let w = winding_number(&cube.positions, &cube.indices, Vec3::new(2.0, 0.0, 0.0));
+        assert!(w.abs() < 1e-9, "{w}");
+    }
+}

@@ -1,0 +1,767 @@
+//! Edits with undo and redo.
+//!
+//! Every edit is validated and turned into a [`Change`] that records both the state
+//! before and the state after (including connections dropped along the way), so undo and
+//! redo are plain data moves: they need no meshes and cannot fail, and undoing every
+//! edit gives the original scene back exactly.
+
+use crate::snap::{Attachment, NewPart, Phantom, faces_touch};
+use crate::{
+    Assets, Connection, Light, Material, Part, PartId, PartSource, Scene, transform_problem,
+};
+use konstrukt_math::glam::Vec3;
+use konstrukt_math::{Camera, Transform};
+use konstrukt_mesh::MeshError;
+
+/// One change to a scene, as the editor asks for it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Edit {
+    /// Add a part. Into an empty scene it goes with no attachments (and, by
+    /// [`Edit::place`], at the origin); otherwise it must attach to placed parts.
+    Place {
+        /// Its mesh.
+        source: PartSource,
+        /// Where it goes.
+        transform: Transform,
+        /// How it looks.
+        material: Material,
+        /// The faces it attaches with (from its phantom).
+        attachments: Vec<Attachment>,
+    },
+    /// Remove a part and its connections; the parts attached to it stay where they are.
+    Delete(PartId),
+    /// Move, turn or scale a part; connections whose faces no longer touch are dropped.
+    SetTransform(PartId, Transform),
+    /// Change a part's material.
+    SetMaterial(PartId, Material),
+    /// Add a point light.
+    AddLight(Light),
+    /// Remove the light at an index.
+    RemoveLight(usize),
+    /// Replace the light at an index.
+    SetLight(usize, Light),
+    /// Set the ambient intensity.
+    SetAmbient(f32),
+}
+
+impl Edit {
+    /// Placing `new` through `phantom`, or at the origin when there is none (the first
+    /// part of a scene).
+    pub fn place(new: &NewPart, phantom: Option<&Phantom>, material: Material) -> Self {
+        match phantom {
+            Some(p) => Self::Place {
+                source: new.source.clone(),
+                transform: p.transform,
+                material,
+                attachments: p.attachments.clone(),
+            },
+            None => Self::Place {
+                source: new.source.clone(),
+                transform: new.transform_at(Vec3::ZERO),
+                material,
+                attachments: Vec::new(),
+            },
+        }
+    }
+}
+
+/// Why an edit was refused. The scene is unchanged.
+#[derive(Debug, thiserror::Error)]
+pub enum EditError {
+    /// No part has this id.
+    #[error("there is no part with id {0}")]
+    NoPart(PartId),
+    /// No light has this index.
+    #[error("there is no light {index} (the scene has {count})")]
+    NoLight {
+        /// The index asked for.
+        index: usize,
+        /// How many lights there are.
+        count: usize,
+    },
+    /// A number is out of range or not finite.
+    #[error("{0}")]
+    Invalid(String),
+    /// A part placed into a non-empty scene must attach to something.
+    #[error("a part can only be placed by attaching it to a placed part (use a phantom)")]
+    NotAttached,
+    /// The first part of a scene attaches to nothing.
+    #[error("the first part of a scene attaches to nothing; place it with no phantom")]
+    FirstAttached,
+    /// An attachment names a face that does not exist.
+    #[error("attachment to part {part}: it has no attach face {face} (it has {count})")]
+    NoFace {
+        /// The part.
+        part: PartId,
+        /// The face asked for.
+        face: u32,
+        /// How many faces it has.
+        count: usize,
+    },
+    /// A mesh could not be loaded.
+    #[error("{0}")]
+    Mesh(#[from] MeshError),
+}
+
+/// What an applied edit did: enough to do it again and to undo it.
+#[derive(Clone, Debug, PartialEq)]
+enum Change {
+    Place {
+        part: Part,
+        connections: Vec<Connection>,
+        next_id_before: PartId,
+    },
+    Delete {
+        index: usize,
+        part: Part,
+        /// Removed connections with their former positions, ascending.
+        removed: Vec<(usize, Connection)>,
+    },
+    SetTransform {
+        id: PartId,
+        before: Transform,
+        after: Transform,
+        removed: Vec<(usize, Connection)>,
+    },
+    SetMaterial {
+        id: PartId,
+        before: Material,
+        after: Material,
+    },
+    AddLight(Light),
+    RemoveLight {
+        index: usize,
+        light: Light,
+    },
+    SetLight {
+        index: usize,
+        before: Light,
+        after: Light,
+    },
+    SetAmbient {
+        before: f32,
+        after: f32,
+    },
+}
+
+fn remove_connections(scene: &mut Scene, removed: &[(usize, Connection)]) {
+    for &(i, _) in removed.iter().rev() {
+        scene.connections.remove(i);
+    }
+}
+
+fn restore_connections(scene: &mut Scene, removed: &[(usize, Connection)]) {
+    for &(i, c) in removed {
+        scene.connections.insert(i.min(scene.connections.len()), c);
+    }
+}
+
+fn set_transform(scene: &mut Scene, id: PartId, t: Transform) {
+    if let Some(p) = scene.part_mut(id) {
+        p.transform = t;
+    }
+}
+
+fn set_material(scene: &mut Scene, id: PartId, m: &Material) {
+    if let Some(p) = scene.part_mut(id) {
+        p.material = m.clone();
+    }
+}
+
+impl Change {
+    fn redo(&self, scene: &mut Scene) {
+        match self {
+            Self::Place {
+                part, connections, ..
+            } => {
+                scene.next_id = scene.next_id.max(part.id + 1);
+                scene.parts.push(part.clone());
+                scene.connections.extend_from_slice(connections);
+            }
+            Self::Delete { index, removed, .. } => {
+                scene.parts.remove(*index);
+                remove_connections(scene, removed);
+            }
+            Self::SetTransform {
+                id, after, removed, ..
+            } => {
+                set_transform(scene, *id, *after);
+                remove_connections(scene, removed);
+            }
+            Self::SetMaterial { id, after, .. } => set_material(scene, *id, after),
+            Self::AddLight(l) => scene.lights.push(l.clone()),
+            Self::RemoveLight { index, .. } => {
+                scene.lights.remove(*index);
+            }
+            Self::SetLight { index, after, .. } => scene.lights[*index] = after.clone(),
+            Self::SetAmbient { after, .. } => scene.ambient = *after,
+        }
+    }
+
+    fn undo(&self, scene: &mut Scene) {
+        match self {
+            Self::Place {
+                connections,
+                next_id_before,
+                ..
+            } => {
+                scene.parts.pop();
+                let keep = scene.connections.len() - connections.len();
+                scene.connections.truncate(keep);
+                scene.next_id = *next_id_before;
+            }
+            Self::Delete {
+                index,
+                part,
+                removed,
+            } => {
+                scene.parts.insert(*index, part.clone());
+                restore_connections(scene, removed);
+            }
+            Self::SetTransform {
+                id,
+                before,
+                removed,
+                ..
+            } => {
+                set_transform(scene, *id, *before);
+                restore_connections(scene, removed);
+            }
+            Self::SetMaterial { id, before, .. } => set_material(scene, *id, before),
+            Self::AddLight(_) => {
+                scene.lights.pop();
+            }
+            Self::RemoveLight { index, light } => scene.lights.insert(*index, light.clone()),
+            Self::SetLight { index, before, .. } => scene.lights[*index] = before.clone(),
+            Self::SetAmbient { before, .. } => scene.ambient = *before,
+        }
+    }
+}
+
+/// A scene with its edit history: the editor's model. All changes except camera moves
+/// go through [`Document::apply`], so [`Document::undo`] and [`Document::redo`] can
+/// step through them.
+#[derive(Clone, Debug, Default)]
+pub struct Document {
+    scene: Scene,
+    done: Vec<Change>,
+    undone: Vec<Change>,
+}
+
+impl Document {
+    /// A document with no history.
+    pub fn new(scene: Scene) -> Self {
+        Self {
+            scene,
+            done: Vec::new(),
+            undone: Vec::new(),
+        }
+    }
+
+    /// The scene as it is now.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The scene, giving up the history.
+    pub fn into_scene(self) -> Scene {
+        self.scene
+    }
+
+    /// The camera, to move freely: views are not edits, so this is not recorded.
+    pub fn camera_mut(&mut self) -> &mut Camera {
+        &mut self.scene.camera
+    }
+
+    /// Whether there is an edit to undo.
+    pub fn can_undo(&self) -> bool {
+        !self.done.is_empty()
+    }
+
+    /// Whether there is an undone edit to redo.
+    pub fn can_redo(&self) -> bool {
+        !self.undone.is_empty()
+    }
+
+    /// Validates `edit`, applies it and records it; a new edit forgets what was undone.
+    /// Returns the id of the part a [`Edit::Place`] added. Needs `assets` to check a new
+    /// part's mesh and faces and to re-check the connections of a moved part.
+    pub fn apply(&mut self, edit: Edit, assets: &mut Assets) -> Result<Option<PartId>, EditError> {
+        let change = self.prepare(edit, assets)?;
+        let placed = match &change {
+            Change::Place { part, .. } => Some(part.id),
+            _ => None,
+        };
+        change.redo(&mut self.scene);
+        self.done.push(change);
+        self.undone.clear();
+        Ok(placed)
+    }
+
+    /// Places `new` through `phantom` (or at the origin into an empty scene).
+    pub fn place(
+        &mut self,
+        assets: &mut Assets,
+        new: &NewPart,
+        phantom: Option<&Phantom>,
+        material: Material,
+    ) -> Result<PartId, EditError> {
+        let id = self.apply(Edit::place(new, phantom, material), assets)?;
+        id.ok_or(EditError::NotAttached)
+    }
+
+    /// Undoes the last edit; `false` when there is none.
+    pub fn undo(&mut self) -> bool {
+        match self.done.pop() {
+            Some(c) => {
+                c.undo(&mut self.scene);
+                self.undone.push(c);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Redoes the last undone edit; `false` when there is none.
+    pub fn redo(&mut self) -> bool {
+        match self.undone.pop() {
+            Some(c) => {
+                c.redo(&mut self.scene);
+                self.done.push(c);
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn prepare(&self, edit: Edit, assets: &mut Assets) -> Result<Change, EditError> {
+        let scene = &self.scene;
+        let part = |id: PartId| scene.part(id).ok_or(EditError::NoPart(id));
+        let light = |index: usize| {
+            scene.lights.get(index).ok_or(EditError::NoLight {
+                index,
+                count: scene.lights.len(),
+            })
+        };
+        let check_transform = |t: &Transform| match transform_problem(t) {
+            Some(p) => Err(EditError::Invalid(format!("transform: {p}"))),
+            None => Ok(()),
+        };
+        let check_material = |m: &Material| match m.problem() {
+            Some(p) => Err(EditError::Invalid(format!("material: {p}"))),
+            None => Ok(()),
+        };
+        let check_light = |l: &Light| match l.problem() {
+            Some(p) => Err(EditError::Invalid(format!("light: {p}"))),
+            None => Ok(()),
+        };
+        Ok(match edit {
+            Edit::Place {
+                source,
+                transform,
+                material,
+                attachments,
+            } => {
+                check_transform(&transform)?;
+                check_material(&material)?;
+                let faces = assets.shape(&source)?.faces.len();
+                if scene.parts.is_empty() && !attachments.is_empty() {
+                    return Err(EditError::FirstAttached);
+                }
+                if !scene.parts.is_empty() && attachments.is_empty() {
+                    return Err(EditError::NotAttached);
+                }
+                let id = scene.next_id;
+                let mut connections = Vec::with_capacity(attachments.len());
+                for a in &attachments {
+                    let parent = part(a.parent)?;
+                    let count = assets.shape(&parent.source)?.faces.len();
+                    if a.parent_face as usize >= count {
+                        return Err(EditError::NoFace {
+                            part: a.parent,
+                            face: a.parent_face,
+                            count,
+                        });
+                    }
+                    if a.child_face as usize >= faces {
+                        return Err(EditError::Invalid(format!(
+                            "the new part has no attach face {} (it has {faces})",
+                            a.child_face
+                        )));
+                    }
+                    connections.push(Connection {
+                        parent: a.parent,
+                        parent_face: a.parent_face,
+                        child: id,
+                        child_face: a.child_face,
+                    });
+                }
+                Change::Place {
+                    part: Part {
+                        id,
+                        name: Scene::part_name(&source, id),
+                        source,
+                        transform,
+                        material,
+                    },
+                    connections,
+                    next_id_before: scene.next_id,
+                }
+            }
+            Edit::Delete(id) => {
+                let index = scene.part_index(id).ok_or(EditError::NoPart(id))?;
+                let removed = scene
+                    .connections
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|(_, c)| c.involves(id))
+                    .collect();
+                Change::Delete {
+                    index,
+                    part: scene.parts[index].clone(),
+                    removed,
+                }
+            }
+            Edit::SetTransform(id, after) => {
+                check_transform(&after)?;
+                let before = part(id)?.transform;
+                let removed = self.broken_connections(id, &after, assets)?;
+                Change::SetTransform {
+                    id,
+                    before,
+                    after,
+                    removed,
+                }
+            }
+            Edit::SetMaterial(id, after) => {
+                check_material(&after)?;
+                Change::SetMaterial {
+                    id,
+                    before: part(id)?.material.clone(),
+                    after,
+                }
+            }
+            Edit::AddLight(l) => {
+                check_light(&l)?;
+                Change::AddLight(l)
+            }
+            Edit::RemoveLight(index) => Change::RemoveLight {
+                index,
+                light: light(index)?.clone(),
+            },
+            Edit::SetLight(index, after) => {
+                check_light(&after)?;
+                Change::SetLight {
+                    index,
+                    before: light(index)?.clone(),
+                    after,
+                }
+            }
+            Edit::SetAmbient(after) => {
+                if !(after.is_finite() && (0.0..=1.0).contains(&after)) {
+                    return Err(EditError::Invalid(format!(
+                        "ambient {after} is not within 0..=1"
+                    )));
+                }
+                Change::SetAmbient {
+                    before: scene.ambient,
+                    after,
+                }
+            }
+        })
+    }
+
+    /// The connections of `id` whose faces no longer touch once it has transform `t`.
+    fn broken_connections(
+        &self,
+        id: PartId,
+        t: &Transform,
+        assets: &mut Assets,
+    ) -> Result<Vec<(usize, Connection)>, EditError> {
+        let scene = &self.scene;
+        let mut out = Vec::new();
+        for (i, c) in scene.connections.iter().enumerate() {
+            if !c.involves(id) {
+                continue;
+            }
+            let other_id = if c.parent == id { c.child } else { c.parent };
+            let (Some(me), Some(other)) = (scene.part(id), scene.part(other_id)) else {
+                out.push((i, *c));
+                continue;
+            };
+            let my_shape = assets.shape(&me.source)?;
+            let other_shape = assets.shape(&other.source)?;
+            let my_face = c.face_of(id).and_then(|f| my_shape.faces.get(f as usize));
+            let other_face = c
+                .face_of(other_id)
+                .and_then(|f| other_shape.faces.get(f as usize));
+            let touching = match (my_face, other_face) {
+                (Some(a), Some(b)) => {
+                    let a = a.transformed(t);
+                    let b = b.transformed(&other.transform);
+                    let size = |s: &crate::PartShape, tr: &Transform| {
+                        (s.mesh.bounds().size() * tr.scale.abs()).length()
+                    };
+                    let tol = crate::REL_TOL
+                        * size(&my_shape, t).min(size(&other_shape, &other.transform));
+                    faces_touch(&a, &b, tol)
+                }
+                _ => false,
+            };
+            if !touching {
+                out.push((i, *c));
+            }
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Snapper;
+    use konstrukt_math::Color;
+    use konstrukt_math::glam::Quat;
+    use konstrukt_mesh::StandardPart;
+    use proptest::prelude::*;
+
+    fn assets() -> Assets {
+        Assets::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/parts"))
+    }
+
+    fn new(p: StandardPart) -> NewPart {
+        NewPart::new(PartSource::Standard(p))
+    }
+
+    /// A tower: a cube at the origin and `n` cubes stacked on its top.
+    fn tower(a: &mut Assets, n: usize) -> Document {
+        let mut doc = Document::new(Scene::default());
+        doc.place(a, &new(StandardPart::Cube), None, Material::default())
+            .expect("first");
+        for _ in 0..n {
+            let ph = doc
+                .scene()
+                .phantoms(a, &new(StandardPart::Cube))
+                .expect("ph");
+            let top = ph
+                .iter()
+                .max_by(|x, y| {
+                    x.transform
+                        .translation
+                        .y
+                        .total_cmp(&y.transform.translation.y)
+                })
+                .expect("a phantom on top");
+            doc.place(a, &new(StandardPart::Cube), Some(top), Material::default())
+                .expect("place");
+        }
+        doc
+    }
+
+    #[test]
+    fn first_part_goes_to_the_origin_and_later_ones_attach() {
+        let mut a = assets();
+        let doc = tower(&mut a, 3);
+        let s = doc.scene();
+        assert_eq!(s.parts.len(), 4);
+        assert_eq!(s.parts[0].transform.translation, Vec3::ZERO);
+        assert_eq!(s.parts[3].transform.translation, Vec3::new(0.0, 3.0, 0.0));
+        assert_eq!(s.parts[2].name, "Cube 2");
+        assert_eq!(s.connections.len(), 3);
+        let mut doc2 = Document::new(Scene::default());
+        let err = doc2
+            .apply(
+                Edit::Place {
+                    source: PartSource::Standard(StandardPart::Cube),
+                    transform: Transform::IDENTITY,
+                    material: Material::default(),
+                    attachments: vec![Attachment {
+                        parent: 0,
+                        parent_face: 0,
+                        child_face: 0,
+                    }],
+                },
+                &mut a,
+            )
+            .expect_err("first part attaches to nothing");
+        assert!(matches!(err, EditError::FirstAttached));
+        let mut doc3 = tower(&mut a, 0);
+        let err = doc3
+            .place(&mut a, &new(StandardPart::Cube), None, Material::default())
+            .expect_err("second part must attach");
+        assert!(matches!(err, EditError::NotAttached));
+    }
+
+    #[test]
+    fn deleting_a_middle_part_leaves_the_top_floating_until_undo() {
+        let mut a = assets();
+        let mut doc = tower(&mut a, 4);
+        let floating =
+            |doc: &Document, a: &mut Assets| Snapper::new(doc.scene(), a).expect("snap").floating();
+        assert!(floating(&doc, &mut a).is_empty());
+        doc.apply(Edit::Delete(2), &mut a).expect("delete");
+        assert_eq!(floating(&doc, &mut a), vec![3, 4]);
+        // The parts above stay where they were.
+        assert_eq!(doc.scene().part(4).expect("4").transform.translation.y, 4.0);
+        assert!(doc.undo());
+        assert!(floating(&doc, &mut a).is_empty());
+        assert!(doc.redo());
+        assert_eq!(floating(&doc, &mut a), vec![3, 4]);
+    }
+
+    #[test]
+    fn moving_a_part_drops_only_the_connections_that_no_longer_touch() {
+        let mut a = assets();
+        let mut doc = tower(&mut a, 2);
+        // Sliding the middle cube by a quarter keeps both faces touching.
+        let mut t = doc.scene().part(1).expect("1").transform;
+        t.translation.x += 0.25;
+        doc.apply(Edit::SetTransform(1, t), &mut a).expect("slide");
+        assert_eq!(doc.scene().connections.len(), 2);
+        // Lifting it breaks both.
+        t.translation.y += 0.5;
+        doc.apply(Edit::SetTransform(1, t), &mut a).expect("lift");
+        assert!(doc.scene().connections.is_empty());
+        let snap = Snapper::new(doc.scene(), &mut a).expect("snap");
+        assert_eq!(snap.floating(), vec![1, 2]);
+        assert_eq!(snap.overlaps(), vec![(1, 2)]);
+        assert!(doc.undo());
+        assert_eq!(doc.scene().connections.len(), 2);
+    }
+
+    #[test]
+    fn bad_edits_are_refused_and_change_nothing() {
+        let mut a = assets();
+        let mut doc = tower(&mut a, 1);
+        let before = doc.scene().clone();
+        let mut t = Transform::IDENTITY;
+        t.translation.x = f32::NAN;
+        assert!(doc.apply(Edit::SetTransform(0, t), &mut a).is_err());
+        assert!(
+            doc.apply(Edit::SetTransform(9, Transform::IDENTITY), &mut a)
+                .is_err()
+        );
+        let m = Material {
+            transparency: 2.0,
+            ..Material::default()
+        };
+        let err = doc.apply(Edit::SetMaterial(0, m), &mut a).expect_err("bad");
+        assert!(err.to_string().contains("transparency"), "{err}");
+        assert!(doc.apply(Edit::RemoveLight(5), &mut a).is_err());
+        assert!(doc.apply(Edit::SetAmbient(f32::INFINITY), &mut a).is_err());
+        assert_eq!(doc.scene(), &before);
+        assert!(doc.can_undo());
+    }
+
+    #[derive(Clone, Debug)]
+    enum Op {
+        Place(usize, usize, u8),
+        Delete(usize),
+        Move(usize, i8, i8, i8),
+        Paint(usize, u8),
+        AddLight(i8),
+        RemoveLight(usize),
+        EditLight(usize, u8),
+        Ambient(u8),
+        Undo,
+    }
+
+    fn op() -> impl Strategy<Value = Op> {
+        prop_oneof![
+            3 => (0..5usize, 0..64usize, 0..4u8).prop_map(|(p, k, r)| Op::Place(p, k, r)),
+            1 => (0..16usize).prop_map(Op::Delete),
+            2 => (0..16usize, -2..3i8, -2..3i8, -2..3i8).prop_map(|(i, x, y, z)| Op::Move(i, x, y, z)),
+            1 => (0..16usize, 0..255u8).prop_map(|(i, c)| Op::Paint(i, c)),
+            1 => (-5..5i8).prop_map(Op::AddLight),
+            1 => (0..3usize).prop_map(Op::RemoveLight),
+            1 => (0..3usize, 0..255u8).prop_map(|(i, c)| Op::EditLight(i, c)),
+            1 => (0..=10u8).prop_map(Op::Ambient),
+            1 => Just(Op::Undo),
+        ]
+    }
+
+    fn edit_for(op: &Op, doc: &Document, a: &mut Assets) -> Option<Edit> {
+        let s = doc.scene();
+        let id_at = |i: usize| s.parts.get(i % s.parts.len().max(1)).map(|p| p.id);
+        Some(match *op {
+            Op::Place(p, k, r) => {
+                let mut n = new(StandardPart::ALL[p]);
+                n.rotation = Quat::from_rotation_x(f32::from(r) * std::f32::consts::FRAC_PI_2);
+                let ph = s.phantoms(a, &n).ok()?;
+                if s.parts.is_empty() {
+                    Edit::place(&n, None, Material::default())
+                } else {
+                    Edit::place(&n, Some(ph.get(k % ph.len().max(1))?), Material::default())
+                }
+            }
+            Op::Delete(i) => Edit::Delete(id_at(i)?),
+            Op::Move(i, x, y, z) => {
+                let id = id_at(i)?;
+                let mut t = s.part(id)?.transform;
+                t.translation += Vec3::new(f32::from(x), f32::from(y), f32::from(z)) * 0.5;
+                Edit::SetTransform(id, t)
+            }
+            Op::Paint(i, c) => {
+                let id = id_at(i)?;
+                Edit::SetMaterial(
+                    id,
+                    Material {
+                        color: Color::from_rgb8([c, 255 - c, c / 2]),
+                        reflectivity: f32::from(c) / 255.0,
+                        ..Material::default()
+                    },
+                )
+            }
+            Op::AddLight(x) => Edit::AddLight(Light::white(Vec3::new(f32::from(x), 5.0, 1.0))),
+            Op::RemoveLight(i) => Edit::RemoveLight(i),
+            Op::EditLight(i, c) => Edit::SetLight(
+                i,
+                Light {
+                    position: Vec3::splat(f32::from(c)),
+                    color: Color::grey(f32::from(c) / 255.0),
+                    intensity: 0.5,
+                },
+            ),
+            Op::Ambient(v) => Edit::SetAmbient(f32::from(v) / 10.0),
+            Op::Undo => return None,
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+        #[test]
+        fn undo_all_restores_and_redo_all_replays(ops in proptest::collection::vec(op(), 1..24)) {
+            let mut a = assets();
+            let original = tower(&mut a, 2).into_scene();
+            let mut doc = Document::new(original.clone());
+            for op in &ops {
+                if matches!(op, Op::Undo) {
+                    doc.undo();
+                    continue;
+                }
+                if let Some(edit) = edit_for(op, &doc, &mut a) {
+                    // Refused edits (a light index out of range) change nothing.
+                    let before = doc.scene().clone();
+                    if doc.apply(edit, &mut a).is_err() {
+                        prop_assert_eq!(doc.scene(), &before);
+                    }
+                }
+            }
+            // Drop whatever was undone along the way so the end state is the top.
+            while doc.redo() {}
+            let end = doc.scene().clone();
+            let mut steps = 0;
+            while doc.undo() {
+                steps += 1;
+            }
+            prop_assert_eq!(doc.scene(), &original);
+            for _ in 0..steps {
+                prop_assert!(doc.redo());
+            }
+            prop_assert!(!doc.redo());
+            prop_assert_eq!(doc.scene(), &end);
+        }
+    }
+}

@@ -1,0 +1,736 @@
+//! The snapping graph: phantoms of a new part at every free attach face, placement
+//! without overlap, the connection graph's occupancy and the overlap and floating
+//! queries. It is a pure function of the scene (and the meshes its parts name).
+
+use crate::attach::AttachFace;
+use crate::collide::{self, Posed, REL_TOL};
+use crate::{Assets, Connection, PartId, PartShape, PartSource, Scene};
+use konstrukt_math::glam::{Quat, Vec2, Vec3};
+use konstrukt_math::{Aabb, Transform};
+use konstrukt_mesh::MeshError;
+use parry3d::partitioning::{Bvh, BvhBuildStrategy};
+use std::collections::{HashMap, HashSet, VecDeque};
+use std::sync::Arc;
+
+/// Two faces face each other when their normals' dot product is below `-(1 - this)`.
+const OPPOSITE_EPS: f32 = 1e-6;
+/// The most grid steps along one direction of a face; a part much smaller than the face
+/// gets this many rows and columns around the face's centre.
+pub const MAX_GRID_STEPS: usize = 32;
+
+/// Why the snapping graph could not be built: a mesh could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum SnapError {
+    /// A placed part's mesh.
+    #[error("part {id} (`{name}`): {error}")]
+    Part {
+        /// The part.
+        id: PartId,
+        /// Its display name.
+        name: String,
+        /// What went wrong (it names the file).
+        error: MeshError,
+    },
+    /// The mesh of the part about to be placed.
+    #[error("{0}")]
+    NewPart(MeshError),
+}
+
+/// The part about to be placed: its mesh and the rotation and scale chosen for it.
+/// Phantoms only ever translate it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NewPart {
+    /// Its mesh.
+    pub source: PartSource,
+    /// Its orientation.
+    pub rotation: Quat,
+    /// Its scale along its own axes.
+    pub scale: Vec3,
+}
+
+impl NewPart {
+    /// A part from `source`, unturned and unscaled.
+    pub fn new(source: PartSource) -> Self {
+        Self {
+            source,
+            rotation: Quat::IDENTITY,
+            scale: Vec3::ONE,
+        }
+    }
+
+    /// Its transform when its origin is at `translation`.
+    pub fn transform_at(&self, translation: Vec3) -> Transform {
+        // Not `Transform::new`: that renormalises, and phantoms keep the rotation exactly.
+        Transform {
+            translation,
+            rotation: self.rotation,
+            scale: self.scale,
+        }
+    }
+}
+
+/// Which faces a placement puts flush together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Attachment {
+    /// The placed part.
+    pub parent: PartId,
+    /// Its attach face.
+    pub parent_face: u32,
+    /// The new part's attach face.
+    pub child_face: u32,
+}
+
+/// One place the new part can go: flush against a free attach face, overlapping
+/// nothing. Draw it as the new part's mesh under `transform`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Phantom {
+    /// Its position in the list (what `konstrukt place --at` takes).
+    pub index: usize,
+    /// The part it attaches to (the first, when it touches several faces at once).
+    pub parent: PartId,
+    /// Where the new part goes: the chosen rotation and scale, and the translation.
+    pub transform: Transform,
+    /// Every face pair it puts together (coinciding placements are merged into one).
+    pub attachments: Vec<Attachment>,
+}
+
+struct Placed {
+    id: PartId,
+    transform: Transform,
+    posed: Posed,
+    /// Attach faces in world space.
+    faces: Vec<AttachFace>,
+    occupied: Vec<bool>,
+}
+
+/// The snapping graph of one state of a scene: every part resolved to its attach faces
+/// and collision shape in world space, with a BVH over the parts for the broad phase.
+/// Build it after each edit; queries take `&self`.
+pub struct Snapper {
+    placed: Vec<Placed>,
+    index: HashMap<PartId, usize>,
+    bvh: Bvh,
+    connections: Vec<Connection>,
+}
+
+impl std::fmt::Debug for Snapper {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Snapper")
+            .field("parts", &self.placed.len())
+            .field("connections", &self.connections.len())
+            .finish()
+    }
+}
+
+fn to_parry_aabb(b: &Aabb) -> parry3d::bounding_volume::Aabb {
+    parry3d::bounding_volume::Aabb::new(
+        parry3d::math::Vector::new(b.min.x, b.min.y, b.min.z),
+        parry3d::math::Vector::new(b.max.x, b.max.y, b.max.z),
+    )
+}
+
+/// The world faces and collision shape of `source` under `t`.
+fn resolve(
+    assets: &mut Assets,
+    source: &PartSource,
+    t: &Transform,
+) -> Result<(Arc<PartShape>, Posed, Vec<AttachFace>), MeshError> {
+    let shape = assets.shape(source)?;
+    let collider = assets.collider(source, t.scale)?;
+    let faces = shape.faces.iter().map(|f| f.transformed(t)).collect();
+    Ok((shape, Posed::new(collider, t), faces))
+}
+
+impl Snapper {
+    /// Resolves every part of `scene` through `assets` (meshes, faces and collision
+    /// shapes are cached there, once per distinct mesh and scale).
+    pub fn new(scene: &Scene, assets: &mut Assets) -> Result<Self, SnapError> {
+        let mut placed = Vec::with_capacity(scene.parts.len());
+        let mut index = HashMap::with_capacity(scene.parts.len());
+        for part in &scene.parts {
+            let (_, posed, faces) =
+                resolve(assets, &part.source, &part.transform).map_err(|error| {
+                    SnapError::Part {
+                        id: part.id,
+                        name: part.name.clone(),
+                        error,
+                    }
+                })?;
+            index.insert(part.id, placed.len());
+            placed.push(Placed {
+                id: part.id,
+                transform: part.transform,
+                occupied: vec![false; faces.len()],
+                posed,
+                faces,
+            });
+        }
+        let leaves: Vec<_> = placed
+            .iter()
+            .map(|p| to_parry_aabb(&p.posed.aabb))
+            .collect();
+        let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves);
+        let mut snapper = Self {
+            placed,
+            index,
+            bvh,
+            connections: scene.connections.clone(),
+        };
+        snapper.mark_occupied();
+        Ok(snapper)
+    }
+
+    /// A face is occupied when a part connected through it covers it entirely: no
+    /// flush placement there could avoid that part. A small part on a big plate leaves
+    /// the plate's face free for its neighbours.
+    fn mark_occupied(&mut self) {
+        for c in &self.connections {
+            let (Some(&pi), Some(&ci)) = (self.index.get(&c.parent), self.index.get(&c.child))
+            else {
+                continue;
+            };
+            let (pf, cf) = (c.parent_face as usize, c.child_face as usize);
+            let (Some(a), Some(b)) = (self.placed[pi].faces.get(pf), self.placed[ci].faces.get(cf))
+            else {
+                continue;
+            };
+            let tol = collide::tolerance(&self.placed[pi].posed, &self.placed[ci].posed);
+            let a_covered = covers(b, a, tol);
+            let b_covered = covers(a, b, tol);
+            if a_covered {
+                self.placed[pi].occupied[pf] = true;
+            }
+            if b_covered {
+                self.placed[ci].occupied[cf] = true;
+            }
+        }
+    }
+
+    /// The number of parts.
+    pub fn len(&self) -> usize {
+        self.placed.len()
+    }
+
+    /// Whether the scene has no parts.
+    pub fn is_empty(&self) -> bool {
+        self.placed.is_empty()
+    }
+
+    /// The attach faces of part `id` in world space.
+    pub fn faces(&self, id: PartId) -> Option<&[AttachFace]> {
+        self.index.get(&id).map(|&i| &self.placed[i].faces[..])
+    }
+
+    /// Whether face `face` of part `id` is taken by a connected part.
+    pub fn is_occupied(&self, id: PartId, face: u32) -> bool {
+        self.index
+            .get(&id)
+            .and_then(|&i| self.placed[i].occupied.get(face as usize))
+            .copied()
+            .unwrap_or(false)
+    }
+
+    /// Every place `new` can attach: for each free attach face of each placed part and
+    /// each face of the new part turned opposite to it, the new part flush and centred
+    /// on it — or, where the face is at least twice the new part's footprint along a
+    /// direction, at each step of a grid of that footprint, centred on the face (so
+    /// 1×1 cubes on a 4×4 plate stand at its 16 cells). Placements that coincide are
+    /// merged; one that would overlap a placed part is left out. An empty scene has no
+    /// phantoms: the first part goes to the origin.
+    pub fn phantoms(&self, assets: &mut Assets, new: &NewPart) -> Result<Vec<Phantom>, SnapError> {
+        if self.placed.is_empty() {
+            return Ok(Vec::new());
+        }
+        let t0 = new.transform_at(Vec3::ZERO);
+        let (_, posed0, faces) = resolve(assets, &new.source, &t0).map_err(SnapError::NewPart)?;
+        let collider = posed0.collider.clone();
+        let size = collider.size;
+
+        let mut candidates: Vec<(Vec3, Vec<Attachment>)> = Vec::new();
+        let mut merge = Merger::new(REL_TOL * size * 0.1);
+        for p in &self.placed {
+            for (fi, target) in p.faces.iter().enumerate() {
+                if p.occupied[fi] {
+                    continue;
+                }
+                for (gi, face) in faces.iter().enumerate() {
+                    if face.normal.dot(target.normal) > -(1.0 - OPPOSITE_EPS) {
+                        continue;
+                    }
+                    let tol = REL_TOL * size.min(p.posed.collider.size);
+                    for t in placements(target, face, tol) {
+                        let a = Attachment {
+                            parent: p.id,
+                            parent_face: fi as u32,
+                            child_face: gi as u32,
+                        };
+                        match merge.find_or_insert(t, candidates.len()) {
+                            Some(k) => {
+                                if !candidates[k].1.contains(&a) {
+                                    candidates[k].1.push(a);
+                                }
+                            }
+                            None => candidates.push((t, vec![a])),
+                        }
+                    }
+                }
+            }
+        }
+
+        let mut out = Vec::new();
+        for (translation, attachments) in candidates {
+            let transform = new.transform_at(translation);
+            let posed = Posed::new(collider.clone(), &transform);
+            if self.overlaps_any(&posed, None) {
+                continue;
+            }
+            out.push(Phantom {
+                index: out.len(),
+                parent: attachments[0].parent,
+                transform,
+                attachments,
+            });
+        }
+        Ok(out)
+    }
+
+    /// Whether `posed` overlaps any placed part other than `skip`.
+    fn overlaps_any(&self, posed: &Posed, skip: Option<usize>) -> bool {
+        let query = to_parry_aabb(&posed.aabb);
+        self.bvh.intersect_aabb(&query).any(|i| {
+            Some(i as usize) != skip && collide::overlap(posed, &self.placed[i as usize].posed)
+        })
+    }
+
+    /// Whether part `id`, moved to `transform` (same scale as now), would overlap
+    /// another part.
+    pub fn would_overlap(
+        &self,
+        assets: &mut Assets,
+        source: &PartSource,
+        transform: &Transform,
+        skip: Option<PartId>,
+    ) -> Result<bool, SnapError> {
+        let collider = assets
+            .collider(source, transform.scale)
+            .map_err(SnapError::NewPart)?;
+        let posed = Posed::new(collider, transform);
+        Ok(self.overlaps_any(&posed, skip.and_then(|id| self.index.get(&id).copied())))
+    }
+
+    /// Pairs of parts that overlap (edits may make them; that is allowed, and reported),
+    /// each as `(earlier, later)` in scene order, sorted.
+    pub fn overlaps(&self) -> Vec<(PartId, PartId)> {
+        let mut out = Vec::new();
+        for (i, a) in self.placed.iter().enumerate() {
+            let query = to_parry_aabb(&a.posed.aabb);
+            let mut hits: Vec<usize> = self
+                .bvh
+                .intersect_aabb(&query)
+                .map(|j| j as usize)
+                .filter(|&j| j > i)
+                .filter(|&j| collide::overlap(&a.posed, &self.placed[j].posed))
+                .collect();
+            hits.sort_unstable();
+            out.extend(hits.into_iter().map(|j| (a.id, self.placed[j].id)));
+        }
+        out
+    }
+
+    /// Parts not connected, through any chain of connections, to the first part.
+    pub fn floating(&self) -> Vec<PartId> {
+        let Some(root) = self.placed.first() else {
+            return Vec::new();
+        };
+        let mut adjacent: HashMap<PartId, Vec<PartId>> = HashMap::new();
+        for c in &self.connections {
+            if self.index.contains_key(&c.parent) && self.index.contains_key(&c.child) {
+                adjacent.entry(c.parent).or_default().push(c.child);
+                adjacent.entry(c.child).or_default().push(c.parent);
+            }
+        }
+        let mut seen = HashSet::from([root.id]);
+        let mut queue = VecDeque::from([root.id]);
+        while let Some(id) = queue.pop_front() {
+            for &next in adjacent.get(&id).into_iter().flatten() {
+                if seen.insert(next) {
+                    queue.push_back(next);
+                }
+            }
+        }
+        self.placed
+            .iter()
+            .map(|p| p.id)
+            .filter(|id| !seen.contains(id))
+            .collect()
+    }
+
+    /// The transform of part `id`.
+    pub fn transform(&self, id: PartId) -> Option<Transform> {
+        self.index.get(&id).map(|&i| self.placed[i].transform)
+    }
+}
+
+/// Whether face `a` is flush against face `b`: opposite normals, the same plane within
+/// `tol`, and outlines that overlap in the plane by more than `tol` both ways.
+pub fn faces_touch(a: &AttachFace, b: &AttachFace, tol: f32) -> bool {
+    if a.normal.dot(b.normal) > -(1.0 - 1e-4) {
+        return false;
+    }
+    if (b.center - a.center).dot(a.normal).abs() > tol {
+        return false;
+    }
+    let (lo, hi) = a.footprint(&b.outline, a.center);
+    let lo = lo.max(a.min);
+    let hi = hi.min(a.max);
+    (hi - lo).cmpgt(Vec2::splat(tol)).all()
+}
+
+/// Whether face `outer` covers face `inner` (every corner of `inner` within `outer`'s
+/// outline, within `tol`), the two being flush.
+fn covers(outer: &AttachFace, inner: &AttachFace, tol: f32) -> bool {
+    inner
+        .outline
+        .iter()
+        .all(|&p| outer.contains(outer.to_plane(p), tol))
+}
+
+/// Translations that put `face` (of the new part at the origin) flush against
+/// `target`: centred, or on a grid of the face's footprint along each direction where
+/// the target is at least twice as large.
+fn placements(target: &AttachFace, face: &AttachFace, tol: f32) -> Vec<Vec3> {
+    let (lo, hi) = target.footprint(&face.outline, face.center);
+    let foot = hi - lo;
+    let steps = |t_min: f32, t_max: f32, w: f32, lo: f32, hi: f32| -> Vec<f32> {
+        let span = t_max - t_min;
+        let k = if w > tol {
+            ((span + tol) / w).floor()
+        } else {
+            1.0
+        };
+        if k.is_nan() || k < 2.0 {
+            return vec![0.0];
+        }
+        let k = (k as usize).min(MAX_GRID_STEPS);
+        let mid = 0.5 * (t_min + t_max);
+        let own = 0.5 * (lo + hi);
+        (0..k)
+            .map(|i| mid + (i as f32 - (k as f32 - 1.0) * 0.5) * w - own)
+            .collect()
+    };
+    let us = steps(target.min.x, target.max.x, foot.x, lo.x, hi.x);
+    let vs = steps(target.min.y, target.max.y, foot.y, lo.y, hi.y);
+    let base = target.center - face.center;
+    let mut out = Vec::with_capacity(us.len() * vs.len());
+    for &v in &vs {
+        for &u in &us {
+            // The new face's centroid must land on the target face.
+            if target.contains(Vec2::new(u, v), tol) {
+                out.push(base + target.u * u + target.v * v);
+            }
+        }
+    }
+    out
+}
+
+/// Finds translations within `eps` of one seen before, through a hash grid.
+struct Merger {
+    eps: f32,
+    cells: HashMap<[i64; 3], Vec<(Vec3, usize)>>,
+}
+
+impl Merger {
+    fn new(eps: f32) -> Self {
+        Self {
+            eps: eps.max(f32::MIN_POSITIVE),
+            cells: HashMap::new(),
+        }
+    }
+
+    fn key(&self, t: Vec3) -> [i64; 3] {
+        let k = (t / self.eps).floor();
+        [k.x as i64, k.y as i64, k.z as i64]
+    }
+
+    /// The slot of an earlier translation within `eps` of `t`, or `None` after
+    /// recording `t` under `slot`.
+    fn find_or_insert(&mut self, t: Vec3, slot: usize) -> Option<usize> {
+        let [x, y, z] = self.key(t);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(list) = self.cells.get(&[x + dx, y + dy, z + dz]) {
+                        for &(p, s) in list {
+                            if (p - t).abs().max_element() <= self.eps {
+                                return Some(s);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        self.cells.entry([x, y, z]).or_default().push((t, slot));
+        None
+    }
+}
+
+impl Scene {
+    /// The phantoms of `new` in this scene (see [`Snapper::phantoms`]); build a
+    /// [`Snapper`] instead to ask several questions of one scene state.
+    pub fn phantoms(&self, assets: &mut Assets, new: &NewPart) -> Result<Vec<Phantom>, SnapError> {
+        Snapper::new(self, assets)?.phantoms(assets, new)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Material, Part};
+    use konstrukt_mesh::StandardPart;
+
+    pub(crate) fn assets() -> Assets {
+        Assets::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/parts"))
+    }
+
+    fn scene_with(parts: &[(StandardPart, Transform)]) -> Scene {
+        let mut s = Scene::default();
+        for &(p, t) in parts {
+            let id = s.next_id;
+            s.parts.push(Part {
+                id,
+                name: Scene::part_name(&PartSource::Standard(p), id),
+                source: PartSource::Standard(p),
+                transform: t,
+                material: Material::default(),
+            });
+            s.next_id += 1;
+        }
+        s
+    }
+
+    fn cube() -> NewPart {
+        NewPart::new(PartSource::Standard(StandardPart::Cube))
+    }
+
+    #[test]
+    fn empty_scene_has_no_phantoms() {
+        let mut a = assets();
+        assert!(
+            Scene::default()
+                .phantoms(&mut a, &cube())
+                .expect("ok")
+                .is_empty()
+        );
+    }
+
+    #[test]
+    fn cube_on_cube_gives_six_flush_phantoms() {
+        let mut a = assets();
+        let s = scene_with(&[(StandardPart::Cube, Transform::IDENTITY)]);
+        let ph = s.phantoms(&mut a, &cube()).expect("ok");
+        assert_eq!(ph.len(), 6);
+        let mut dirs: Vec<[i32; 3]> = ph
+            .iter()
+            .map(|p| {
+                let t = p.transform.translation;
+                assert!((t.length() - 1.0).abs() < 1e-5, "flush: {t:?}");
+                t.round().as_ivec3().to_array()
+            })
+            .collect();
+        dirs.sort();
+        dirs.dedup();
+        assert_eq!(dirs.len(), 6);
+        assert!(
+            ph.iter()
+                .enumerate()
+                .all(|(i, p)| p.index == i && p.parent == 0)
+        );
+    }
+
+    #[test]
+    fn small_cubes_on_a_plate_stand_on_its_sixteen_cells() {
+        let mut a = assets();
+        let plate = Transform::new(Vec3::ZERO, Quat::IDENTITY, Vec3::new(4.0, 0.5, 4.0));
+        let s = scene_with(&[(StandardPart::Cube, plate)]);
+        let ph = s.phantoms(&mut a, &cube()).expect("ok");
+        let top: Vec<_> = ph
+            .iter()
+            .filter(|p| (p.transform.translation.y - 0.75).abs() < 1e-5)
+            .collect();
+        assert_eq!(top.len(), 16);
+        let mut cells: Vec<(i32, i32)> = top
+            .iter()
+            .map(|p| {
+                let t = p.transform.translation;
+                ((t.x * 2.0).round() as i32, (t.z * 2.0).round() as i32)
+            })
+            .collect();
+        cells.sort();
+        let want: Vec<(i32, i32)> = [-3, -1, 1, 3]
+            .iter()
+            .flat_map(|&x| [-3, -1, 1, 3].map(|z| (x, z)))
+            .collect();
+        assert_eq!(cells, want);
+    }
+
+    #[test]
+    fn occupied_spots_are_not_offered() {
+        let mut a = assets();
+        // Two cubes side by side, not connected: the face between them is free, but a
+        // phantom there would overlap the neighbour.
+        let s = scene_with(&[
+            (StandardPart::Cube, Transform::IDENTITY),
+            (
+                StandardPart::Cube,
+                Transform::new(Vec3::X * 2.0, Quat::IDENTITY, Vec3::ONE),
+            ),
+        ]);
+        let ph = s.phantoms(&mut a, &cube()).expect("ok");
+        // 6 + 6 faces, the two facing each other give the same spot (merged), which is
+        // free: between them there is exactly room for one cube.
+        assert_eq!(ph.len(), 11);
+        let between = ph
+            .iter()
+            .find(|p| (p.transform.translation - Vec3::X).length() < 1e-5)
+            .expect("the gap");
+        assert_eq!(between.attachments.len(), 2, "merged: {between:?}");
+        // Closer together, the gap is too narrow for a cube.
+        let s = scene_with(&[
+            (StandardPart::Cube, Transform::IDENTITY),
+            (
+                StandardPart::Cube,
+                Transform::new(Vec3::X * 1.5, Quat::IDENTITY, Vec3::ONE),
+            ),
+        ]);
+        let ph = s.phantoms(&mut a, &cube()).expect("ok");
+        assert!(
+            ph.iter()
+                .all(|p| p.transform.translation.x < 0.4 || p.transform.translation.x > 1.1)
+        );
+    }
+
+    #[test]
+    fn covered_face_is_occupied() {
+        let mut a = assets();
+        let mut s = scene_with(&[
+            (StandardPart::Cube, Transform::IDENTITY),
+            (
+                StandardPart::Cube,
+                Transform::new(Vec3::Y, Quat::IDENTITY, Vec3::ONE),
+            ),
+        ]);
+        let faces = a
+            .shape(&PartSource::Standard(StandardPart::Cube))
+            .expect("cube")
+            .faces
+            .clone();
+        let top = faces.iter().position(|f| f.normal.y > 0.9).expect("top") as u32;
+        let bottom = faces
+            .iter()
+            .position(|f| f.normal.y < -0.9)
+            .expect("bottom") as u32;
+        s.connections.push(Connection {
+            parent: 0,
+            parent_face: top,
+            child: 1,
+            child_face: bottom,
+        });
+        let snap = Snapper::new(&s, &mut a).expect("ok");
+        assert!(snap.is_occupied(0, top));
+        assert!(snap.is_occupied(1, bottom));
+        assert!(snap.floating().is_empty());
+        let ph = snap.phantoms(&mut a, &cube()).expect("ok");
+        assert_eq!(ph.len(), 10);
+    }
+
+    #[test]
+    fn sphere_uses_its_bounding_box() {
+        let mut a = assets();
+        let s = scene_with(&[(StandardPart::Cube, Transform::IDENTITY)]);
+        let ph = s
+            .phantoms(
+                &mut a,
+                &NewPart::new(PartSource::Standard(StandardPart::Sphere)),
+            )
+            .expect("ok");
+        assert_eq!(ph.len(), 6);
+        // And a cube on a sphere: the sphere's virtual faces.
+        let s = scene_with(&[(StandardPart::Sphere, Transform::IDENTITY)]);
+        let ph = s.phantoms(&mut a, &cube()).expect("ok");
+        assert_eq!(ph.len(), 6);
+    }
+
+    #[test]
+    fn cone_offers_only_its_base() {
+        let mut a = assets();
+        let s = scene_with(&[(StandardPart::Cone, Transform::IDENTITY)]);
+        let ph = s.phantoms(&mut a, &cube()).expect("ok");
+        assert_eq!(ph.len(), 1);
+        assert!((ph[0].transform.translation - Vec3::new(0.0, -1.0, 0.0)).length() < 1e-5);
+    }
+
+    #[test]
+    fn rotation_and_scale_are_kept() {
+        let mut a = assets();
+        let s = scene_with(&[(StandardPart::Cube, Transform::IDENTITY)]);
+        let mut new = cube();
+        new.rotation = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+        new.scale = Vec3::new(2.0, 1.0, 1.0);
+        let ph = s.phantoms(&mut a, &new).expect("ok");
+        assert_eq!(ph.len(), 6);
+        for p in &ph {
+            assert_eq!(p.transform.rotation, new.rotation);
+            assert_eq!(p.transform.scale, new.scale);
+        }
+        // Turned a quarter about Y, the long axis lies along Z: it sticks out 1 in Z.
+        assert!(
+            ph.iter()
+                .any(|p| (p.transform.translation - Vec3::new(0.0, 0.0, 1.5)).length() < 1e-5)
+        );
+        assert!(
+            ph.iter()
+                .any(|p| (p.transform.translation - Vec3::new(1.0, 0.0, 0.0)).length() < 1e-5)
+        );
+    }
+
+    #[test]
+    fn missing_part_file_is_an_error_naming_it() {
+        let mut a = assets();
+        let mut s = scene_with(&[(StandardPart::Cube, Transform::IDENTITY)]);
+        s.parts[0].source = PartSource::File("/nonexistent/gone.obj".into());
+        let err = Snapper::new(&s, &mut a).expect_err("missing");
+        let msg = err.to_string();
+        assert!(msg.contains("gone.obj") && msg.contains("part 0"), "{msg}");
+    }
+
+    #[test]
+    fn overlaps_and_floating() {
+        let mut a = assets();
+        let s = scene_with(&[
+            (StandardPart::Cube, Transform::IDENTITY),
+            (
+                StandardPart::Cube,
+                Transform::new(Vec3::X * 0.5, Quat::IDENTITY, Vec3::ONE),
+            ),
+            (
+                StandardPart::Cube,
+                Transform::new(Vec3::X * 1.0, Quat::IDENTITY, Vec3::ONE),
+            ),
+            (
+                StandardPart::Sphere,
+                Transform::new(Vec3::Y * 5.0, Quat::IDENTITY, Vec3::ONE),
+            ),
+        ]);
+        let snap = Snapper::new(&s, &mut a).expect("ok");
+        assert_eq!(snap.overlaps(), vec![(0, 1), (1, 2)]);
+        assert_eq!(snap.floating(), vec![1, 2, 3]);
+    }
+
+    #[test]
+    fn merger_finds_neighbours_across_cells() {
+        let mut m = Merger::new(0.01);
+        assert_eq!(m.find_or_insert(Vec3::new(0.0099, 0.0, 0.0), 0), None);
+        assert_eq!(m.find_or_insert(Vec3::new(0.0101, 0.0, 0.0), 1), Some(0));
+        assert_eq!(m.find_or_insert(Vec3::new(0.5, 0.0, 0.0), 2), None);
+    }
+}
