@@ -1,14 +1,110 @@
-//! Placeholder until the renderer's issue lands.
+//! `konstrukt render --mode raster` and `konstrukt bench raster`: glue between the
+//! command line and `konstrukt-raster`.
 
-use crate::cli::{BenchArgs, RenderArgs};
-use anyhow::Result;
+use crate::bench::{ProtocolCamera, load_mesh, median_min, round3};
+use crate::cli::{BenchArgs, RenderArgs, ShadingArg};
+use crate::output::{check_writable, write_png};
+use anyhow::{Context, Result};
+use konstrukt_math::Color;
+use konstrukt_math::glam::Vec3;
+use konstrukt_raster::{Overlay, Rasterizer, RenderSettings, Shading};
+use konstrukt_scene::{Light, Material, RenderScene};
+use std::sync::Arc;
+use std::time::Instant;
 
-/// `konstrukt render` with this renderer.
-pub fn render(_args: &RenderArgs) -> Result<()> {
-    anyhow::bail!("this renderer is not built yet")
+/// The largest sample grid side the rasterizer accepts (width or height times ssaa).
+const MAX_SAMPLES_PER_SIDE: u32 = 32768;
+
+/// `konstrukt render … --mode raster`: one still image of the design view.
+pub fn render(args: &RenderArgs) -> Result<()> {
+    check_writable(&args.output)?;
+    anyhow::ensure!(
+        args.width * args.ssaa <= MAX_SAMPLES_PER_SIDE
+            && args.height * args.ssaa <= MAX_SAMPLES_PER_SIDE,
+        "{}×{} at --ssaa {} is too large: width and height times ssaa may be at most {}",
+        args.width,
+        args.height,
+        args.ssaa,
+        MAX_SAMPLES_PER_SIDE
+    );
+    let scene = crate::scene_cmds::load_render_scene(args.scene.as_deref(), args.demo)?;
+    let settings = RenderSettings {
+        ssaa: args.ssaa,
+        shading: match args.shading {
+            ShadingArg::Gouraud => Shading::Gouraud,
+            ShadingArg::Flat => Shading::Flat,
+        },
+        ..RenderSettings::new(args.width, args.height)
+    };
+    let (_, rgba) = crate::with_threads(args.threads, || {
+        let mut raster = Rasterizer::new();
+        raster
+            .render(&scene, &Overlay::none(), &settings)
+            .rgba()
+            .to_vec()
+    })?;
+    write_png(&args.output, args.width, args.height, &rgba)
 }
 
-/// `konstrukt bench` with this renderer.
-pub fn bench(_args: &BenchArgs) -> Result<()> {
-    anyhow::bail!("this renderer is not built yet")
+/// `konstrukt bench raster`: `shared/bench/PROTOCOL.md`'s raster task, one JSON line.
+pub fn bench(args: &BenchArgs) -> Result<()> {
+    if let Some(out) = &args.out {
+        check_writable(out)?;
+    }
+    let cam = ProtocolCamera::load(&args.camera)?;
+    let mesh = load_mesh(&args.obj)?;
+    anyhow::ensure!(
+        cam.width <= MAX_SAMPLES_PER_SIDE && cam.height <= MAX_SAMPLES_PER_SIDE,
+        "{}: the rasterizer draws at most {MAX_SAMPLES_PER_SIDE} pixels on a side",
+        args.camera.display()
+    );
+    let tris = mesh.triangle_count();
+    let scene = protocol_scene(&cam, Arc::new(mesh));
+    let settings = RenderSettings::new(cam.width, cam.height);
+    let frames = args.frames as usize;
+    let (threads, (times, rgba)) = crate::with_threads(args.threads, || {
+        let mut raster = Rasterizer::new();
+        let none = Overlay::none();
+        for _ in 0..3 {
+            raster.render(&scene, &none, &settings); // warm-up
+        }
+        let mut times = Vec::with_capacity(frames);
+        for _ in 0..frames {
+            let t = Instant::now();
+            std::hint::black_box(raster.render(&scene, &none, &settings));
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        (times, raster.frame().rgba().to_vec())
+    })?;
+    let (median, min) = median_min(&times);
+    let line = serde_json::json!({
+        "task": "raster",
+        "tris": tris,
+        "width": cam.width,
+        "height": cam.height,
+        "frames": frames,
+        "threads": threads,
+        "median_ms": round3(median),
+        "min_ms": round3(min),
+    });
+    if let Some(out) = &args.out {
+        write_png(out, cam.width, cam.height, &rgba)
+            .with_context(|| format!("{}: cannot write the last frame", out.display()))?;
+    }
+    println!("{line}");
+    Ok(())
+}
+
+/// The protocol's scene: the mesh as one part of base colour 0.8, one white point light
+/// of intensity 1 (no attenuation, no specular), the ambient term, the camera. The
+/// rasterizer's Lambert shading is then exactly `0.8·(ambient + max(0, N·L))`.
+fn protocol_scene(cam: &ProtocolCamera, mesh: Arc<konstrukt_mesh::Mesh>) -> RenderScene {
+    let light = Light::white(Vec3::from(cam.light));
+    let mut scene = RenderScene::new(vec![light], cam.ambient, cam.camera());
+    let material = Material {
+        color: Color::grey(0.8),
+        ..Material::default()
+    };
+    scene.push(0, mesh, konstrukt_math::Transform::IDENTITY, material, None);
+    scene
 }

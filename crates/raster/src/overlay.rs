@@ -54,11 +54,14 @@ impl Overlay {
 }
 
 /// How strongly a phantom covers what is behind it.
-pub(crate) const PHANTOM_ALPHA: f32 = 0.35;
+pub(crate) const PHANTOM_ALPHA: f32 = 0.45;
 /// The same for the highlighted phantom.
-pub(crate) const HIGHLIGHT_ALPHA: f32 = 0.6;
-/// How far the highlighted phantom's colour is pushed towards white.
-pub(crate) const HIGHLIGHT_LIFT: f32 = 0.45;
+pub(crate) const HIGHLIGHT_ALPHA: f32 = 0.7;
+/// How far a phantom's lit colour is pushed towards white, so it reads as a glowing
+/// preview rather than a dark ghost on the unlit side.
+pub(crate) const PHANTOM_LIFT: f32 = 0.25;
+/// The same for the highlighted phantom.
+pub(crate) const HIGHLIGHT_LIFT: f32 = 0.55;
 /// The selection outline's colour.
 pub(crate) const OUTLINE_COLOR: [u8; 4] = [255, 160, 20, 255];
 /// The outline's width in output pixels.

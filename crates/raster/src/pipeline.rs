@@ -11,6 +11,7 @@ use crate::clip::{ClipVertex, MAX_CORNERS, clip_triangle};
 use crate::frame::{Frame, NO_PART, NO_PHANTOM, RenderSettings, Shading};
 use crate::overlay::{
     HIGHLIGHT_ALPHA, HIGHLIGHT_LIFT, MARKER_RADIUS, OUTLINE_WIDTH, Overlay, PHANTOM_ALPHA,
+    PHANTOM_LIFT,
 };
 use crate::post;
 use crate::setup::{
@@ -249,26 +250,7 @@ impl Rasterizer {
             .zip(codes.par_chunks_mut(VERTEX_JOB))
             .enumerate()
             .for_each(|(job, (vs, cs))| {
-                let start = job * VERTEX_JOB;
-                for_items(
-                    &items,
-                    start,
-                    start + vs.len(),
-                    Item::vertex_span,
-                    |item, lo, hi| {
-                        for i in lo..hi {
-                            let g = item.first_vertex + i - start;
-                            let cv = clip_vertex(item, &lighting, i, gouraud);
-                            let code = vp.outcode(cv.pos);
-                            cs[g] = code;
-                            vs[g] = if code == 0 {
-                                vp.project(cv.pos, &cv.attrs)
-                            } else {
-                                ScreenVertex::default()
-                            };
-                        }
-                    },
-                );
+                vertex_job(&items, &lighting, &vp, gouraud, job * VERTEX_JOB, vs, cs);
             });
 
         // Flat shading: one colour per triangle.
@@ -383,7 +365,7 @@ fn build_items<'a>(
         let (alpha, lift) = if p.highlighted {
             (HIGHLIGHT_ALPHA, HIGHLIGHT_LIFT)
         } else {
-            (PHANTOM_ALPHA, 0.0)
+            (PHANTOM_ALPHA, PHANTOM_LIFT)
         };
         // Back faces of a translucent part would blend twice; a phantom is a closed
         // part, so only its front is drawn.
@@ -430,6 +412,38 @@ fn for_items<'a>(
             f(item, lo, hi);
         }
     }
+}
+
+/// Transforms, lights and projects the vertices `start..start + vs.len()`.
+#[inline(never)]
+fn vertex_job(
+    items: &[Item<'_>],
+    lighting: &Lighting,
+    vp: &Viewport,
+    gouraud: bool,
+    start: usize,
+    vs: &mut [ScreenVertex],
+    cs: &mut [u8],
+) {
+    for_items(
+        items,
+        start,
+        start + vs.len(),
+        Item::vertex_span,
+        |item, lo, hi| {
+            for i in lo..hi {
+                let g = item.first_vertex + i - start;
+                let cv = clip_vertex(item, lighting, i, gouraud);
+                let code = vp.outcode(cv.pos);
+                cs[g] = code;
+                vs[g] = if code == 0 {
+                    vp.project(cv.pos, &cv.attrs)
+                } else {
+                    ScreenVertex::default()
+                };
+            }
+        },
+    );
 }
 
 /// Vertex `i` of `item` in clip space, with its lit colour (Gouraud) and UV.
@@ -487,6 +501,7 @@ fn push(bins: &mut ChunkBins, entry: u32, rows: [i32; 2]) {
 }
 
 /// Sorts the triangles `start..end` into bands; clips those that need it.
+#[inline(never)]
 #[allow(clippy::too_many_arguments)] // reason: one stage's inputs, called from one place
 fn bin_chunk(
     bins: &mut ChunkBins,
@@ -545,6 +560,7 @@ fn bin_chunk(
 }
 
 /// Draws every triangle binned to band `index`, in submission order.
+#[inline(never)]
 fn raster_band(
     band: &mut Band<'_>,
     index: usize,

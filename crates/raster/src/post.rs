@@ -104,7 +104,7 @@ impl Marker {
     /// the far plane.
     pub fn project(light: &Light, view_proj: Mat4, vp: &Viewport) -> Option<Self> {
         let c = view_proj * light.position.extend(1.0);
-        if !(c.w > 0.0 && c.z >= -c.w && c.z <= c.w) || !c.is_finite() {
+        if !(c.w > 0.0 && c.z >= -c.w && c.z <= c.w && c.is_finite()) {
             return None;
         }
         let q = 1.0 / c.w;

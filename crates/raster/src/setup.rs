@@ -92,6 +92,7 @@ impl Viewport {
     /// The planes `c` is outside of. Written with negated comparisons so that a NaN
     /// coordinate is outside every plane.
     #[inline]
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // reason: NaN must count as outside
     pub fn outcode(&self, c: Vec4) -> u8 {
         let (gxw, gyw) = (self.gx * c.w, self.gy * c.w);
         let mut code = 0;
@@ -252,7 +253,7 @@ pub(crate) struct Setup {
 impl Setup {
     /// Sets up `tri` for the samples of rows `rows_limit` (inclusive) of a frame
     /// `width` samples wide; `None` if it is degenerate or covers no sample there.
-    #[inline]
+    #[inline(always)]
     pub fn new(tri: &[ScreenVertex; 3], width: u32, rows_limit: [i32; 2]) -> Option<Self> {
         let mut v = *tri;
         let mut area = area2(&v);
@@ -282,32 +283,111 @@ impl Setup {
         })
     }
 
-    /// Calls `visit(column, row)` for every sample whose centre the triangle covers
-    /// under the top-left rule, row by row, left to right.
+    /// Calls `visit(row, first, last)` for every row's run of samples whose centres the
+    /// triangle covers under the top-left rule (`first..=last` columns), top to bottom.
+    ///
+    /// A triangle is convex, so each row has one run: the columns where all three
+    /// (biased) edge functions are `>= 0`. Each edge bounds the run on one side; the
+    /// bound is estimated with a floating-point division and then corrected with the
+    /// exact integer edge function, so the result is exactly that of testing every
+    /// sample.
     #[inline(always)]
-    pub fn scan(&self, mut visit: impl FnMut(i32, i32)) {
+    pub fn spans(&self, mut visit: impl FnMut(i32, i32, i32)) {
         let [c0, c1] = self.cols;
+        let last_col = (c1 - c0) as i64;
         let mut e = self.edges;
-        for r in self.rows[0]..=self.rows[1] {
-            let [mut e0, mut e1, mut e2] = [e[0].row, e[1].row, e[2].row];
-            let mut entered = false;
-            for c in c0..=c1 {
-                if (e0 | e1 | e2) >= 0 {
-                    entered = true;
-                    visit(c, r);
-                } else if entered {
-                    // Convex: once a row has left the triangle it does not come back.
-                    break;
+        if last_col < NARROW {
+            // A few columns: step through them.
+            let (s0, s1, s2) = (e[0].step_x, e[1].step_x, e[2].step_x);
+            for r in self.rows[0]..=self.rows[1] {
+                let [mut e0, mut e1, mut e2] = [e[0].row, e[1].row, e[2].row];
+                let mut c = c0;
+                while c <= c1 && (e0 | e1 | e2) < 0 {
+                    (e0, e1, e2) = (e0 + s0, e1 + s1, e2 + s2);
+                    c += 1;
                 }
-                e0 += e[0].step_x;
-                e1 += e[1].step_x;
-                e2 += e[2].step_x;
+                let first = c;
+                while c <= c1 && (e0 | e1 | e2) >= 0 {
+                    (e0, e1, e2) = (e0 + s0, e1 + s1, e2 + s2);
+                    c += 1;
+                }
+                if c > first {
+                    visit(r, first, c - 1);
+                }
+                for edge in &mut e {
+                    edge.row += edge.step_y;
+                }
+            }
+            return;
+        }
+        // Wider: solve each edge for its end of the run. One division for all three.
+        let steps = Vec4::new(
+            e[0].step_x as f32,
+            e[1].step_x as f32,
+            e[2].step_x as f32,
+            1.0,
+        );
+        let inv = (Vec4::ONE / steps).to_array();
+        for r in self.rows[0]..=self.rows[1] {
+            let (mut lo, mut hi) = (0i64, last_col);
+            for (edge, &inv) in e.iter().zip(&inv) {
+                let (v, s) = (edge.row, edge.step_x);
+                if s > 0 {
+                    if v < 0 {
+                        lo = lo.max(first_inside(v, s, inv, last_col + 1));
+                    }
+                } else if v < 0 {
+                    hi = -1; // decreasing or constant, and already outside
+                } else if s < 0 {
+                    hi = hi.min(last_inside(v, s, inv, last_col));
+                }
+            }
+            if lo <= hi {
+                visit(r, c0 + lo as i32, c0 + hi as i32);
             }
             for edge in &mut e {
                 edge.row += edge.step_y;
             }
         }
     }
+
+    /// Calls `visit(column, row)` for every covered sample (see [`Self::spans`]).
+    #[cfg(test)]
+    pub fn scan(&self, mut visit: impl FnMut(i32, i32)) {
+        self.spans(|r, first, last| (first..=last).for_each(|c| visit(c, r)));
+    }
+}
+
+/// Triangles fewer columns wide than this find their runs by stepping.
+const NARROW: i64 = 8;
+
+/// The first `k >= 0` with `v + k·s >= 0`, for `v < 0 < s`, at most `cap`. `inv ≈ 1/s`
+/// only seeds the search; the exact test decides.
+#[inline(always)]
+fn first_inside(v: i64, s: i64, inv: f32, cap: i64) -> i64 {
+    let mut k = ((-v) as f32 * inv) as i64;
+    k = k.clamp(0, cap);
+    while k < cap && v + k * s < 0 {
+        k += 1;
+    }
+    while k > 0 && v + (k - 1) * s >= 0 {
+        k -= 1;
+    }
+    k
+}
+
+/// The last `k >= 0` with `v + k·s >= 0`, for `s < 0 <= v`, at most `cap`.
+#[inline(always)]
+fn last_inside(v: i64, s: i64, inv: f32, cap: i64) -> i64 {
+    let mut k = (v as f32 * -inv) as i64;
+    k = k.clamp(0, cap);
+    while k < cap && v + (k + 1) * s >= 0 {
+        k += 1;
+    }
+    while k > 0 && v + k * s < 0 {
+        k -= 1;
+    }
+    k
 }
 
 /// Draws one triangle into `band`.
@@ -316,7 +396,7 @@ impl Setup {
 /// `paint.flat` instead of the interpolated vertex colour. `BLEND`: a phantom: depth
 /// tested against the opaque parts but not written, colour blended with `paint.alpha`,
 /// and the phantom buffer keeps the nearest phantom.
-#[inline]
+#[inline(never)]
 pub(crate) fn draw_triangle<const TEX: bool, const FLAT: bool, const BLEND: bool>(
     band: &mut Band<'_>,
     tri: &[ScreenVertex; 3],
@@ -360,35 +440,150 @@ pub(crate) fn draw_triangle<const TEX: bool, const FLAT: bool, const BLEND: bool
 
     let width = band.width;
     let y0 = band.y0;
-    setup.scan(|c, r| {
-        let (kx, ky) = ((c - c0) as f32, (r - r0) as f32);
-        let i = (r as usize - y0) * width + c as usize;
-        let z = lo.at.x + lo.ddx.x * kx + lo.ddy.x * ky;
-        if !(z < band.depth[i]) {
-            return;
-        }
-        let px = shade::<TEX, FLAT>(&lo, &hi, kx, ky, paint);
+    let dzdx = lo.ddx.x;
+    setup.spans(|r, first, last| {
+        let ky = (r - r0) as f32;
+        let lo_row = lo.at + lo.ddy * ky;
+        let hi_row = hi.at + hi.ddy * ky;
+        let a = (r as usize - y0) * width + first as usize;
+        let n = (last - first + 1) as usize;
+        let depth = &mut band.depth[a..a + n];
+        let color = &mut band.color[a..a + n];
+        let mut kx = (first - c0) as f32;
         if BLEND {
-            let dst = band.color[i];
-            let t = paint.alpha;
-            let mix = |d: u8, s: f32| (d as f32 * (1.0 - t) + s * 255.0 * t + 0.5) as u8;
-            band.color[i] = [
-                mix(dst[0], px[0]),
-                mix(dst[1], px[1]),
-                mix(dst[2], px[2]),
-                255,
-            ];
-            if z < band.pdepth[i] {
-                band.pdepth[i] = z;
-                band.pids[i] = paint.id;
+            let pdepth = &mut band.pdepth[a..a + n];
+            let pids = &mut band.pids[a..a + n];
+            for j in 0..n {
+                let z = lo_row.x + dzdx * kx;
+                if z < depth[j] {
+                    let px = shade::<TEX, FLAT>(lo_row, lo.ddx, hi_row, hi.ddx, kx, paint);
+                    let dst = color[j];
+                    let t = paint.alpha;
+                    let mix = |d: u8, s: f32| (d as f32 * (1.0 - t) + s * 255.0 * t + 0.5) as u8;
+                    color[j] = [
+                        mix(dst[0], px[0]),
+                        mix(dst[1], px[1]),
+                        mix(dst[2], px[2]),
+                        255,
+                    ];
+                    if z < pdepth[j] {
+                        pdepth[j] = z;
+                        pids[j] = paint.id;
+                    }
+                }
+                kx += 1.0;
             }
         } else {
-            band.depth[i] = z;
-            band.ids[i] = paint.id;
-            band.color[i] = [quantize(px[0]), quantize(px[1]), quantize(px[2]), 255];
+            let ids = &mut band.ids[a..a + n];
+            if TEX {
+                for j in 0..n {
+                    let z = lo_row.x + dzdx * kx;
+                    if z < depth[j] {
+                        let px = shade::<TEX, FLAT>(lo_row, lo.ddx, hi_row, hi.ddx, kx, paint);
+                        depth[j] = z;
+                        ids[j] = paint.id;
+                        color[j] = [quantize(px[0]), quantize(px[1]), quantize(px[2]), 255];
+                    }
+                    kx += 1.0;
+                }
+            } else {
+                let rows = RowPlanes {
+                    lo: lo_row,
+                    lo_dx: lo.ddx,
+                    hi: hi_row,
+                    hi_dx: hi.ddx,
+                };
+                opaque_span::<FLAT>(depth, color, ids, &rows, kx, paint);
+            }
         }
     });
 }
+
+/// A row's plane values and their change per column.
+struct RowPlanes {
+    lo: Vec4,
+    lo_dx: Vec4,
+    hi: Vec4,
+    hi_dx: Vec4,
+}
+
+/// The hot loop of the design view and the benchmark: an opaque, untextured run of
+/// samples, four at a time in `Vec4` lanes (SSE2 on x86-64, scalar elsewhere). `kx` is
+/// the run's first column relative to the plane origin.
+#[inline(never)]
+fn opaque_span<const FLAT: bool>(
+    depth: &mut [f32],
+    color: &mut [[u8; 4]],
+    ids: &mut [u32],
+    p: &RowPlanes,
+    kx: f32,
+    paint: &Paint<'_>,
+) {
+    let lanes = Vec4::new(0.0, 1.0, 2.0, 3.0);
+    let splat = Vec4::splat;
+    let (z0, dz) = (splat(p.lo.x), splat(p.lo_dx.x));
+    let (q0, dq) = (splat(p.lo.y), splat(p.lo_dx.y));
+    let (r0, dr) = (splat(p.lo.z), splat(p.lo_dx.z));
+    let (g0, dg) = (splat(p.lo.w), splat(p.lo_dx.w));
+    let (b0, db) = (splat(p.hi.x), splat(p.hi_dx.x));
+    let flat = paint.flat.map(quantize);
+    let flat = [flat[0], flat[1], flat[2], 255];
+    let n = depth.len();
+    let mut j = 0;
+    while j < n {
+        let m = (n - j).min(4);
+        let k = splat(kx + j as f32) + lanes;
+        let z = z0 + dz * k;
+        let old = if m == 4 {
+            Vec4::from_slice(&depth[j..j + 4])
+        } else {
+            // Lanes past the run never pass.
+            let mut d = [f32::NEG_INFINITY; 4];
+            for (l, x) in d.iter_mut().enumerate().take(m) {
+                *x = depth[j + l];
+            }
+            Vec4::from_array(d)
+        };
+        let mask = z.cmplt(old).bitmask();
+        if mask != 0 {
+            let px = if FLAT {
+                [flat; 4]
+            } else {
+                let w = Vec4::ONE / (q0 + dq * k);
+                let r = quantize4((r0 + dr * k) * w);
+                let g = quantize4((g0 + dg * k) * w);
+                let b = quantize4((b0 + db * k) * w);
+                [0, 1, 2, 3].map(|l| [r[l], g[l], b[l], 255])
+            };
+            let z = z.to_array();
+            if mask == 0b1111 {
+                depth[j..j + 4].copy_from_slice(&z);
+                color[j..j + 4].copy_from_slice(&px);
+                ids[j..j + 4].fill(paint.id);
+            } else {
+                for l in 0..m {
+                    if mask & (1 << l) != 0 {
+                        depth[j + l] = z[l];
+                        color[j + l] = px[l];
+                        ids[j + l] = paint.id;
+                    }
+                }
+            }
+        }
+        j += 4;
+    }
+}
+
+/// [`quantize`] on four lanes.
+#[inline(always)]
+fn quantize4(c: Vec4) -> [u8; 4] {
+    let v = c.max(Vec4::ZERO).min(Vec4::ONE) * 255.0 + Vec4::splat(QUANTIZE_BIAS);
+    v.to_array().map(|x| x.to_bits() as u8)
+}
+
+/// Adding 2^23 to a value in `0..=255` leaves its nearest integer in the low mantissa
+/// bits: rounding without a float-to-int conversion.
+const QUANTIZE_BIAS: f32 = 8_388_608.0;
 
 /// Four interpolated values: at the first sample, and their change per column and row.
 #[derive(Clone, Copy, Default)]
@@ -398,27 +593,22 @@ struct Plane {
     ddy: Vec4,
 }
 
-impl Plane {
-    #[inline(always)]
-    fn eval(&self, kx: f32, ky: f32) -> Vec4 {
-        self.at + self.ddx * kx + self.ddy * ky
-    }
-}
-
-/// The colour of one sample, `0..=1` per channel before quantisation.
+/// The colour of one sample `kx` columns right of a row's plane values, `0..=1` per
+/// channel before quantisation.
 #[inline(always)]
 fn shade<const TEX: bool, const FLAT: bool>(
-    lo: &Plane,
-    hi: &Plane,
+    lo_row: Vec4,
+    lo_dx: Vec4,
+    hi_row: Vec4,
+    hi_dx: Vec4,
     kx: f32,
-    ky: f32,
     paint: &Paint<'_>,
 ) -> [f32; 3] {
     if FLAT && !TEX {
         return paint.flat;
     }
-    let l = lo.eval(kx, ky);
-    let h = hi.eval(kx, ky);
+    let l = lo_row + lo_dx * kx;
+    let h = hi_row + hi_dx * kx;
     let w = 1.0 / l.y;
     let mut c = if FLAT {
         paint.flat
@@ -434,11 +624,11 @@ fn shade<const TEX: bool, const FLAT: bool>(
     c
 }
 
-/// `round(clamp(c, 0, 1) · 255)`: the saturating cast does the clamping (and maps NaN
-/// to 0).
+/// `round(clamp(c, 0, 1) · 255)`, ties to even (NaN gives 0).
 #[inline(always)]
+#[allow(clippy::manual_clamp)] // reason: `clamp` keeps NaN; `max` then `min` maps it to 0
 pub(crate) fn quantize(c: f32) -> u8 {
-    (c * 255.0 + 0.5) as u8
+    ((c.max(0.0).min(1.0) * 255.0 + QUANTIZE_BIAS).to_bits() & 0xff) as u8
 }
 
 #[cfg(test)]
@@ -453,6 +643,24 @@ mod tests {
             q: 1.0,
             aq: [1.0; ATTRS],
         }
+    }
+
+    #[test]
+    fn quantisation_rounds_and_clamps() {
+        let cases = [
+            (0.0, 0),
+            (1.0, 255),
+            (0.5, 128),
+            (-1.0, 0),
+            (2.0, 255),
+            (0.12, 31),
+        ];
+        for (c, q) in cases {
+            assert_eq!(quantize(c), q, "{c}");
+            assert_eq!(quantize4(Vec4::splat(c)), [q; 4], "{c}");
+        }
+        assert_eq!(quantize(f32::NAN), 0);
+        assert_eq!(quantize(0.8 * (0.15 + 0.5)), 133); // 132.6
     }
 
     #[test]
@@ -633,5 +841,65 @@ mod tests {
         let polygon: Vec<[ScreenVertex; 3]> =
             (1..15).map(|k| [ring[0], ring[k], ring[k + 1]]).collect();
         assert_eq!(fan_count, coverage(&polygon, 64, 64), "no gap in the fan");
+    }
+
+    /// The oracle: every sample centre tested directly against the three edge
+    /// functions, no stepping, no spans.
+    fn brute_force(t: &[ScreenVertex; 3], w: u32, h: u32) -> Vec<u32> {
+        let mut v = *t;
+        let a = area2(&v);
+        if a < 0 {
+            v.swap(1, 2);
+        }
+        let mut count = vec![0u32; (w * h) as usize];
+        if a == 0 {
+            return count;
+        }
+        for r in 0..h as i64 {
+            for c in 0..w as i64 {
+                let (px, py) = (c * SUB + HALF, r * SUB + HALF);
+                let inside = (0..3).all(|k| {
+                    let (p, q) = (v[k], v[(k + 1) % 3]);
+                    let (dx, dy) = (q.x as i64 - p.x as i64, q.y as i64 - p.y as i64);
+                    let e = dx * (py - p.y as i64) - dy * (px - p.x as i64);
+                    e > 0 || (e == 0 && (dy < 0 || (dy == 0 && dx > 0)))
+                });
+                count[(r * w as i64 + c) as usize] = inside as u32;
+            }
+        }
+        count
+    }
+
+    #[test]
+    fn spans_agree_with_testing_every_sample() {
+        let mut seed = 0x9e37_79b9;
+        let (w, h) = (48u32, 40u32);
+        for n in 0..3000 {
+            // Mostly on-screen corners, some far off-screen, some snapped to sample
+            // centres and edges so that ties occur.
+            let mut corner = || {
+                let far = rng(&mut seed) % 8 == 0;
+                let range = if far {
+                    400 * SUB as u32
+                } else {
+                    56 * SUB as u32
+                };
+                let mut x =
+                    (rng(&mut seed) % range) as i32 - (if far { 180 } else { 4 }) * SUB as i32;
+                let mut y =
+                    (rng(&mut seed) % range) as i32 - (if far { 180 } else { 4 }) * SUB as i32;
+                if rng(&mut seed) % 3 == 0 {
+                    x = (x >> 7) << 7;
+                    y = (y >> 7) << 7;
+                }
+                fx(x, y)
+            };
+            let t = [corner(), corner(), corner()];
+            assert_eq!(
+                coverage(&[t], w, h),
+                brute_force(&t, w, h),
+                "triangle {n}: {t:?}"
+            );
+        }
     }
 }
