@@ -3,12 +3,14 @@
 
 mod bench;
 mod cli;
+mod demo;
 mod inspect;
 mod output;
 mod parts;
 mod raster_cmds;
 mod scene_cmds;
 mod trace_cmds;
+mod window;
 
 use anyhow::Result;
 use clap::Parser;
@@ -31,9 +33,10 @@ fn run() -> Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
         None => {
-            anyhow::bail!(
-                "the editor window is not built yet; use `konstrukt render` for headless use"
-            )
+            return window::run(window::Startup {
+                scene: cli.scene,
+                demo: cli.demo,
+            });
         }
         Some(Command::Inspect { file }) => inspect::run(&file)?,
         Some(Command::Render(args)) => match args.mode {

@@ -1,0 +1,424 @@
+//! The winit application: window, surface, egui state, input routing and the frame.
+
+use super::Startup;
+use super::camera_keys::{CameraKeys, TURN_PER_PIXEL};
+use super::editor::Editor;
+use super::panels::{self, UiState};
+use anyhow::{Context as _, Result};
+use egui_software_backend::{BufferMutRef, ColorFieldOrder, EguiSoftwareRender};
+use std::num::NonZeroU32;
+use std::process::ExitCode;
+use std::rc::Rc;
+use std::time::Instant;
+use winit::application::ApplicationHandler;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, OwnedDisplayHandle};
+use winit::keyboard::{KeyCode, ModifiersState, PhysicalKey};
+use winit::window::{Window, WindowId};
+
+/// Everything that exists only while the window does.
+struct Gui {
+    window: Rc<Window>,
+    surface: softbuffer::Surface<OwnedDisplayHandle, Rc<Window>>,
+    ctx: egui::Context,
+    state: egui_winit::State,
+    painter: EguiSoftwareRender,
+}
+
+/// The application: the editor's state plus the window around it.
+pub struct App {
+    context: softbuffer::Context<OwnedDisplayHandle>,
+    gui: Option<Gui>,
+    editor: Editor,
+    ui: UiState,
+    keys: CameraKeys,
+    last_tick: Instant,
+    cursor: Option<(f32, f32)>,
+    looking: Option<(f32, f32)>,
+    modifiers: ModifiersState,
+    fatal: Option<anyhow::Error>,
+}
+
+impl App {
+    /// The application before its window exists.
+    pub fn new(event_loop: &EventLoop<()>, startup: Startup) -> Result<Self> {
+        let context = softbuffer::Context::new(event_loop.owned_display_handle())
+            .map_err(|e| anyhow::anyhow!("cannot reach the display: {e}"))?;
+        let mut ui = UiState::default();
+        let editor = Editor::open(&startup, &mut ui)?;
+        Ok(Self {
+            context,
+            gui: None,
+            editor,
+            ui,
+            keys: CameraKeys::default(),
+            last_tick: Instant::now(),
+            cursor: None,
+            looking: None,
+            modifiers: ModifiersState::empty(),
+            fatal: None,
+        })
+    }
+
+    /// The exit code after the event loop returns.
+    pub fn finish(self) -> Result<ExitCode> {
+        // A clean quit (confirmed or with nothing unsaved) needs no recovery file.
+        self.editor.shutdown(self.fatal.is_some());
+        match self.fatal {
+            Some(e) => Err(e),
+            None => Ok(ExitCode::SUCCESS),
+        }
+    }
+
+    fn create_gui(&mut self, el: &ActiveEventLoop) -> Result<Gui> {
+        let attrs = Window::default_attributes()
+            .with_title(self.editor.title())
+            .with_inner_size(winit::dpi::LogicalSize::new(1280.0, 720.0));
+        let window = Rc::new(el.create_window(attrs).context("cannot open a window")?);
+        let surface = softbuffer::Surface::new(&self.context, window.clone())
+            .map_err(|e| anyhow::anyhow!("cannot draw into the window: {e}"))?;
+        let ctx = egui::Context::default();
+        let state = egui_winit::State::new(
+            ctx.clone(),
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            None,
+        );
+        let painter = EguiSoftwareRender::new(ColorFieldOrder::Bgra);
+        Ok(Gui {
+            window,
+            surface,
+            ctx,
+            state,
+            painter,
+        })
+    }
+
+    /// Draws one frame: egui first (it decides the viewport), then the 3D view into the
+    /// buffer, then egui's pixels over it.
+    fn redraw(&mut self) -> Result<()> {
+        let now = Instant::now();
+        let dt = now.duration_since(self.last_tick).as_secs_f32();
+        self.last_tick = now;
+        let Some(gui) = self.gui.as_mut() else {
+            return Ok(());
+        };
+        if !gui.ctx.egui_wants_keyboard_input() && self.keys.apply(self.editor.camera_mut(), dt) {
+            self.editor.camera_moved();
+        }
+
+        let raw_input = gui.state.take_egui_input(&gui.window);
+        let editor = &mut self.editor;
+        let ui_state = &mut self.ui;
+        let mut view_rect = egui::Rect::NOTHING;
+        let full = gui.ctx.run_ui(raw_input, |ui| {
+            view_rect = panels::show(ui, editor, ui_state);
+        });
+        gui.state
+            .handle_platform_output(&gui.window, full.platform_output);
+        if full
+            .viewport_output
+            .get(&egui::ViewportId::ROOT)
+            .is_some_and(|v| v.repaint_delay.is_zero())
+        {
+            gui.window.request_redraw();
+        }
+
+        let size = gui.window.inner_size();
+        let (w, h) = (size.width.max(1), size.height.max(1));
+        let (nw, nh) = (NonZeroU32::new(w), NonZeroU32::new(h));
+        let (Some(nw), Some(nh)) = (nw, nh) else {
+            return Ok(());
+        };
+        gui.surface
+            .resize(nw, nh)
+            .map_err(|e| anyhow::anyhow!("cannot resize the window buffer: {e}"))?;
+        let mut buffer = gui
+            .surface
+            .buffer_mut()
+            .map_err(|e| anyhow::anyhow!("cannot draw into the window: {e}"))?;
+        buffer.fill(0x0020_2228);
+
+        let ppp = full.pixels_per_point;
+        let view = ViewRect::from_points(view_rect, ppp, w, h);
+        self.ui.view = view;
+        if view.w > 0 && view.h > 0 {
+            let pixels = self.editor.draw(view.w, view.h, &self.ui);
+            blit(&mut buffer, w as usize, &view, pixels);
+        }
+
+        let prims = gui.ctx.tessellate(full.shapes, ppp);
+        let data: &mut [[u8; 4]] = bytemuck::cast_slice_mut(&mut buffer);
+        let mut target = BufferMutRef::new(data, w as usize, h as usize);
+        gui.painter
+            .render(&mut target, &prims, &full.textures_delta, ppp);
+        buffer
+            .present()
+            .map_err(|e| anyhow::anyhow!("cannot show the frame: {e}"))?;
+        gui.window.set_title(&self.editor.title());
+        self.editor.frame_done(now.elapsed());
+        if let Some(path) = std::env::var_os("KONSTRUKT_UI_LAYOUT") {
+            write_layout(&std::path::PathBuf::from(path), &self.editor, &self.ui, ppp);
+        }
+        Ok(())
+    }
+
+    fn key(&mut self, el: &ActiveEventLoop, code: KeyCode, pressed: bool, repeat: bool) {
+        let ctrl = self.modifiers.control_key();
+        let shift = self.modifiers.shift_key();
+        if pressed && !repeat && ctrl {
+            match code {
+                KeyCode::KeyZ if shift => self.editor.redo(),
+                KeyCode::KeyZ => self.editor.undo(),
+                KeyCode::KeyY => self.editor.redo(),
+                KeyCode::KeyS => self.editor.save(&mut self.ui),
+                KeyCode::KeyO => self.ui.open_dialog = Some(String::new()),
+                KeyCode::KeyE => self.ui.export_dialog = Some("view.png".into()),
+                KeyCode::KeyQ => self.request_quit(el),
+                _ => {}
+            }
+            if code != KeyCode::ControlLeft && code != KeyCode::ControlRight {
+                // A shortcut is not a camera move.
+                self.keys.ctrl_used();
+                return;
+            }
+        }
+        if pressed && !repeat {
+            match code {
+                KeyCode::Escape => self.editor.cancel_placement(),
+                KeyCode::Delete => self.editor.delete_selected(&mut self.ui),
+                _ => {}
+            }
+        }
+        self.keys.set(code, pressed);
+    }
+
+    fn request_quit(&mut self, el: &ActiveEventLoop) {
+        if self.editor.is_dirty() {
+            self.ui.confirm_quit = true;
+        } else {
+            el.exit();
+        }
+    }
+}
+
+/// The 3D view's rectangle in physical pixels of the window.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ViewRect {
+    /// Left edge.
+    pub x: u32,
+    /// Top edge.
+    pub y: u32,
+    /// Width.
+    pub w: u32,
+    /// Height.
+    pub h: u32,
+}
+
+impl ViewRect {
+    fn from_points(r: egui::Rect, ppp: f32, w: u32, h: u32) -> Self {
+        if !r.is_positive() || !r.is_finite() {
+            return Self::default();
+        }
+        let x0 = (r.min.x * ppp).round().clamp(0.0, w as f32) as u32;
+        let y0 = (r.min.y * ppp).round().clamp(0.0, h as f32) as u32;
+        let x1 = (r.max.x * ppp).round().clamp(0.0, w as f32) as u32;
+        let y1 = (r.max.y * ppp).round().clamp(0.0, h as f32) as u32;
+        Self {
+            x: x0,
+            y: y0,
+            w: x1.saturating_sub(x0),
+            h: y1.saturating_sub(y0),
+        }
+    }
+
+    /// The point `(px, py)` of the window in view pixels, if it is inside the view.
+    pub fn local(&self, px: f32, py: f32) -> Option<(f32, f32)> {
+        let (lx, ly) = (px - self.x as f32, py - self.y as f32);
+        (lx >= 0.0 && ly >= 0.0 && lx < self.w as f32 && ly < self.h as f32).then_some((lx, ly))
+    }
+}
+
+/// Writes where the named widgets, the view and the phantoms are, in window pixels,
+/// so that an end-to-end test can click them with xdotool as a person would.
+fn write_layout(path: &std::path::Path, editor: &Editor, ui: &UiState, ppp: f32) {
+    let rect = |r: &egui::Rect| {
+        [r.min.x * ppp, r.min.y * ppp, r.max.x * ppp, r.max.y * ppp].map(|v| v.round() as i64)
+    };
+    let widgets: serde_json::Map<String, serde_json::Value> = ui
+        .layout
+        .iter()
+        .map(|(name, r)| (name.to_string(), serde_json::json!(rect(r))))
+        .collect();
+    let v = &ui.view;
+    let phantoms: Vec<_> = editor
+        .phantom_pixels()
+        .into_iter()
+        .map(|p| p.map(|(x, y)| [v.x + x, v.y + y]))
+        .collect();
+    let json = serde_json::json!({
+        "widgets": widgets,
+        "view": [v.x, v.y, v.w, v.h],
+        "phantoms": phantoms,
+        "parts": editor.scene().parts.len(),
+        "dirty": editor.is_dirty(),
+        "render": editor.mode == super::editor::Mode::Render,
+        "trace_finished": editor.trace_finished(),
+        "error": ui.error,
+    });
+    let _ = konstrukt_scene::write_atomic(path, json.to_string().as_bytes());
+}
+
+/// Copies RGBA8 view pixels into the window's 0RGB u32 buffer.
+fn blit(buffer: &mut [u32], stride: usize, view: &ViewRect, rgba: &[u8]) {
+    let w = view.w as usize;
+    for (row, src) in rgba.chunks_exact(w * 4).take(view.h as usize).enumerate() {
+        let start = (view.y as usize + row) * stride + view.x as usize;
+        let Some(dst) = buffer.get_mut(start..start + w) else {
+            return;
+        };
+        for (d, s) in dst.iter_mut().zip(src.chunks_exact(4)) {
+            *d = (s[0] as u32) << 16 | (s[1] as u32) << 8 | s[2] as u32;
+        }
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, el: &ActiveEventLoop) {
+        if self.gui.is_some() {
+            return;
+        }
+        match self.create_gui(el) {
+            Ok(gui) => {
+                gui.window.request_redraw();
+                self.gui = Some(gui);
+            }
+            Err(e) => {
+                self.fatal = Some(e);
+                el.exit();
+            }
+        }
+    }
+
+    fn window_event(&mut self, el: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(gui) = self.gui.as_mut() else {
+            return;
+        };
+        let response = gui.state.on_window_event(&gui.window, &event);
+        if response.repaint {
+            gui.window.request_redraw();
+        }
+        let egui_keys = gui.ctx.egui_wants_keyboard_input();
+        // Over the UI: outside the view, or under a window (dialog) or a widget in use.
+        let ppp = gui.ctx.pixels_per_point();
+        let over_ui = gui.ctx.egui_is_using_pointer()
+            || self.cursor.is_none_or(|(x, y)| {
+                self.ui.view.local(x, y).is_none()
+                    || gui
+                        .ctx
+                        .layer_id_at(egui::pos2(x / ppp, y / ppp))
+                        .is_some_and(|l| l.order != egui::Order::Background)
+            });
+        match event {
+            WindowEvent::CloseRequested => self.request_quit(el),
+            WindowEvent::RedrawRequested => {
+                if let Err(e) = self.redraw() {
+                    self.fatal = Some(e);
+                    el.exit();
+                }
+            }
+            WindowEvent::Resized(_) | WindowEvent::ScaleFactorChanged { .. } => {
+                gui.window.request_redraw();
+            }
+            WindowEvent::Focused(false) => self.keys.release_all(),
+            WindowEvent::ModifiersChanged(m) => self.modifiers = m.state(),
+            WindowEvent::KeyboardInput { event, .. } => {
+                if egui_keys {
+                    self.keys.release_all();
+                } else if let PhysicalKey::Code(code) = event.physical_key {
+                    self.key(el, code, event.state == ElementState::Pressed, event.repeat);
+                }
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                let p = (position.x as f32, position.y as f32);
+                if let Some(last) = self.looking {
+                    let (dx, dy) = (p.0 - last.0, p.1 - last.1);
+                    self.editor
+                        .camera_mut()
+                        .turn(-dx * TURN_PER_PIXEL, -dy * TURN_PER_PIXEL);
+                    self.editor.camera_moved();
+                    self.looking = Some(p);
+                }
+                self.cursor = Some(p);
+                let under_window = gui
+                    .ctx
+                    .layer_id_at(egui::pos2(p.0 / ppp, p.1 / ppp))
+                    .is_some_and(|l| l.order != egui::Order::Background);
+                let local = self.ui.view.local(p.0, p.1).filter(|_| !under_window);
+                self.editor.hover(local);
+                gui.window.request_redraw();
+            }
+            WindowEvent::CursorLeft { .. } => {
+                self.cursor = None;
+                self.editor.hover(None);
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                let pressed = state == ElementState::Pressed;
+                match button {
+                    MouseButton::Right | MouseButton::Middle => {
+                        self.looking = if pressed && !over_ui {
+                            self.cursor
+                        } else {
+                            None
+                        };
+                    }
+                    MouseButton::Left if pressed && !over_ui => {
+                        if let Some((x, y)) =
+                            self.cursor.and_then(|(x, y)| self.ui.view.local(x, y))
+                        {
+                            self.editor.click(x, y, &mut self.ui);
+                        }
+                    }
+                    _ => {}
+                }
+                gui.window.request_redraw();
+            }
+            WindowEvent::MouseWheel { delta, .. } if !over_ui => {
+                let steps = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
+                };
+                self.keys.wheel(steps);
+            }
+            WindowEvent::DroppedFile(path) => {
+                self.editor.load_part(&path, &mut self.ui);
+                gui.window.request_redraw();
+            }
+            _ => {}
+        }
+        if self.ui.quit_now {
+            el.exit();
+        }
+    }
+
+    fn about_to_wait(&mut self, el: &ActiveEventLoop) {
+        let Some(gui) = self.gui.as_ref() else {
+            return;
+        };
+        self.editor.tick(&mut self.ui);
+        if self.keys.moving() || self.editor.wants_redraw() {
+            gui.window.request_redraw();
+            el.set_control_flow(ControlFlow::Poll);
+        } else {
+            // Wake now and then for the recovery file and the trace's stillness timer.
+            el.set_control_flow(ControlFlow::wait_duration(
+                std::time::Duration::from_millis(250),
+            ));
+        }
+        if self.ui.quit_now {
+            el.exit();
+        }
+    }
+}

@@ -1,0 +1,46 @@
+//! The editor window: a winit 0.30 `ApplicationHandler` drawing into a softbuffer
+//! surface. The 3D view is drawn by konstrukt-raster (design mode) or konstrukt-trace
+//! (render mode) into the buffer first; the egui panels are then drawn over it in
+//! software by egui_software_backend, so the whole frame is one CPU buffer.
+
+mod app;
+mod camera_keys;
+mod editor;
+mod panels;
+
+use anyhow::Result;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// What the window starts with.
+#[derive(Debug, Default)]
+pub struct Startup {
+    /// A scene file to open.
+    pub scene: Option<PathBuf>,
+    /// Open the demo model instead.
+    pub demo: bool,
+}
+
+/// Opens the editor and runs until the user quits. Without a display it prints one
+/// line naming `konstrukt render` and exits with code 2.
+pub fn run(startup: Startup) -> Result<ExitCode> {
+    let no_display = || {
+        eprintln!(
+            "konstrukt: no display (neither DISPLAY nor WAYLAND_DISPLAY is set, or the window \
+             system cannot be reached); use `konstrukt render` for headless use"
+        );
+        Ok(ExitCode::from(2))
+    };
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        return no_display();
+    }
+    let event_loop = match winit::event_loop::EventLoop::new() {
+        Ok(el) => el,
+        Err(_) => return no_display(),
+    };
+    let mut app = app::App::new(&event_loop, startup)?;
+    if event_loop.run_app(&mut app).is_err() {
+        return no_display();
+    }
+    app.finish()
+}

@@ -1,0 +1,527 @@
+//! The egui panels: catalog and settings on the left, parts and parameters on the
+//! right, a status bar below; the central panel is left empty for the 3D view.
+//!
+//! Widgets never change the scene directly. A slider or colour picker being dragged
+//! sets a *preview* edit that the view shows at once; the edit is applied (and so
+//! becomes one undo step) when the mouse button is released.
+
+use super::app::ViewRect;
+use super::editor::{Editor, Mode};
+use konstrukt_math::Color;
+use konstrukt_math::glam::Vec3;
+use konstrukt_mesh::StandardPart;
+use konstrukt_raster::Shading;
+use konstrukt_scene::{Edit, Material, PartSource};
+use std::path::PathBuf;
+
+/// What the panels remember between frames (dialogs, text fields, the new part).
+#[derive(Debug)]
+pub struct UiState {
+    /// The 3D view's rectangle in window pixels, as last laid out.
+    pub view: ViewRect,
+    /// The Open dialog's path field, while it is open.
+    pub open_dialog: Option<String>,
+    /// The Save dialog's path field, while it is open.
+    pub save_dialog: Option<String>,
+    /// The Export dialog's path field, while it is open.
+    pub export_dialog: Option<String>,
+    /// The "unsaved changes" question before quitting.
+    pub confirm_quit: bool,
+    /// Set when the user confirmed quitting.
+    pub quit_now: bool,
+    /// A recovery file found at start, offered until answered.
+    pub offer_recovery: Option<PathBuf>,
+    /// The last error, shown in the status bar.
+    pub error: Option<String>,
+    /// The last message that is not an error.
+    pub message: Option<String>,
+    /// The standard part the Add button adds.
+    pub catalog: StandardPart,
+    /// Rotation of the next part, degrees about X, Y, Z.
+    pub new_rotation: Vec3,
+    /// Scale of the next part.
+    pub new_scale: Vec3,
+    /// Colour of the next part.
+    pub new_color: Color,
+    /// The Load part path field.
+    pub load_path: String,
+    /// The texture path field of the selected part.
+    pub texture_path: String,
+    /// An edit shown but not yet applied (a drag in progress).
+    pub preview: Option<Edit>,
+    /// Rectangles of named widgets in window pixels, for `KONSTRUKT_UI_LAYOUT`.
+    pub layout: Vec<(&'static str, egui::Rect)>,
+}
+
+impl Default for UiState {
+    fn default() -> Self {
+        Self {
+            view: ViewRect::default(),
+            open_dialog: None,
+            save_dialog: None,
+            export_dialog: None,
+            confirm_quit: false,
+            quit_now: false,
+            offer_recovery: None,
+            error: None,
+            message: None,
+            catalog: StandardPart::Cube,
+            new_rotation: Vec3::ZERO,
+            new_scale: Vec3::ONE,
+            new_color: Color::rgb(0.85, 0.25, 0.2),
+            load_path: String::new(),
+            texture_path: String::new(),
+            preview: None,
+            layout: Vec::new(),
+        }
+    }
+}
+
+impl UiState {
+    fn record(&mut self, name: &'static str, r: &egui::Response) {
+        self.layout.push((name, r.rect));
+    }
+}
+
+/// Lays out every panel and returns the rectangle left for the 3D view, in points.
+pub fn show(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) -> egui::Rect {
+    state.layout.clear();
+    if let Some(e) = editor.take_error() {
+        state.error = Some(e);
+    }
+    status_bar(ui, editor, state);
+    egui::Panel::left("catalog")
+        .default_size(230.0)
+        .show_inside(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| left_panel(ui, editor, state));
+        });
+    egui::Panel::right("parts")
+        .default_size(250.0)
+        .show_inside(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| right_panel(ui, editor, state));
+        });
+    let rect = egui::CentralPanel::no_frame()
+        .show_inside(ui, |ui| ui.max_rect())
+        .inner;
+    dialogs(ui.ctx(), editor, state);
+
+    // A preview becomes an edit once no button is held (drag released, value typed).
+    let released = !ui.ctx().input(|i| i.pointer.any_down());
+    if released {
+        if let Some(edit) = state.preview.take() {
+            editor.apply(edit, state);
+        }
+    }
+    rect
+}
+
+fn status_bar(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
+    egui::Panel::bottom("status").show_inside(ui, |ui| {
+        ui.horizontal(|ui| {
+            let mode = match editor.mode {
+                Mode::Design => "Design",
+                Mode::Render => "Render",
+            };
+            ui.label(format!(
+                "{mode} | {} parts | {} triangles | {:.1} ms",
+                editor.scene().parts.len(),
+                editor.triangles(),
+                editor.frame_time.as_secs_f64() * 1000.0
+            ));
+            if let Some((done, all)) = editor.progress() {
+                ui.separator();
+                ui.add(
+                    egui::ProgressBar::new(done as f32 / all.max(1) as f32)
+                        .desired_width(120.0)
+                        .text(format!("{done}/{all} tiles")),
+                );
+            }
+            ui.separator();
+            if let Some(e) = &state.error {
+                ui.colored_label(egui::Color32::from_rgb(255, 120, 110), e);
+            } else if let Some(m) = &state.message {
+                ui.label(m);
+            }
+        });
+    });
+}
+
+fn left_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
+    ui.heading("Load part");
+    ui.horizontal(|ui| {
+        let field = ui.add(
+            egui::TextEdit::singleline(&mut state.load_path)
+                .hint_text("part.obj")
+                .desired_width(140.0),
+        );
+        state.record("load_path", &field);
+        let load = ui.button("Load");
+        state.record("load", &load);
+        let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+        if (load.clicked() || enter) && !state.load_path.trim().is_empty() {
+            let path = PathBuf::from(state.load_path.trim());
+            editor.load_part(&path, state);
+        }
+    });
+    ui.label("…or drop an .obj file on the window.");
+    ui.separator();
+
+    ui.heading("Standard parts");
+    for p in StandardPart::ALL {
+        let r = ui.radio_value(&mut state.catalog, p, p.display_name());
+        state.record(part_key(p), &r);
+    }
+    let add = ui.button("Add");
+    state.record("add", &add);
+    if add.clicked() {
+        let (deg, scale, color) = (state.new_rotation, state.new_scale, state.new_color);
+        editor.add_part(
+            PartSource::Standard(state.catalog),
+            deg,
+            scale,
+            color,
+            state,
+        );
+    }
+    if editor.placing().is_some() && ui.button("Cancel placing (Esc)").clicked() {
+        editor.cancel_placement();
+    }
+    ui.label("New part:");
+    vec3_row(ui, "Rotation°", &mut state.new_rotation, 1.0);
+    vec3_row(ui, "Scale", &mut state.new_scale, 0.05);
+    state.new_scale = state.new_scale.max(Vec3::splat(0.01));
+    ui.horizontal(|ui| {
+        ui.label("Colour");
+        color_edit(ui, &mut state.new_color);
+    });
+    ui.separator();
+
+    ui.heading("Lights");
+    let lights = editor.scene().lights.clone();
+    for (k, light) in lights.iter().enumerate() {
+        let mut l = match &state.preview {
+            Some(Edit::SetLight(i, p)) if *i == k => p.clone(),
+            _ => light.clone(),
+        };
+        let before = l.clone();
+        let mut remove = false;
+        ui.horizontal(|ui| {
+            ui.label(format!("Light {k}"));
+            color_edit(ui, &mut l.color);
+            ui.add(
+                egui::DragValue::new(&mut l.intensity)
+                    .range(0.0..=10.0)
+                    .speed(0.02),
+            );
+            remove = ui.small_button("✕").clicked();
+        });
+        vec3_row(ui, "at", &mut l.position, 0.1);
+        if remove {
+            editor.apply(Edit::RemoveLight(k), state);
+            return;
+        }
+        if l != before {
+            state.preview = Some(Edit::SetLight(k, l));
+        }
+    }
+    let add_light = ui.button("Add light");
+    state.record("add_light", &add_light);
+    if add_light.clicked() {
+        editor.add_light(state);
+    }
+    ui.separator();
+
+    ui.heading("Ambient");
+    let mut ambient = match &state.preview {
+        Some(Edit::SetAmbient(a)) => *a,
+        _ => editor.scene().ambient,
+    };
+    if ui.add(egui::Slider::new(&mut ambient, 0.0..=1.0)).changed() {
+        state.preview = Some(Edit::SetAmbient(ambient));
+    }
+    ui.separator();
+
+    ui.heading("View");
+    let mut render = editor.mode == Mode::Render;
+    let toggle = ui.toggle_value(&mut render, "Render");
+    state.record("render", &toggle);
+    if toggle.changed() {
+        editor.set_mode(if render { Mode::Render } else { Mode::Design });
+    }
+    ui.label("Anti-aliasing:");
+    ui.horizontal(|ui| {
+        let before = editor.ssaa;
+        ui.radio_value(&mut editor.ssaa, 1, "1×");
+        ui.radio_value(&mut editor.ssaa, 2, "2×2");
+        ui.radio_value(&mut editor.ssaa, 4, "4×4");
+        if editor.ssaa != before {
+            editor.camera_moved();
+        }
+    });
+    ui.horizontal(|ui| {
+        let before = editor.shading;
+        ui.radio_value(&mut editor.shading, Shading::Gouraud, "Gouraud");
+        ui.radio_value(&mut editor.shading, Shading::Flat, "Flat");
+        if editor.shading != before {
+            editor.camera_moved();
+        }
+    });
+}
+
+fn right_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
+    ui.heading("Parts");
+    let parts: Vec<_> = editor
+        .scene()
+        .parts
+        .iter()
+        .map(|p| (p.id, p.name.clone()))
+        .collect();
+    egui::ScrollArea::vertical()
+        .id_salt("part list")
+        .max_height(180.0)
+        .show(ui, |ui| {
+            for (id, name) in &parts {
+                if ui
+                    .selectable_label(editor.selected == Some(*id), name)
+                    .clicked()
+                {
+                    editor.selected = Some(*id);
+                    editor.camera_moved();
+                }
+            }
+        });
+    let delete = ui.add_enabled(editor.selected.is_some(), egui::Button::new("Delete"));
+    state.record("delete", &delete);
+    if delete.clicked() {
+        editor.delete_selected(state);
+    }
+    ui.separator();
+
+    let Some(id) = editor.selected else {
+        ui.label("Select a part to edit it.");
+        return;
+    };
+    let Some(part) = editor.scene().part(id).cloned() else {
+        return;
+    };
+    ui.heading("Parameters");
+    let mut t = match &state.preview {
+        Some(Edit::SetTransform(p, t)) if *p == id => *t,
+        _ => part.transform,
+    };
+    let before = t;
+    let mut degrees = t.euler_degrees();
+    let deg_before = degrees;
+    vec3_row(ui, "Position", &mut t.translation, 0.05);
+    vec3_row(ui, "Rotation°", &mut degrees, 1.0);
+    vec3_row(ui, "Scale", &mut t.scale, 0.02);
+    t.scale = t.scale.max(Vec3::splat(0.01));
+    if degrees != deg_before {
+        t.set_euler_degrees(degrees);
+    }
+    if t != before && t.is_valid() {
+        state.preview = Some(Edit::SetTransform(id, t));
+    }
+    ui.separator();
+
+    let mut m: Material = match &state.preview {
+        Some(Edit::SetMaterial(p, m)) if *p == id => m.clone(),
+        _ => part.material.clone(),
+    };
+    let m_before = m.clone();
+    ui.heading("Texture");
+    ui.label(
+        m.texture
+            .as_deref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "none".into()),
+    );
+    ui.horizontal(|ui| {
+        ui.add(
+            egui::TextEdit::singleline(&mut state.texture_path)
+                .hint_text("image.png")
+                .desired_width(130.0),
+        );
+        if ui.button("Choose").clicked() && !state.texture_path.trim().is_empty() {
+            let p = PathBuf::from(state.texture_path.trim());
+            let p = std::path::absolute(&p).unwrap_or(p);
+            match konstrukt_mesh::Texture::load(&p) {
+                Ok(_) => m.texture = Some(p),
+                Err(e) => state.error = Some(e.to_string()),
+            }
+        }
+        if ui.button("Remove").clicked() {
+            m.texture = None;
+        }
+    });
+    ui.separator();
+    ui.heading("Colour");
+    color_edit(ui, &mut m.color);
+    ui.separator();
+    ui.heading("Material");
+    egui::Grid::new("material").num_columns(2).show(ui, |ui| {
+        ui.label("Specular");
+        ui.add(egui::Slider::new(&mut m.specular, 0.0..=1.0));
+        ui.end_row();
+        ui.label("Shininess");
+        ui.add(egui::Slider::new(&mut m.shininess, 1.0..=256.0).logarithmic(true));
+        ui.end_row();
+        ui.label("Reflectivity");
+        ui.add(egui::Slider::new(&mut m.reflectivity, 0.0..=1.0));
+        ui.end_row();
+        ui.label("Transparency");
+        ui.add(egui::Slider::new(&mut m.transparency, 0.0..=1.0));
+        ui.end_row();
+        ui.label("Refraction index");
+        ui.add(egui::Slider::new(&mut m.ior, 1.0..=3.0));
+        ui.end_row();
+    });
+    if m != m_before {
+        state.preview = Some(Edit::SetMaterial(id, m));
+    }
+}
+
+fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
+    if let Some(mut path) = state.open_dialog.take() {
+        let mut keep = true;
+        egui::Window::new("Open scene")
+            .collapsible(false)
+            .show(ctx, |ui| {
+                let field = ui.text_edit_singleline(&mut path);
+                field.request_focus();
+                let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
+                ui.horizontal(|ui| {
+                    if ui.button("Open").clicked() || enter {
+                        editor.open_file(&PathBuf::from(path.trim()), state);
+                        keep = false;
+                    }
+                    if ui.button("Cancel").clicked()
+                        || ui.input(|i| i.key_pressed(egui::Key::Escape))
+                    {
+                        keep = false;
+                    }
+                });
+            });
+        if keep {
+            state.open_dialog = Some(path);
+        }
+    }
+    if let Some(mut path) = state.save_dialog.take() {
+        let mut keep = true;
+        egui::Window::new("Save scene as")
+            .collapsible(false)
+            .show(ctx, |ui| {
+                let field = ui.text_edit_singleline(&mut path);
+                field.request_focus();
+                let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
+                ui.horizontal(|ui| {
+                    if ui.button("Save").clicked() || enter {
+                        editor.save_as(&PathBuf::from(path.trim()), state);
+                        keep = false;
+                    }
+                    if ui.button("Cancel").clicked()
+                        || ui.input(|i| i.key_pressed(egui::Key::Escape))
+                    {
+                        keep = false;
+                    }
+                });
+            });
+        if keep {
+            state.save_dialog = Some(path);
+        }
+    }
+    if let Some(mut path) = state.export_dialog.take() {
+        let mut keep = true;
+        egui::Window::new("Export PNG")
+            .collapsible(false)
+            .show(ctx, |ui| {
+                let field = ui.text_edit_singleline(&mut path);
+                field.request_focus();
+                let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
+                ui.horizontal(|ui| {
+                    if ui.button("Export").clicked() || enter {
+                        editor.export_png(&PathBuf::from(path.trim()), state);
+                        keep = false;
+                    }
+                    if ui.button("Cancel").clicked()
+                        || ui.input(|i| i.key_pressed(egui::Key::Escape))
+                    {
+                        keep = false;
+                    }
+                });
+            });
+        if keep {
+            state.export_dialog = Some(path);
+        }
+    }
+    if let Some(path) = state.offer_recovery.clone() {
+        egui::Window::new("Recover unsaved work?")
+            .collapsible(false)
+            .show(ctx, |ui| {
+                ui.label("konstrukt did not exit cleanly last time.");
+                ui.label(format!("Unsaved work was kept in {}.", path.display()));
+                ui.horizontal(|ui| {
+                    if ui.button("Recover").clicked() {
+                        editor.recover(&path, state);
+                        state.offer_recovery = None;
+                    }
+                    if ui.button("Discard").clicked() {
+                        let _ = std::fs::remove_file(&path);
+                        state.offer_recovery = None;
+                    }
+                });
+            });
+    }
+    if state.confirm_quit {
+        egui::Window::new("Quit without saving?")
+            .collapsible(false)
+            .show(ctx, |ui| {
+                ui.label("The scene has unsaved changes.");
+                ui.horizontal(|ui| {
+                    if ui.button("Save").clicked() {
+                        editor.save(state);
+                        state.confirm_quit = false;
+                        state.quit_now = !editor.is_dirty();
+                    }
+                    if ui.button("Quit").clicked() {
+                        state.quit_now = true;
+                    }
+                    if ui.button("Cancel").clicked() {
+                        state.confirm_quit = false;
+                    }
+                });
+            });
+    }
+}
+
+fn part_key(p: StandardPart) -> &'static str {
+    match p {
+        StandardPart::Cube => "part_cube",
+        StandardPart::Cylinder => "part_cylinder",
+        StandardPart::Pyramid => "part_pyramid",
+        StandardPart::Cone => "part_cone",
+        StandardPart::Sphere => "part_sphere",
+    }
+}
+
+fn vec3_row(ui: &mut egui::Ui, label: &str, v: &mut Vec3, speed: f64) {
+    ui.horizontal(|ui| {
+        ui.label(label);
+        for (axis, c) in ["X", "Y", "Z"].iter().zip([&mut v.x, &mut v.y, &mut v.z]) {
+            ui.add(
+                egui::DragValue::new(c)
+                    .speed(speed)
+                    .prefix(format!("{axis} ")),
+            );
+        }
+    });
+}
+
+/// A colour button. konstrukt writes colour values to pixels without a gamma curve, so
+/// the picker edits the bytes that will be shown.
+fn color_edit(ui: &mut egui::Ui, c: &mut Color) {
+    let mut rgb = c.to_rgb8();
+    if ui.color_edit_button_srgb(&mut rgb).changed() {
+        *c = Color::from_rgb8(rgb);
+    }
+}

@@ -1,0 +1,176 @@
+#!/usr/bin/env bash
+# End-to-end test of the editor window under a real X server (Xvfb), driven with
+# xdotool as a person would: add a cube, add a second one and click one of its
+# phantoms, toggle Render, undo and redo, save with Ctrl+S, quit with Ctrl+Q.
+# It asserts on the saved scene file and on the screenshots' pixels.
+#
+# usage: tests/e2e/window.sh path/to/konstrukt [output-folder-for-screenshots]
+# Needs Debian's xvfb, xdotool, x11-apps (xwd) and imagemagick (convert), and python3.
+set -euo pipefail
+
+bin=$(realpath "$1")
+out=${2:-$(mktemp -d)}
+mkdir -p "$out"
+out=$(realpath "$out")
+work=$(mktemp -d)
+display=":${KONSTRUKT_TEST_DISPLAY:-97}"
+passed=0
+failed=0
+
+Xvfb "$display" -screen 0 1600x1000x24 -nolisten tcp >"$work/xvfb.log" 2>&1 &
+xvfb=$!
+app=""
+cleanup() {
+    [ -n "$app" ] && kill "$app" 2>/dev/null || true
+    kill "$xvfb" 2>/dev/null || true
+}
+trap cleanup EXIT
+export DISPLAY="$display"
+for _ in $(seq 50); do xdotool getdisplaygeometry >/dev/null 2>&1 && break; sleep 0.1; done
+
+export KONSTRUKT_UI_LAYOUT="$work/layout.json"
+export KONSTRUKT_RECOVERY="$work/recovery.json"
+cd "$work"
+"$bin" >"$work/app.log" 2>&1 &
+app=$!
+
+ok() { passed=$((passed + 1)); echo "ok - $1"; }
+fail() { failed=$((failed + 1)); echo "FAILED - $1"; }
+check() { if eval "$2"; then ok "$1"; else fail "$1"; fi; }
+
+# layout KEY: a value from the window's layout file (python expression on `l`).
+layout() { python3 -c "import json,sys; l=json.load(open('$work/layout.json')); print($1)" 2>/dev/null; }
+# wait_for EXPR [SECONDS]: until the layout expression prints True.
+wait_for() {
+    local t=${2:-20}
+    for _ in $(seq $((t * 10))); do
+        [ "$(layout "$1")" = "True" ] && return 0
+        sleep 0.1
+    done
+    echo "timed out waiting for: $1" >&2
+    return 1
+}
+centre() { layout "' '.join(str((a+b)//2) for a,b in zip(l['widgets']['$1'][:2], l['widgets']['$1'][2:]))"; }
+click_widget() {
+    # shellcheck disable=SC2046
+    xdotool mousemove --sync $(centre "$1") click 1
+    sleep 0.3
+}
+shot() { xwd -root -silent | convert xwd:- "png:$out/$1.png"; }
+# red COUNT-OF-PNG: pixels of the view that are the new part's red.
+view_pixels() {
+    python3 - "$out/$1.png" "$(layout "' '.join(map(str, l['view']))")" "$2" <<'PY'
+import subprocess, sys
+png, view, what = sys.argv[1], list(map(int, sys.argv[2].split())), sys.argv[3]
+x, y, w, h = view
+data = subprocess.run(["convert", png, "-crop", f"{w}x{h}+{x}+{y}", "+repage", "-depth", "8", "rgb:-"],
+                      check=True, capture_output=True).stdout
+assert len(data) == w * h * 3, (len(data), w, h)
+px = [data[i:i + 3] for i in range(0, w * h * 3, 3)]
+if what == "red":
+    print(sum(1 for r, g, b in px if r > 90 and r > 2 * g and r > 2 * b))
+else:
+    open(what, "wb").write(bytes(b for p in px for b in p))
+    print(len(px))
+PY
+}
+
+wid=$(xdotool search --sync --name "konstrukt" | head -1)
+xdotool windowmove "$wid" 0 0
+xdotool windowfocus --sync "$wid"
+check "the window opens and lays out its panels" 'wait_for "\"add\" in l[\"widgets\"] and l[\"view\"][2] > 0"'
+check "the title names the scene" '[[ "$(xdotool getwindowname "$wid")" == "konstrukt — Untitled"* ]]'
+shot 0-empty
+
+click_widget add
+check "the first cube goes straight to the origin" 'wait_for "l[\"parts\"] == 1"'
+sleep 0.5
+shot 1-one-cube
+red1=$(view_pixels 1-one-cube red)
+check "the cube is drawn in its colour ($red1 red pixels)" '[ "$red1" -gt 500 ]'
+
+click_widget add
+check "phantoms appear for the second cube" 'wait_for "len(l[\"phantoms\"]) > 0 and any(l[\"phantoms\"])"'
+target=$(layout "' '.join(map(str, next(p for p in l['phantoms'] if p)))")
+# shellcheck disable=SC2086
+xdotool mousemove --sync $target
+sleep 0.5
+shot 2-phantoms
+# shellcheck disable=SC2086
+xdotool mousemove --sync $target click 1
+check "clicking a phantom places the second cube" 'wait_for "l[\"parts\"] == 2 and not l[\"phantoms\"]"'
+sleep 0.5
+shot 3-two-cubes
+red3=$(view_pixels 3-two-cubes red)
+check "two cubes show more red than one ($red3 > $red1)" '[ "$red3" -gt $((red1 * 3 / 2)) ]'
+
+click_widget render
+check "Render traces the view to the end" 'wait_for "l[\"render\"] and l[\"trace_finished\"]" 60'
+sleep 0.5
+shot 4-render
+view_pixels 3-two-cubes "$work/design.rgb" >/dev/null
+view_pixels 4-render "$work/render.rgb" >/dev/null
+changed=$(python3 -c "
+a=open('$work/design.rgb','rb').read(); b=open('$work/render.rgb','rb').read()
+print(sum(1 for i in range(0, min(len(a),len(b)), 3) if max(abs(a[i+k]-b[i+k]) for k in range(3)) > 24))")
+red4=$(view_pixels 4-render red)
+check "the render shows the cubes ($red4 red pixels)" '[ "$red4" -gt "$red1" ]'
+check "the render differs from the design view ($changed pixels)" '[ "$changed" -gt 300 ]'
+click_widget render
+check "Render off returns to the design view" 'wait_for "not l[\"render\"]"'
+
+xdotool windowfocus --sync "$wid"
+xdotool mousemove --sync "$(layout "l['view'][0] + 20")" "$(layout "l['view'][1] + 20")"
+xdotool key --clearmodifiers ctrl+z
+check "Ctrl+Z undoes the placement" 'wait_for "l[\"parts\"] == 1"'
+xdotool key --clearmodifiers ctrl+y
+check "Ctrl+Y redoes it" 'wait_for "l[\"parts\"] == 2"'
+xdotool key --clearmodifiers ctrl+z
+wait_for 'l["parts"] == 1' || true
+xdotool key --clearmodifiers ctrl+shift+z
+check "Ctrl+Shift+Z redoes too" 'wait_for "l[\"parts\"] == 2"'
+
+xdotool key --clearmodifiers ctrl+s
+sleep 0.5
+xdotool key --clearmodifiers Return
+check "Ctrl+S saves the scene" 'for _ in $(seq 50); do [ -f "$work/scene.json" ] && break; sleep 0.1; done; [ -f "$work/scene.json" ]'
+check "the saved scene has two attached cubes" 'python3 -c "
+import json; s = json.load(open(\"$work/scene.json\"))
+parts = s[\"parts\"]; ids = {p[\"id\"] for p in parts}
+assert len(parts) == 2, parts
+assert all(p[\"source\"] == {\"standard\": \"cube\"} for p in parts), parts
+c = s[\"connections\"]
+assert len(c) == 1 and {c[0][\"parent\"], c[0][\"child\"]} == ids, c
+"'
+# The window's render is the headless ray tracer's picture of the saved scene.
+read -r vw vh <<<"$(layout "' '.join(map(str, l['view'][2:]))")"
+"$bin" render "$work/scene.json" --mode trace --width "$vw" --height "$vh" -o "$work/headless.png" 2>/dev/null || true
+same=$(python3 - "$work/headless.png" "$work/render.rgb" "$vw" "$vh" <<'PY'
+import subprocess, sys
+png, rgb, w, h = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+try:
+    a = subprocess.run(["convert", png, "-depth", "8", "rgb:-"], check=True, capture_output=True).stdout
+except Exception:
+    print("0 1"); sys.exit()
+b = open(rgb, "rb").read()
+fg = [i for i in range(0, w * h * 3, 3) if a[i] or a[i + 1] or a[i + 2]]
+close = sum(1 for i in fg if max(abs(a[i + k] - b[i + k]) for k in range(3)) <= 8)
+print(close, len(fg))
+PY
+)
+read -r close fg <<<"$same"
+check "the window's render matches \`konstrukt render\` of the saved scene ($close of $fg model pixels)" '[ "$fg" -gt 1000 ] && [ $((close * 100)) -ge $((fg * 98)) ]'
+check "the title follows the saved file" 'wait_for "not l[\"dirty\"]" && [[ "$(xdotool getwindowname "$wid")" == "konstrukt — scene" ]]'
+
+xdotool key --clearmodifiers ctrl+q
+code=0
+for _ in $(seq 50); do kill -0 "$app" 2>/dev/null || break; sleep 0.1; done
+if kill -0 "$app" 2>/dev/null; then code=99; else wait "$app" || code=$?; fi
+app=""
+check "Ctrl+Q quits a saved scene at once, exit code 0 (got $code)" '[ "$code" -eq 0 ]'
+check "a clean quit leaves no recovery file" '[ ! -e "$work/recovery.json" ]'
+check "nothing panicked" '! grep -q panicked "$work/app.log"'
+
+echo "screenshots in $out"
+echo "window: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]
