@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/data")
+        .join(rel)
 }
 
 fn konstrukt(args: &[&str]) -> std::process::Output {
@@ -17,7 +19,11 @@ fn konstrukt(args: &[&str]) -> std::process::Output {
 
 fn inspect(path: &Path) -> serde_json::Value {
     let out = konstrukt(&["inspect", path.to_str().expect("utf-8 path")]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stdout = String::from_utf8(out.stdout).expect("utf-8");
     assert_eq!(stdout.lines().count(), 1, "one JSON line");
     serde_json::from_str(&stdout).expect("JSON")
@@ -69,7 +75,10 @@ fn inspect_gives_one_line_errors_for_every_bad_file() {
         ("random_bytes.obj", "not a text file"),
         ("index_zero.obj", "line 4: face index 0"),
         ("index_out_of_range.obj", "line 4: face refers to vertex 4"),
-        ("negative_out_of_range.obj", "line 4: face refers to vertex -4"),
+        (
+            "negative_out_of_range.obj",
+            "line 4: face refers to vertex -4",
+        ),
         ("nan.obj", "line 2: coordinate `nan`"),
         ("inf.obj", "line 2: coordinate `inf`"),
         ("beyond_f32.obj", "line 2: coordinate `1e39`"),
@@ -91,13 +100,19 @@ fn inspect_gives_one_line_errors_for_every_bad_file() {
 #[test]
 fn triangle_limit_is_configurable() {
     let out = Command::new(env!("CARGO_BIN_EXE_konstrukt"))
-        .args(["inspect", data("meshes/teapot.obj").to_str().expect("utf-8")])
+        .args([
+            "inspect",
+            data("meshes/teapot.obj").to_str().expect("utf-8"),
+        ])
         .env("KONSTRUKT_MAX_TRIANGLES", "1000")
         .output()
         .expect("runs");
     assert_eq!(out.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("6320 triangles is more than the limit of 1000"), "{stderr}");
+    assert!(
+        stderr.contains("6320 triangles is more than the limit of 1000"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -107,4 +122,21 @@ fn usage_errors_do_not_panic() {
     let out = konstrukt(&["frobnicate", "x"]);
     assert!(!out.status.success());
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+}
+
+#[test]
+fn the_editor_without_a_display_says_so_and_exits_2() {
+    let out = Command::new(env!("CARGO_BIN_EXE_konstrukt"))
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("no display") && stderr.contains("konstrukt render"),
+        "{stderr}"
+    );
+    assert!(out.stdout.is_empty());
 }

@@ -213,7 +213,7 @@ fn left_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
                     .range(0.0..=10.0)
                     .speed(0.02),
             );
-            remove = ui.small_button("✕").clicked();
+            remove = ui.small_button("Remove").clicked();
         });
         vec3_row(ui, "at", &mut l.position, 0.1);
         if remove {
