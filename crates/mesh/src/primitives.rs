@@ -284,9 +284,9 @@ pub fn uv_sphere(radius: f32, segments: usize, rings: usize) -> Mesh {
         .map(|j| b.vertex(Vec3::NEG_Y * radius, Vec3::NEG_Y, uv(rings, j as f64 + 0.5)))
         .collect();
     let ring = |i: usize, j: usize| first_ring + (i as u32 - 1) * row + j as u32;
-    for j in 0..segments {
+    for (j, &pole) in north.iter().enumerate() {
         let out = dir(1, j as f64 + 0.5);
-        b.tri(north[j], ring(1, j), ring(1, j + 1), out);
+        b.tri(pole, ring(1, j), ring(1, j + 1), out);
     }
     for i in 1..rings - 1 {
         for j in 0..segments {
@@ -297,9 +297,9 @@ pub fn uv_sphere(radius: f32, segments: usize, rings: usize) -> Mesh {
             b.tri(a, d, bb, out);
         }
     }
-    for j in 0..segments {
+    for (j, &pole) in south.iter().enumerate() {
         let out = dir(rings - 1, j as f64 + 0.5);
-        b.tri(ring(rings - 1, j), south[j], ring(rings - 1, j + 1), out);
+        b.tri(ring(rings - 1, j), pole, ring(rings - 1, j + 1), out);
     }
     b.finish()
 }

@@ -10,7 +10,9 @@ vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\ng side\nusemtl m\nf 1/1/1 2/2/1 3/3/1 
 s off\nl 1 2\nf 1 2 3 4 1\n";
 
 fn check(bytes: &[u8]) {
-    let opts = LoadOptions { max_triangles: 10_000 };
+    let opts = LoadOptions {
+        max_triangles: 10_000,
+    };
     if let Ok(mesh) = parse_obj(bytes, Path::new("p.obj"), &opts) {
         assert!(mesh.is_consistent());
         assert!(mesh.triangle_count() > 0);
@@ -21,7 +23,11 @@ fn check(bytes: &[u8]) {
 /// characters OBJ files are made of.
 fn mutation() -> impl Strategy<Value = (usize, u8, u8)> {
     let alphabet = b"0123456789 -+./\nvtnfoglsp#e\r\t\0xX";
-    (0..VALID.len(), 0u8..3, proptest::sample::select(alphabet.to_vec()))
+    (
+        0..VALID.len(),
+        0u8..3,
+        proptest::sample::select(alphabet.to_vec()),
+    )
 }
 
 proptest! {
@@ -55,7 +61,12 @@ proptest! {
 
 #[test]
 fn the_valid_seed_loads() {
-    let m = parse_obj(VALID.as_bytes(), Path::new("p.obj"), &LoadOptions::default()).expect("valid");
+    let m = parse_obj(
+        VALID.as_bytes(),
+        Path::new("p.obj"),
+        &LoadOptions::default(),
+    )
+    .expect("valid");
     // quad = 2, triangle = 1, pentagon fan = 3.
     assert_eq!(m.triangle_count(), 6);
 }
