@@ -62,6 +62,22 @@ fn inspect_of_the_standard_sphere() {
     assert_eq!(v["has_uvs"], true);
     assert_eq!(v["bounds"]["min"][1], -0.5);
     assert_eq!(v["bounds"]["max"][1], 0.5);
+    // No flat region: the bounding box's six faces stand in.
+    assert_eq!(v["attach_faces"], 6);
+}
+
+#[test]
+fn inspect_counts_attach_faces_of_the_standard_parts() {
+    let parts = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/parts");
+    for (file, faces) in [
+        ("cube.obj", 6),
+        ("cylinder.obj", 2),
+        ("cone.obj", 1),
+        ("pyramid.obj", 5),
+    ] {
+        let v = inspect(&parts.join(file));
+        assert_eq!(v["attach_faces"], faces, "{file}");
+    }
 }
 
 #[test]

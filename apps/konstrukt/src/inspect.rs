@@ -1,4 +1,5 @@
-//! `konstrukt inspect FILE.obj`: one JSON line describing a mesh.
+//! `konstrukt inspect FILE.obj`: one JSON line describing a mesh, with the number of
+//! attach faces the snapping graph finds on it.
 
 use anyhow::Result;
 use konstrukt_mesh::{LoadOptions, load_obj_with};
@@ -15,6 +16,7 @@ pub fn run(file: &Path) -> Result<()> {
         "has_normals": mesh.normals_given,
         "has_uvs": mesh.has_uvs(),
         "bounds": {"min": b.min.to_array(), "max": b.max.to_array()},
+        "attach_faces": konstrukt_scene::attach_faces(&mesh).len(),
     });
     println!("{line}");
     Ok(())

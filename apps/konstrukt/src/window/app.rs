@@ -267,6 +267,8 @@ fn write_layout(path: &std::path::Path, editor: &Editor, ui: &UiState, ppp: f32)
         "render": editor.mode == super::editor::Mode::Render,
         "trace_finished": editor.trace_finished(),
         "error": ui.error,
+        "frames": editor.frames,
+        "frame_ms": editor.frame_time.as_secs_f64() * 1000.0,
     });
     let _ = konstrukt_scene::write_atomic(path, json.to_string().as_bytes());
 }

@@ -88,6 +88,8 @@ pub struct Editor {
     last_recovery: Instant,
     /// The last frame's time.
     pub frame_time: Duration,
+    /// Frames drawn since the start.
+    pub frames: u64,
     view_size: (u32, u32),
     last_error: Option<String>,
 }
@@ -135,6 +137,7 @@ impl Editor {
             last_change: now,
             last_recovery: now,
             frame_time: Duration::ZERO,
+            frames: 0,
             view_size: (0, 0),
             last_error: None,
         })
@@ -605,6 +608,7 @@ impl Editor {
     /// Records the time a frame took.
     pub fn frame_done(&mut self, t: Duration) {
         self.frame_time = t;
+        self.frames += 1;
     }
 
     /// Stops background work before the process exits; a clean exit leaves no recovery
