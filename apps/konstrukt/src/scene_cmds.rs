@@ -1,39 +1,281 @@
-//! Placeholder until the scene issue lands.
+//! The scene subcommands (`new`, `phantoms`, `place`, `check`, `export`) and the scene
+//! `konstrukt render` draws: glue between the command line and `konstrukt-scene`.
 
-use crate::cli::{PhantomArgs, PlaceArgs};
-use anyhow::Result;
-use std::path::Path;
+use crate::cli::{NewPartArgs, PhantomArgs, PlaceArgs};
+use anyhow::{Context, Result, anyhow, bail, ensure};
+use konstrukt_math::glam::Vec3;
+use konstrukt_math::{Color, Transform};
+use konstrukt_mesh::StandardPart;
+use konstrukt_scene::{
+    Assets, Document, Edit, Material, NewPart, PartSource, Phantom, RenderScene, Scene, Snapper,
+    check_writable,
+};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// A cache that finds the standard parts and resolves relative paths against the scene
+/// file's folder.
+fn assets_for(scene: Option<&Path>) -> Result<Assets> {
+    let mut assets = Assets::new(crate::parts::parts_dir()?);
+    if let Some(dir) = scene.and_then(Path::parent) {
+        assets.set_base_dir(dir);
+    }
+    Ok(assets)
+}
+
+/// Loads every part's mesh and texture now, so that a scene with a missing part file
+/// fails with one line naming the scene, the part and the file.
+fn load_assets(scene: &Scene, path: &Path, assets: &mut Assets) -> Result<()> {
+    for part in &scene.parts {
+        let what = || format!("{}: part {} (`{}`)", path.display(), part.id, part.name);
+        assets.mesh(&part.source).with_context(what)?;
+        if let Some(t) = &part.material.texture {
+            assets.texture(t).with_context(what)?;
+        }
+    }
+    Ok(())
+}
+
+/// Reads a scene file and everything it names.
+fn open(path: &Path) -> Result<(Scene, Assets)> {
+    let scene = Scene::load(path)?;
+    let mut assets = assets_for(Some(path))?;
+    load_assets(&scene, path, &mut assets)?;
+    Ok((scene, assets))
+}
+
+/// Three numbers `X,Y,Z`, or with `single` one number for all three.
+fn parse_vec3(option: &str, text: &str, single: bool) -> Result<Vec3> {
+    let nums: Vec<f32> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow!("{option} `{text}`: expected numbers like X,Y,Z"))?;
+    let v = match nums[..] {
+        [s] if single => Vec3::splat(s),
+        [x, y, z] => Vec3::new(x, y, z),
+        _ if single => bail!("{option} `{text}`: expected one number or three (X,Y,Z)"),
+        _ => bail!("{option} `{text}`: expected three numbers X,Y,Z"),
+    };
+    ensure!(v.is_finite(), "{option} `{text}`: numbers must be finite");
+    Ok(v)
+}
+
+/// The part a `phantoms` or `place` command adds.
+fn new_part(args: &NewPartArgs) -> Result<NewPart> {
+    let source = match StandardPart::from_name(&args.part) {
+        Some(p) => PartSource::Standard(p),
+        None => {
+            let path = PathBuf::from(&args.part);
+            let is_obj = path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+            ensure!(
+                is_obj || path.exists(),
+                "--part `{}`: not a standard part (cube, cylinder, pyramid, cone, sphere) nor an OBJ file",
+                args.part
+            );
+            PartSource::File(std::path::absolute(&path).unwrap_or(path))
+        }
+    };
+    let degrees = match &args.rotate {
+        Some(r) => parse_vec3("--rotate", r, false)?,
+        None => Vec3::ZERO,
+    };
+    let scale = match &args.scale {
+        Some(s) => parse_vec3("--scale", s, true)?,
+        None => Vec3::ONE,
+    };
+    ensure!(
+        scale.cmpgt(Vec3::ZERO).all(),
+        "--scale `{}`: every factor must be greater than 0",
+        args.scale.as_deref().unwrap_or_default()
+    );
+    let rotation = Transform::from_euler_degrees(Vec3::ZERO, degrees, Vec3::ONE).rotation;
+    Ok(NewPart {
+        source,
+        rotation,
+        scale,
+    })
+}
+
+fn phantom_json(p: &Phantom) -> serde_json::Value {
+    json!({
+        "index": p.index,
+        "parent": p.parent,
+        "translation": p.transform.translation.to_array(),
+        "rotation": p.transform.rotation.to_array(),
+    })
+}
+
+/// The phantoms of `new` in `scene`, with the new part's mesh loaded first so that a
+/// missing part file is reported as such.
+fn phantoms_of(scene: &Scene, assets: &mut Assets, new: &NewPart) -> Result<Vec<Phantom>> {
+    assets.mesh(&new.source)?;
+    Ok(scene.phantoms(assets, new)?)
+}
 
 /// `konstrukt new`.
-pub fn new(_output: &Path) -> Result<()> {
-    anyhow::bail!("scene files are not built yet")
+pub fn new(output: &Path) -> Result<()> {
+    check_writable(output)?;
+    let name = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "Untitled".into());
+    Scene {
+        name,
+        ..Scene::default()
+    }
+    .save(output)?;
+    Ok(())
 }
 
 /// `konstrukt phantoms`.
-pub fn phantoms(_args: &PhantomArgs) -> Result<()> {
-    anyhow::bail!("scene files are not built yet")
+pub fn phantoms(args: &PhantomArgs) -> Result<()> {
+    let new = new_part(&args.part)?;
+    let (scene, mut assets) = open(&args.scene)?;
+    let list = phantoms_of(&scene, &mut assets, &new)?;
+    let list: Vec<_> = list.iter().map(phantom_json).collect();
+    println!("{}", json!({ "phantoms": list }));
+    Ok(())
 }
 
 /// `konstrukt place`.
-pub fn place(_args: &PlaceArgs) -> Result<()> {
-    anyhow::bail!("scene files are not built yet")
+pub fn place(args: &PlaceArgs) -> Result<()> {
+    check_writable(&args.output)?;
+    let new = new_part(&args.part)?;
+    let color = match &args.color {
+        Some(c) => Color::from_hex(c)
+            .ok_or_else(|| anyhow!("--color `{c}`: expected a colour as #RRGGBB"))?,
+        None => Material::default().color,
+    };
+    let (scene, mut assets) = open(&args.scene)?;
+    let texture = match &args.texture {
+        Some(t) => {
+            let abs = std::path::absolute(t).unwrap_or_else(|_| t.clone());
+            assets.texture(&abs)?;
+            Some(abs)
+        }
+        None => None,
+    };
+    let material = Material {
+        color,
+        texture,
+        ..Material::default()
+    };
+    let list = phantoms_of(&scene, &mut assets, &new)?;
+    let name = |n: &NewPart| match &n.source {
+        PartSource::Standard(p) => p.name().to_string(),
+        PartSource::File(f) => f.display().to_string(),
+    };
+    let phantom = if scene.parts.is_empty() {
+        ensure!(
+            args.at.is_none(),
+            "{}: the scene is empty, so the first part goes to the origin: leave out --at",
+            args.scene.display()
+        );
+        None
+    } else {
+        let n = list.len();
+        ensure!(
+            n > 0,
+            "{}: the {} fits nowhere: it has no phantoms in this scene",
+            args.scene.display(),
+            name(&new)
+        );
+        let k = args.at.ok_or_else(|| {
+            anyhow!(
+                "{}: --at K is needed: the {} has {n} phantoms here (K from 0 to {}; `konstrukt phantoms` lists them)",
+                args.scene.display(),
+                name(&new),
+                n - 1
+            )
+        })?;
+        Some(list.get(k).ok_or_else(|| {
+            anyhow!(
+                "{}: there is no phantom {k}: the {} has {n} phantoms here (K from 0 to {})",
+                args.scene.display(),
+                name(&new),
+                n - 1
+            )
+        })?)
+    };
+    let mut doc = Document::new(scene);
+    let id = doc
+        .apply(Edit::place(&new, phantom, material), &mut assets)
+        .with_context(|| args.scene.display().to_string())?
+        .context("placing added no part")?;
+    let scene = doc.into_scene();
+    scene.save(&args.output)?;
+    let part = scene.part(id).context("the placed part is missing")?;
+    println!("{}", json!({ "id": id, "name": part.name }));
+    Ok(())
 }
 
 /// `konstrukt check`.
-pub fn check(_scene: &Path) -> Result<()> {
-    anyhow::bail!("scene files are not built yet")
+pub fn check(path: &Path) -> Result<()> {
+    let (scene, mut assets) = open(path)?;
+    let snap = Snapper::new(&scene, &mut assets)?;
+    let overlaps: Vec<[u32; 2]> = snap.overlaps().into_iter().map(|(a, b)| [a, b]).collect();
+    let line = json!({
+        "parts": scene.parts.len(),
+        "overlaps": overlaps,
+        "floating": snap.floating(),
+    });
+    println!("{line}");
+    Ok(())
 }
 
 /// `konstrukt export`.
-pub fn export(_scene: &Path, _output: &Path) -> Result<()> {
-    anyhow::bail!("scene files are not built yet")
+pub fn export(path: &Path, output: &Path) -> Result<()> {
+    check_writable(output)?;
+    let (scene, mut assets) = open(path)?;
+    let stats = scene.export_obj(&mut assets, output)?;
+    let line = json!({
+        "obj": output.display().to_string(),
+        "mtl": stats.mtl.display().to_string(),
+        "parts": stats.parts,
+        "triangles": stats.triangles,
+        "materials": stats.materials,
+    });
+    println!("{line}");
+    Ok(())
 }
 
 /// The scene `konstrukt render` draws: a scene file, or the built-in demo model,
 /// with every mesh and texture resolved.
-pub fn load_render_scene(
-    _scene: Option<&Path>,
-    _demo: bool,
-) -> Result<konstrukt_scene::RenderScene> {
-    anyhow::bail!("scene files are not built yet")
+pub fn load_render_scene(scene: Option<&Path>, demo: bool) -> Result<RenderScene> {
+    let (scene, mut assets, path) = if demo {
+        let mut assets = assets_for(None)?;
+        let scene = crate::demo::demo_scene(&mut assets)?;
+        (scene, assets, PathBuf::from("the demo"))
+    } else {
+        let path = scene.context("a scene file or --demo is needed")?;
+        let (scene, assets) = open(path)?;
+        (scene, assets, path.to_path_buf())
+    };
+    RenderScene::from_scene(&scene, &mut assets).with_context(|| path.display().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vectors_parse_or_say_why_not() {
+        assert_eq!(
+            parse_vec3("--scale", "2", true).expect("one"),
+            Vec3::splat(2.0)
+        );
+        assert_eq!(
+            parse_vec3("--rotate", "0, 90,-45", false).expect("three"),
+            Vec3::new(0.0, 90.0, -45.0)
+        );
+        let e = parse_vec3("--rotate", "1,2", false).expect_err("two");
+        assert!(e.to_string().contains("three numbers"), "{e}");
+        let e = parse_vec3("--scale", "x", true).expect_err("word");
+        assert!(e.to_string().contains("--scale `x`"), "{e}");
+        assert!(parse_vec3("--scale", "inf", true).is_err());
+        assert!(parse_vec3("--scale", "NaN", true).is_err());
+    }
 }

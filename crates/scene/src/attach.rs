@@ -4,7 +4,8 @@
 //! A face is a maximal connected region of coplanar triangles that lies on the part's
 //! convex hull (so nothing of the part sticks out beyond it) and is large enough for the
 //! part's size (so the thin side strips of a cylinder are not faces, but its caps are).
-//! A part with no such region (a sphere, most scanned meshes) gets the six faces of its
+//! A part with no such region (a sphere, most scanned meshes), or whose flat regions are
+//! a negligible part of its surface ([`MIN_FLAT_FRACTION`]), gets the six faces of its
 //! bounding box instead, as virtual faces.
 
 use konstrukt_math::Transform;
@@ -17,6 +18,12 @@ use std::collections::HashMap;
 /// surface out (a 32-sided cylinder's side strips are a tenth of its diameter wide)
 /// while a beam's narrow end or a wall's top edge stays in.
 pub const MIN_FACE_FRACTION: f32 = 0.25;
+
+/// Flat regions are the part's attach faces only if together they make up at least
+/// this fraction of its surface; otherwise its surface is essentially curved (Suzanne
+/// has two small flat patches on her forehead) and it attaches by its bounding box.
+/// A cylinder's caps are a third of its surface, a tall cone's base a seventh.
+pub const MIN_FLAT_FRACTION: f32 = 0.1;
 
 /// Relative tolerance (of the part's bounding-box diagonal) for "on the same plane" and
 /// "on the hull".
@@ -373,6 +380,11 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
             }
         }
     }
+    let surface: f32 = area.iter().sum();
+    let flat: f32 = faces.iter().map(|f| f.area).sum();
+    if flat < MIN_FLAT_FRACTION * surface {
+        faces.clear();
+    }
     faces
 }
 
@@ -568,6 +580,20 @@ mod tests {
         assert_eq!(count(StandardPart::Cone), (1, false));
         assert_eq!(count(StandardPart::Pyramid), (5, false));
         assert_eq!(count(StandardPart::Sphere), (6, true));
+    }
+
+    #[test]
+    fn a_mostly_curved_part_attaches_by_its_box() {
+        // A sphere with one flat cut of a few percent of its surface.
+        let mut m = StandardPart::Sphere.generate();
+        let rings: Vec<usize> = (0..m.positions.len())
+            .filter(|&i| m.positions[i].y > 0.4)
+            .collect();
+        for i in rings {
+            m.positions[i].y = 0.4;
+        }
+        let faces = attach_faces(&m);
+        assert!(faces.iter().all(|f| f.from_bounds), "{faces:?}");
     }
 
     #[test]
