@@ -54,7 +54,7 @@ impl Builder<'_> {
     }
 }
 
-/// The demo castle: 25 parts on a 6×6 plate, two lights.
+/// The demo castle: 26 parts on a 6×6 plate, two lights.
 pub fn demo_scene(assets: &mut Assets) -> Result<Scene> {
     let mut b = Builder {
         doc: Document::new(Scene {
@@ -163,7 +163,7 @@ pub fn demo_scene(assets: &mut Assets) -> Result<Scene> {
     ];
     scene.ambient = 0.2;
     scene.camera = Camera::look_at(
-        Vec3::new(7.0, 7.5, 11.0),
+        Vec3::new(5.0, 5.0, 7.5),
         Vec3::new(0.0, 0.8, 0.0),
         Vec3::Y,
         45.0,
@@ -187,7 +187,7 @@ mod tests {
     fn demo_is_a_connected_castle_without_overlaps() {
         let mut assets = Assets::new(crate::parts::parts_dir().expect("parts"));
         let scene = demo_scene(&mut assets).expect("demo");
-        assert_eq!(scene.parts.len(), 25);
+        assert_eq!(scene.parts.len(), 26);
         let snap = Snapper::new(&scene, &mut assets).expect("snap");
         assert!(snap.overlaps().is_empty(), "{:?}", snap.overlaps());
         assert!(snap.floating().is_empty(), "{:?}", snap.floating());

@@ -277,10 +277,6 @@ impl Collider {
         }
     }
 
-    fn is_mesh(&self) -> bool {
-        matches!(self.kind, Kind::Mesh { .. })
-    }
-
     /// How deep below the surface the local point `p` lies, or `None` if it is outside.
     fn depth(&self, p: Vec3) -> Option<f32> {
         if !self.local_aabb.contains(p) {
@@ -445,9 +441,8 @@ pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
         // No pair of our shape kinds is unsupported; if one were, assume the worst.
         Err(_) => return true,
     }
-    // Only a part wholly inside a non-convex one is left; the samples above were the
-    // containment test, so nothing more can overlap here.
-    let _ = (a.collider.is_mesh(), b.collider.is_mesh());
+    // No triangle crosses deeper than `tol`, so each part is wholly inside or outside
+    // the other; the samples above were that containment test.
     false
 }
 

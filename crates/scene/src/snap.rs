@@ -302,8 +302,8 @@ impl Snapper {
         })
     }
 
-    /// Whether part `id`, moved to `transform` (same scale as now), would overlap
-    /// another part.
+    /// Whether a part made from `source` and placed by `transform` would overlap any
+    /// placed part other than `skip` (say, the part being moved).
     pub fn would_overlap(
         &self,
         assets: &mut Assets,
