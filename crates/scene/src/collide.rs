@@ -80,7 +80,7 @@ fn signed_volume(points: &[Vec3], tris: &[[u32; 3]]) -> f64 {
 
 /// What the snapping graph knows of one distinct mesh, computed once: its attach faces,
 /// its convex hull and whether it is convex. A part's collision shape is derived from
-/// it per distinct scale ([`PartShape::collider`]).
+/// it once per distinct scale (cached in [`crate::Assets`]).
 #[derive(Debug)]
 pub struct PartShape {
     /// The mesh.
