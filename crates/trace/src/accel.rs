@@ -364,7 +364,12 @@ impl SceneAccel {
             Shape::Sphere => {
                 let p = o + d * hit.t;
                 let n = p.normalize_or_zero();
-                (p * (0.5 / p.length().max(f32::MIN_POSITIVE)), n, n, sphere_uv(n))
+                (
+                    p * (0.5 / p.length().max(f32::MIN_POSITIVE)),
+                    n,
+                    n,
+                    sphere_uv(n),
+                )
             }
         };
         let to_world = |v: Vec3A| (inst.normal_to_world * v).normalize_or_zero();
@@ -396,7 +401,7 @@ impl InstanceAccel {
             Shape::Mesh(bvh) => bvh.closest(&r),
             Shape::Sphere => sphere_hits(&r)
                 .into_iter()
-                .find(|&t| t > r.tmin && t <= r.tmax)
+                .find(|&t| t > r.tmin && t <= r.tmax && t < f32::INFINITY)
                 .map(|t| (t, u32::MAX)),
         }
     }
@@ -408,7 +413,7 @@ impl InstanceAccel {
             Shape::Mesh(bvh) => bvh.occluded(&r),
             Shape::Sphere => sphere_hits(&r)
                 .into_iter()
-                .any(|t| t > r.tmin && t <= r.tmax),
+                .any(|t| t > r.tmin && t <= r.tmax && t < f32::INFINITY),
         }
     }
 
@@ -418,7 +423,7 @@ impl InstanceAccel {
             Shape::Mesh(bvh) => bvh.for_each_hit(&r, |t, _| f(t)),
             Shape::Sphere => {
                 for t in sphere_hits(&r) {
-                    if t > r.tmin && t <= r.tmax && !f(t) {
+                    if t > r.tmin && t <= r.tmax && t < f32::INFINITY && !f(t) {
                         break;
                     }
                 }
@@ -524,10 +529,17 @@ mod tests {
             Vec3::new(10.0, 45.0, -20.0),
             Vec3::new(2.0, 3.0, 4.0),
         );
-        let accel = SceneAccel::new(&scene_of(&[(cube.clone(), t)]), &GeometrySettings::default());
+        let accel = SceneAccel::new(
+            &scene_of(&[(cube.clone(), t)]),
+            &GeometrySettings::default(),
+        );
         let mut hits = 0;
         for i in 0..100 {
-            let o = Vec3::new((i % 10) as f32 * 0.4 - 2.0, (i / 10) as f32 * 0.5 - 2.5, 0.0);
+            let o = Vec3::new(
+                (i % 10) as f32 * 0.4 - 2.0,
+                (i / 10) as f32 * 0.5 - 2.5,
+                0.0,
+            );
             let d = Vec3::new(0.01, 0.02, -1.0).normalize();
             // Brute force over the world-space triangles.
             let want = (0..cube.triangle_count())
@@ -579,9 +591,16 @@ mod tests {
             assert!((s.normal - n).length() < 1e-5);
             if x * x + y * y < 0.5 {
                 let b = facets.closest(o, Vec3A::NEG_Z, 100.0).expect("mesh");
-                assert!((a.t - b.t).abs() < 0.01, "facets lie close to the sphere: {} vs {}", a.t, b.t);
+                assert!(
+                    (a.t - b.t).abs() < 0.01,
+                    "facets lie close to the sphere: {} vs {}",
+                    a.t,
+                    b.t
+                );
             }
         }
+        let miss = exact.closest(Vec3A::new(5.0, 0.0, 0.0), Vec3A::NEG_Z, f32::INFINITY);
+        assert!(miss.is_none(), "{miss:?}");
         // From inside, the exit point.
         let inside = exact
             .closest(Vec3A::new(0.0, 0.0, -4.0), Vec3A::X, 100.0)

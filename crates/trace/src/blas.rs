@@ -1,5 +1,8 @@
 //! The bottom level: one compressed wide BVH per distinct mesh, in object space.
 
+#[cfg(target_arch = "x86_64")]
+use crate::kernel::{Avx2, has_avx2};
+use crate::kernel::{Baseline, Kernel};
 use crate::triangle::RtTri;
 use konstrukt_math::glam::{UVec2, Vec2, Vec3, Vec3A};
 use konstrukt_mesh::Mesh;
@@ -47,7 +50,10 @@ impl MeshBvh {
 
     /// Builds with explicit obvhs settings (for benchmarks of the presets).
     pub fn build_with(mesh: Arc<Mesh>, params: BvhBuildParams) -> Self {
-        assert!(mesh.is_consistent(), "mesh indices and attributes must agree");
+        assert!(
+            mesh.is_consistent(),
+            "mesh indices and attributes must agree"
+        );
         let input: Vec<RtTri> = mesh
             .indices
             .iter()
@@ -118,55 +124,54 @@ impl MeshBvh {
     /// slot, or `None`.
     #[inline]
     pub fn closest(&self, ray: &Ray) -> Option<(f32, u32)> {
-        if self.tris.is_empty() {
-            return None;
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { self.closest_avx2(ray) };
         }
-        let mut r = *ray;
-        let mut slot = u32::MAX;
-        let mut state = self.bvh.new_traversal(r.direction);
-        let mut node;
-        obvhs::traverse!(
-            self.bvh,
-            node,
-            state,
-            node.intersect_ray(&r, state.oct_inv4),
-            {
-                // `tris` is in BVH order, so the slot indexes it directly.
-                let t = self.tris[state.primitive_id as usize].intersect(&r);
-                if t < r.tmax {
-                    r.tmax = t;
-                    slot = state.primitive_id;
-                }
-            }
-        );
-        (slot != u32::MAX).then_some((r.tmax, slot))
+        self.closest_with::<Baseline>(ray)
     }
 
     /// Whether anything lies along `ray` within `[ray.tmin, ray.tmax]`; stops at the
     /// first hit found.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { self.occluded_avx2(ray) };
+        }
+        self.occluded_with::<Baseline>(ray)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn closest_avx2(&self, ray: &Ray) -> Option<(f32, u32)> {
+        self.closest_with::<Avx2>(ray)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn occluded_avx2(&self, ray: &Ray) -> bool {
+        self.occluded_with::<Avx2>(ray)
+    }
+
+    /// [`Self::closest`] with the kernel `K`, inlined into its caller.
+    #[inline(always)]
+    pub(crate) fn closest_with<K: Kernel>(&self, ray: &Ray) -> Option<(f32, u32)> {
+        if self.tris.is_empty() {
+            return None;
+        }
+        K::closest(&self.bvh, &self.tris, ray)
+    }
+
+    /// [`Self::occluded`] with the kernel `K`, inlined into its caller.
+    #[inline(always)]
+    pub(crate) fn occluded_with<K: Kernel>(&self, ray: &Ray) -> bool {
         if self.tris.is_empty() {
             return false;
         }
-        let mut state = self.bvh.new_traversal(ray.direction);
-        let mut node;
-        let mut hit = false;
-        'search: {
-            obvhs::traverse!(
-                self.bvh,
-                node,
-                state,
-                node.intersect_ray(ray, state.oct_inv4),
-                {
-                    if self.tris[state.primitive_id as usize].intersect(ray) < f32::INFINITY {
-                        hit = true;
-                        break 'search;
-                    }
-                }
-            );
-        }
-        hit
+        K::occluded(&self.bvh, &self.tris, ray)
     }
 
     /// Calls `f(t, slot)` for every triangle along `ray` within its range, in no
@@ -191,6 +196,12 @@ impl MeshBvh {
                 }
             );
         }
+    }
+
+    /// The BVH's nodes (for tests of the node kernels).
+    #[cfg(test)]
+    pub(crate) fn nodes(&self) -> &[obvhs::cwbvh::node::CwBvhNode] {
+        &self.bvh.nodes
     }
 
     /// The surface at barycentrics `uv` of the triangle in slot `slot`.
@@ -255,7 +266,9 @@ mod tests {
             .closest(&ray(Vec3::new(0.1, 0.2, 3.0), Vec3::NEG_Z))
             .expect("hits the front face");
         assert!((t - 2.5).abs() < 1e-6);
-        let uv = bvh.triangle(slot).barycentrics(&ray(Vec3::new(0.1, 0.2, 3.0), Vec3::NEG_Z));
+        let uv = bvh
+            .triangle(slot)
+            .barycentrics(&ray(Vec3::new(0.1, 0.2, 3.0), Vec3::NEG_Z));
         let s = bvh.surface(slot, uv);
         assert!((s.normal - Vec3::Z).length() < 1e-6);
         assert!((s.geometric - Vec3::Z).length() < 1e-6);

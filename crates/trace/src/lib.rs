@@ -71,12 +71,15 @@
 
 mod accel;
 mod blas;
+mod kernel;
 mod protocol;
 mod render;
 mod shade;
 mod triangle;
 
-pub use accel::{BuildCounts, BvhCache, GeometrySettings, Hit, SceneAccel, Surface, is_standard_sphere};
+pub use accel::{
+    BuildCounts, BvhCache, GeometrySettings, Hit, SceneAccel, Surface, is_standard_sphere,
+};
 pub use blas::{BUILD_PARAMS, MeshBvh, MeshSurface};
 pub use protocol::{ProtocolView, protocol_frame};
 pub use render::{Image, RenderJob, RenderOptions, Tile, TileRect, render};

@@ -2,6 +2,9 @@
 //! in world space, one primary ray per pixel and one shadow ray per hit.
 
 use crate::blas::MeshBvh;
+#[cfg(target_arch = "x86_64")]
+use crate::kernel::{Avx2, has_avx2};
+use crate::kernel::{Baseline, Kernel};
 use crate::shade::offset_scale;
 use konstrukt_math::Camera;
 use konstrukt_math::glam::{Vec3, Vec3A};
@@ -40,57 +43,89 @@ const BAND: usize = 8;
 pub fn protocol_frame(bvh: &MeshBvh, view: &ProtocolView, rgba: &mut [u8]) -> u64 {
     let (w, h) = (view.width as usize, view.height as usize);
     assert_eq!(rgba.len(), w * h * 4, "the buffer must hold the image");
-    let rays = view.camera.ray_generator(view.width, view.height);
-    let light = Vec3A::from(view.light);
-    let mesh = bvh.mesh();
+    let frame = Frame {
+        bvh,
+        rays: view.camera.ray_generator(view.width, view.height),
+        light: Vec3A::from(view.light),
+        ambient: view.ambient,
+        width: w,
+    };
     rgba.par_chunks_mut(w * 4 * BAND)
         .enumerate()
         .map(|(band, out)| {
-            let y0 = band * BAND;
-            let rows = out.len() / (w * 4);
-            let mut shadow_rays = 0u64;
-            for bx in (0..w).step_by(8) {
-                for j in 0..rows {
-                    for x in bx..(bx + 8).min(w) {
-                        let y = y0 + j;
-                        let r = rays.ray(x as f32 + 0.5, y as f32 + 0.5);
-                        let ray = Ray::new(r.origin.into(), r.dir.into(), 0.0, f32::INFINITY);
-                        let px = &mut out[(j * w + x) * 4..(j * w + x) * 4 + 4];
-                        let Some((_, slot)) = bvh.closest(&ray) else {
-                            px.copy_from_slice(&[0, 0, 0, 255]);
-                            continue;
-                        };
-                        let tri = bvh.triangle(slot);
-                        let uv = tri.barycentrics(&ray);
-                        let p = bvh.position(slot, uv);
-                        let [a, b, c] = bvh.vertex_indices(slot);
-                        let n = Vec3A::from(
-                            mesh.normals[a as usize] * (1.0 - uv.x - uv.y)
-                                + mesh.normals[b as usize] * uv.x
-                                + mesh.normals[c as usize] * uv.y,
-                        )
-                        .normalize_or_zero();
-                        // `ng` is minus the counter-clockwise normal; either way round,
-                        // turn it to the side the ray came from.
-                        let ng = tri.ng.normalize_or_zero();
-                        let ng = if ng.dot(ray.direction) > 0.0 { -ng } else { ng };
-                        let origin = p + ng * offset_scale(p);
-                        let to_light = light - origin;
-                        let dist = to_light.length();
-                        let shadow = Ray::new(origin, to_light / dist, 0.0, dist);
-                        shadow_rays += 1;
-                        let lit = !bvh.occluded(&shadow);
-                        let l = (light - p).normalize_or_zero();
-                        let diffuse = if lit { n.dot(l).max(0.0) } else { 0.0 };
-                        let v = ((0.8 * (view.ambient + diffuse)).clamp(0.0, 1.0) * 255.0).round()
-                            as u8;
-                        px.copy_from_slice(&[v, v, v, 255]);
-                    }
-                }
+            #[cfg(target_arch = "x86_64")]
+            if has_avx2() {
+                // SAFETY: the CPU has AVX2.
+                return unsafe { frame.band_avx2(band * BAND, out) };
             }
-            shadow_rays
+            frame.band::<Baseline>(band * BAND, out)
         })
         .sum()
+}
+
+/// What every band of a frame shares.
+struct Frame<'a> {
+    bvh: &'a MeshBvh,
+    rays: konstrukt_math::RayGenerator,
+    light: Vec3A,
+    ambient: f32,
+    width: usize,
+}
+
+impl Frame<'_> {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn band_avx2(&self, y0: usize, out: &mut [u8]) -> u64 {
+        self.band::<Avx2>(y0, out)
+    }
+
+    /// Traces the rows from `y0` into `out`; returns the number of shadow rays.
+    #[inline(always)]
+    fn band<N: Kernel>(&self, y0: usize, out: &mut [u8]) -> u64 {
+        let (bvh, w) = (self.bvh, self.width);
+        let mesh = bvh.mesh();
+        let rows = out.len() / (w * 4);
+        let mut shadow_rays = 0u64;
+        for bx in (0..w).step_by(8) {
+            for j in 0..rows {
+                for x in bx..(bx + 8).min(w) {
+                    let r = self.rays.ray(x as f32 + 0.5, (y0 + j) as f32 + 0.5);
+                    let ray = Ray::new(r.origin.into(), r.dir.into(), 0.0, f32::INFINITY);
+                    let px = &mut out[(j * w + x) * 4..(j * w + x) * 4 + 4];
+                    let Some((_, slot)) = bvh.closest_with::<N>(&ray) else {
+                        px.copy_from_slice(&[0, 0, 0, 255]);
+                        continue;
+                    };
+                    let tri = bvh.triangle(slot);
+                    let uv = tri.barycentrics(&ray);
+                    let p = bvh.position(slot, uv);
+                    let [a, b, c] = bvh.vertex_indices(slot);
+                    let n = Vec3A::from(
+                        mesh.normals[a as usize] * (1.0 - uv.x - uv.y)
+                            + mesh.normals[b as usize] * uv.x
+                            + mesh.normals[c as usize] * uv.y,
+                    )
+                    .normalize_or_zero();
+                    // `ng` is minus the counter-clockwise normal; either way round, turn
+                    // it to the side the ray came from.
+                    let ng = tri.ng.normalize_or_zero();
+                    let ng = if ng.dot(ray.direction) > 0.0 { -ng } else { ng };
+                    let origin = p + ng * offset_scale(p);
+                    let to_light = self.light - origin;
+                    let dist = to_light.length();
+                    let shadow = Ray::new(origin, to_light / dist, 0.0, dist);
+                    shadow_rays += 1;
+                    let lit = !bvh.occluded_with::<N>(&shadow);
+                    let l = (self.light - p).normalize_or_zero();
+                    let diffuse = if lit { n.dot(l).max(0.0) } else { 0.0 };
+                    let v =
+                        ((0.8 * (self.ambient + diffuse)).clamp(0.0, 1.0) * 255.0).round() as u8;
+                    px.copy_from_slice(&[v, v, v, 255]);
+                }
+            }
+        }
+        shadow_rays
+    }
 }
 
 #[cfg(test)]
@@ -127,6 +162,9 @@ mod tests {
         // A disc of angular radius asin(0.5/3) in a 30° field of view.
         let r = (0.5f32 / 3.0).asin().tan() / 15f32.to_radians().tan() * 24.0;
         let expect = std::f32::consts::PI * r * r;
-        assert!((lit as f32 - expect).abs() / expect < 0.05, "{lit} vs {expect}");
+        assert!(
+            (lit as f32 - expect).abs() / expect < 0.05,
+            "{lit} vs {expect}"
+        );
     }
 }

@@ -154,7 +154,11 @@ mod tests {
 
     fn slab_scene(light: Vec3) -> RenderScene {
         let mut rs = RenderScene::new(vec![Light::white(light)], 0.1, Camera::default());
-        let floor = Transform::new(Vec3::new(0.0, -0.5, 0.0), Quat::IDENTITY, Vec3::new(20.0, 1.0, 20.0));
+        let floor = Transform::new(
+            Vec3::new(0.0, -0.5, 0.0),
+            Quat::IDENTITY,
+            Vec3::new(20.0, 1.0, 20.0),
+        );
         rs.push(
             0,
             Arc::new(StandardPart::Cube.generate()),
@@ -178,7 +182,10 @@ mod tests {
             1.0,
         );
         // 0.8·(0.1 + 1·1): the light straight above.
-        assert!((c.0 - Vec3::splat(0.88)).abs().max_element() < 1e-4, "{c:?}");
+        assert!(
+            (c.0 - Vec3::splat(0.88)).abs().max_element() < 1e-4,
+            "{c:?}"
+        );
         let miss = radiance(
             &accel,
             &ShadeSettings::default(),

@@ -149,6 +149,9 @@ mod tests {
         assert_eq!(tri.intersect(&r), f32::INFINITY);
         assert!((tri.unit_normal() - Vec3A::Z).length() < 1e-6);
         let flat = RtTri::new(Vec3::ZERO, Vec3::X, Vec3::X * 2.0);
-        assert_eq!(flat.intersect(&ray(Vec3::new(0.5, 0.0, 1.0), Vec3::NEG_Z)), f32::INFINITY);
+        assert_eq!(
+            flat.intersect(&ray(Vec3::new(0.5, 0.0, 1.0), Vec3::NEG_Z)),
+            f32::INFINITY
+        );
     }
 }

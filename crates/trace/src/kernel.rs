@@ -1,0 +1,367 @@
+//! The BVH node test, compiled twice: for the baseline x86-64 (obvhs's SSE test) and,
+//! chosen at run time, for AVX2, which tests all eight children of a node at once.
+//!
+//! Both compute every slab distance as `q · (extent / d) + (p − o) / d` with the same
+//! operations in the same order (no fused multiply-add), so they accept exactly the
+//! same children and a picture does not depend on the CPU it was traced on.
+
+use crate::triangle::RtTri;
+use konstrukt_math::glam::UVec2;
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::node::CwBvhNode;
+use obvhs::ray::Ray;
+#[cfg(target_arch = "x86_64")]
+use std::mem::MaybeUninit;
+
+/// A closest-hit and an any-hit traversal of a CWBVH whose triangles are stored in
+/// leaf order.
+pub(crate) trait Kernel {
+    fn closest(bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> Option<(f32, u32)>;
+    fn occluded(bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> bool;
+}
+
+/// obvhs's `traverse!` loop and SSE node test; runs on every x86-64 and elsewhere.
+pub(crate) struct Baseline;
+
+impl Kernel for Baseline {
+    #[inline(always)]
+    fn closest(bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> Option<(f32, u32)> {
+        let mut r = *ray;
+        let mut slot = u32::MAX;
+        let mut state = bvh.new_traversal(r.direction);
+        let mut node;
+        obvhs::traverse!(bvh, node, state, node.intersect_ray(&r, state.oct_inv4), {
+            // `tris` is in BVH order, so the slot indexes it directly.
+            let t = tris[state.primitive_id as usize].intersect(&r);
+            if t < r.tmax {
+                r.tmax = t;
+                slot = state.primitive_id;
+            }
+        });
+        (slot != u32::MAX).then_some((r.tmax, slot))
+    }
+
+    #[inline(always)]
+    fn occluded(bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> bool {
+        let mut state = bvh.new_traversal(ray.direction);
+        let mut node;
+        let mut hit = false;
+        'search: {
+            obvhs::traverse!(bvh, node, state, node.intersect_ray(ray, state.oct_inv4), {
+                if tris[state.primitive_id as usize].intersect(ray) < f32::INFINITY {
+                    hit = true;
+                    break 'search;
+                }
+            });
+        }
+        hit
+    }
+}
+
+/// The AVX2 kernels. Only ever named inside functions compiled with
+/// `#[target_feature(enable = "avx2")]`, which are only called after [`has_avx2`]
+/// said yes.
+#[cfg(target_arch = "x86_64")]
+pub(crate) struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl Kernel for Avx2 {
+    #[inline(always)]
+    fn closest(bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> Option<(f32, u32)> {
+        // SAFETY: `Avx2` is only used by functions compiled for AVX2 and called only
+        // where `has_avx2()` returned true.
+        unsafe { closest_avx2(&bvh.nodes, tris, ray) }
+    }
+
+    #[inline(always)]
+    fn occluded(bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> bool {
+        // SAFETY: as above.
+        unsafe { occluded_avx2(&bvh.nodes, tris, ray) }
+    }
+}
+
+/// Whether this CPU runs the AVX2 kernels (the answer is cached by the standard
+/// library). `KONSTRUKT_TRACE_BASELINE=1` forces the baseline, for comparisons.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn has_avx2() -> bool {
+    use std::sync::OnceLock;
+    static FORCED_OFF: OnceLock<bool> = OnceLock::new();
+    std::arch::is_x86_feature_detected!("avx2")
+        && !*FORCED_OFF
+            .get_or_init(|| std::env::var_os("KONSTRUKT_TRACE_BASELINE").is_some_and(|v| v == "1"))
+}
+
+/// What the AVX2 node test needs of a ray, computed once per ray.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(crate) struct RayPre {
+    org: std::arch::x86_64::__m128,
+    inv: std::arch::x86_64::__m128,
+    /// Byte offsets in the node of the near and far plane arrays, per axis: the
+    /// child's min plane is the near one where the ray runs up that axis.
+    near: [usize; 3],
+    far: [usize; 3],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl RayPre {
+    #[inline(always)]
+    pub(crate) fn new(ray: &Ray) -> Self {
+        const MIN_X: usize = std::mem::offset_of!(CwBvhNode, child_min_x);
+        const MAX_X: usize = std::mem::offset_of!(CwBvhNode, child_max_x);
+        const MIN_Y: usize = std::mem::offset_of!(CwBvhNode, child_min_y);
+        const MAX_Y: usize = std::mem::offset_of!(CwBvhNode, child_max_y);
+        const MIN_Z: usize = std::mem::offset_of!(CwBvhNode, child_min_z);
+        const MAX_Z: usize = std::mem::offset_of!(CwBvhNode, child_max_z);
+        let pick = |neg: bool, lo: usize, hi: usize| if neg { (hi, lo) } else { (lo, hi) };
+        let (nx, fx) = pick(ray.direction.x < 0.0, MIN_X, MAX_X);
+        let (ny, fy) = pick(ray.direction.y < 0.0, MIN_Y, MAX_Y);
+        let (nz, fz) = pick(ray.direction.z < 0.0, MIN_Z, MAX_Z);
+        Self {
+            // `Vec3A` is an `__m128` whose fourth lane is unused.
+            org: ray.origin.into(),
+            inv: ray.inv_direction.into(),
+            near: [nx, ny, nz],
+            far: [fx, fy, fz],
+        }
+    }
+}
+
+/// The slab test of all eight children with 8-wide AVX2: the mask of the children
+/// the ray enters within `[NODE_EPSILON, tmax]`, and each child's entry distance.
+/// The quantised planes are widened from bytes to floats in one instruction each, and
+/// the node's origin and scale exponents come in with one 16-byte load.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn slabs_avx2(node: &CwBvhNode, r: &RayPre, tmax: f32) -> (u32, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    const _: () = assert!(std::mem::offset_of!(CwBvhNode, e) == 12);
+    let base = node as *const CwBvhNode as *const u8;
+    // SAFETY: AVX2 is enabled for this function. Every load lies inside the node
+    // (`repr(C)`, 80 bytes): the first 16 bytes are `p` (3 floats), `e` and `imask`
+    // (4 bytes), and each plane load reads the 8 bytes of one `[u8; 8]` field.
+    unsafe {
+        let head = _mm_loadu_si128(base as *const __m128i);
+        let p = _mm_castsi128_ps(head);
+        // `f32::from_bits(e << 23)` per axis, as `CwBvhNode::compute_extent`.
+        let extent = _mm_castsi128_ps(_mm_slli_epi32::<23>(_mm_cvtepu8_epi32(
+            _mm_srli_si128::<12>(head),
+        )));
+        // The same products as obvhs's test: `q·(extent/d) + (p − o)/d`.
+        let adj_dir = _mm_mul_ps(extent, r.inv);
+        let adj_org = _mm_mul_ps(_mm_sub_ps(p, r.org), r.inv);
+        let lane = |v: __m128, i: usize| match i {
+            0 => _mm256_broadcastss_ps(v),
+            1 => _mm256_broadcastss_ps(_mm_movehdup_ps(v)),
+            _ => _mm256_broadcastss_ps(_mm_unpackhi_ps(v, v)),
+        };
+        let plane = |off: usize, axis: usize| {
+            let q = _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(
+                base.add(off) as *const __m128i
+            )));
+            _mm256_add_ps(_mm256_mul_ps(q, lane(adj_dir, axis)), lane(adj_org, axis))
+        };
+        let tmin = _mm256_max_ps(
+            _mm256_max_ps(plane(r.near[0], 0), plane(r.near[1], 1)),
+            _mm256_max_ps(plane(r.near[2], 2), _mm256_set1_ps(NODE_EPSILON)),
+        );
+        let tfar = _mm256_min_ps(
+            _mm256_min_ps(plane(r.far[0], 0), plane(r.far[1], 1)),
+            _mm256_min_ps(plane(r.far[2], 2), _mm256_set1_ps(tmax)),
+        );
+        let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tfar)) as u32;
+        (mask, tmin)
+    }
+}
+
+/// obvhs's hit mask (for its `traverse!` loop) from the AVX2 slab test.
+#[cfg(all(test, target_arch = "x86_64"))]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
+    // SAFETY: AVX2 is enabled for this function.
+    let (mask, _) = unsafe { slabs_avx2(node, &RayPre::new(ray), ray.tmax) };
+    if mask == 0 {
+        return 0;
+    }
+    let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
+    let mut hit = 0;
+    let mut m = mask;
+    while m != 0 {
+        let c = m.trailing_zeros() as u64 * 8;
+        m &= m - 1;
+        hit |= (((child_bits8 >> c) & 0xff) as u32) << ((bit_index8 >> c) & 0xff);
+    }
+    hit
+}
+
+/// Entries on the traversal stack: a CWBVH depth is far below 32, and a node pushes
+/// at most 7 of its children, so 256 never overflow (obvhs's `validate` asserts the
+/// depth).
+#[cfg(target_arch = "x86_64")]
+const STACK: usize = 256;
+
+/// Closest hit over a CWBVH with triangles in leaf order, visiting children nearest
+/// first and skipping any whose entry distance lies beyond the nearest hit found by
+/// the time it is popped (which the octant-ordered traversal of obvhs cannot do).
+/// Returns the distance and the triangle's slot.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn closest_avx2(nodes: &[CwBvhNode], tris: &[RtTri], ray: &Ray) -> Option<(f32, u32)> {
+    use std::arch::x86_64::*;
+    let pre = RayPre::new(ray);
+    let mut r = *ray;
+    let mut best = u32::MAX;
+    // Not zeroed: only entries below `sp` are ever read, and zeroing 2 KiB per ray
+    // would cost as much as a node test.
+    let mut stack = [const { MaybeUninit::<(u32, f32)>::uninit() }; STACK];
+    let mut sp = 0usize;
+    let mut idx = 0u32;
+    loop {
+        let node = &nodes[idx as usize];
+        // SAFETY: AVX2 is enabled for this function.
+        let (mask, tmin) = unsafe { slabs_avx2(node, &pre, r.tmax) };
+        let mut near = [0f32; 8];
+        // SAFETY: `near` holds 8 floats.
+        unsafe { _mm256_storeu_ps(near.as_mut_ptr(), tmin) };
+        let first = sp;
+        let mut m = mask;
+        while m != 0 {
+            let c = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let meta = node.child_meta[c] as u32;
+            let low = meta & 31;
+            if low >= 24 {
+                let rank = (node.imask as u32 & ((1u32 << (low - 24)) - 1)).count_ones();
+                stack[sp] = MaybeUninit::new((node.child_base_idx + rank, near[c]));
+                sp += 1;
+            } else {
+                let start = node.primitive_base_idx + low;
+                for k in start..start + (meta >> 5).count_ones() {
+                    let t = tris[k as usize].intersect(&r);
+                    if t < r.tmax {
+                        r.tmax = t;
+                        best = k;
+                    }
+                }
+            }
+        }
+        // Nearest on top: insertion sort of the (at most 8) new entries.
+        for i in first + 1..sp {
+            // SAFETY: every entry below `sp` was written above.
+            let e = unsafe { stack[i].assume_init() };
+            let mut j = i;
+            // SAFETY: as above; `j - 1 >= first >= 0`.
+            while j > first && unsafe { stack[j - 1].assume_init().1 } < e.1 {
+                stack[j] = stack[j - 1];
+                j -= 1;
+            }
+            stack[j] = MaybeUninit::new(e);
+        }
+        loop {
+            if sp == 0 {
+                return (best != u32::MAX).then_some((r.tmax, best));
+            }
+            sp -= 1;
+            // SAFETY: as above.
+            let (next, t) = unsafe { stack[sp].assume_init() };
+            if t <= r.tmax {
+                idx = next;
+                break;
+            }
+        }
+    }
+}
+
+/// Whether any triangle lies along `ray` within its range; stops at the first found.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn occluded_avx2(nodes: &[CwBvhNode], tris: &[RtTri], ray: &Ray) -> bool {
+    let pre = RayPre::new(ray);
+    let mut stack = [const { MaybeUninit::<u32>::uninit() }; STACK];
+    let mut sp = 0usize;
+    let mut idx = 0u32;
+    loop {
+        let node = &nodes[idx as usize];
+        // SAFETY: AVX2 is enabled for this function.
+        let (mask, _) = unsafe { slabs_avx2(node, &pre, ray.tmax) };
+        let mut m = mask;
+        while m != 0 {
+            let c = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let meta = node.child_meta[c] as u32;
+            let low = meta & 31;
+            if low >= 24 {
+                let rank = (node.imask as u32 & ((1u32 << (low - 24)) - 1)).count_ones();
+                stack[sp] = MaybeUninit::new(node.child_base_idx + rank);
+                sp += 1;
+            } else {
+                let start = node.primitive_base_idx + low;
+                for k in start..start + (meta >> 5).count_ones() {
+                    if tris[k as usize].intersect(ray) < f32::INFINITY {
+                        return true;
+                    }
+                }
+            }
+        }
+        if sp == 0 {
+            return false;
+        }
+        sp -= 1;
+        // SAFETY: every entry below the old `sp` was written above.
+        idx = unsafe { stack[sp].assume_init() };
+    }
+}
+
+/// obvhs's lower bound on node distances (`cwbvh::node::EPSILON`, crate-private there).
+#[cfg(target_arch = "x86_64")]
+const NODE_EPSILON: f32 = 0.0001;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::MeshBvh;
+    use konstrukt_math::glam::Vec3A;
+    use konstrukt_mesh::StandardPart;
+    use std::sync::Arc;
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_accepts_the_same_children_as_obvhs() {
+        if !has_avx2() {
+            return; // nothing to compare on this CPU
+        }
+        let bvh = MeshBvh::build(Arc::new(StandardPart::Sphere.generate()));
+        let mut seed = 1u32;
+        let mut next = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        };
+        let mut nonzero = 0;
+        for _ in 0..500 {
+            let o = Vec3A::new(next(), next(), next()) * 4.0;
+            let d = (Vec3A::new(next(), next(), next()) - o * 0.1).normalize();
+            let ray = Ray::new(o, d, 0.0, 2.0 + next());
+            for node in bvh.nodes() {
+                let oct = obvhs_octant(&d);
+                let a = node.intersect_ray(&ray, oct);
+                // SAFETY: `has_avx2()` said yes above.
+                let b = unsafe { hits_avx2(node, &ray, oct) };
+                assert_eq!(a, b);
+                nonzero += (a != 0) as usize;
+            }
+        }
+        assert!(nonzero > 100);
+    }
+
+    /// `cwbvh::ray_get_octant_inv4`, which obvhs keeps private.
+    fn obvhs_octant(dir: &Vec3A) -> u32 {
+        (if dir.x < 0.0 { 0 } else { 0x04040404 })
+            | (if dir.y < 0.0 { 0 } else { 0x02020202 })
+            | (if dir.z < 0.0 { 0 } else { 0x01010101 })
+    }
+}
