@@ -49,6 +49,10 @@ fn bench(threads: &str, out: &Path) -> serde_json::Value {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8(o.stdout).expect("utf-8");
     assert_eq!(stdout.lines().count(), 1, "exactly one JSON line: {stdout}");
+    assert!(
+        stdout.starts_with(r#"{"task":"raster","tris":"#),
+        "the protocol's key order: {stdout}"
+    );
     serde_json::from_str(&stdout).expect("JSON")
 }
 
@@ -245,4 +249,49 @@ fn render_raster_refuses_sizes_beyond_the_sample_limit() {
     ]);
     assert_fails_cleanly(&o, "ssaa");
     assert!(!out.exists());
+}
+
+fn render(extra: &[&str], out: &Path) -> image::RgbaImage {
+    let mut args = vec![
+        "render", "--demo", "--mode", "raster", "--width", "64", "--height", "48", "-o",
+    ];
+    args.push(s(out));
+    args.extend_from_slice(extra);
+    let o = konstrukt(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    image::open(out).expect("a PNG").into_rgba8()
+}
+
+#[test]
+fn render_raster_draws_the_demo_in_every_mode() {
+    let gouraud = render(&["--threads", "1"], &scratch("demo_g1.png"));
+    assert_eq!(gouraud.dimensions(), (64, 48));
+    let lit = gouraud
+        .pixels()
+        .filter(|p| p[0] > 0 || p[1] > 0 || p[2] > 0)
+        .count();
+    assert!(lit > 64 * 48 / 10, "{lit} pixels show the model");
+    let two = render(&["--threads", "2"], &scratch("demo_g2.png"));
+    assert!(
+        gouraud.as_raw() == two.as_raw(),
+        "thread count changed the picture"
+    );
+    let flat = render(&["--shading", "flat"], &scratch("demo_flat.png"));
+    assert_ne!(gouraud.as_raw(), flat.as_raw());
+    for n in ["2", "4"] {
+        let ss = render(&["--ssaa", n], &scratch(&format!("demo_ss{n}.png")));
+        assert_eq!(ss.dimensions(), (64, 48));
+        assert_ne!(gouraud.as_raw(), ss.as_raw(), "--ssaa {n} smooths edges");
+    }
+    let o = konstrukt(&[
+        "render",
+        "--demo",
+        "--mode",
+        "raster",
+        "--ssaa",
+        "3",
+        "-o",
+        s(&scratch("x.png")),
+    ]);
+    assert!(!o.status.success(), "--ssaa 3 is refused");
 }

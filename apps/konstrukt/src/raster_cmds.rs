@@ -77,16 +77,15 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         (times, raster.frame().rgba().to_vec())
     })?;
     let (median, min) = median_min(&times);
-    let line = serde_json::json!({
-        "task": "raster",
-        "tris": tris,
-        "width": cam.width,
-        "height": cam.height,
-        "frames": frames,
-        "threads": threads,
-        "median_ms": round3(median),
-        "min_ms": round3(min),
-    });
+    // The protocol's keys in the protocol's order.
+    let line = format!(
+        "{{\"task\":\"raster\",\"tris\":{tris},\"width\":{},\"height\":{},\"frames\":{frames},\
+         \"threads\":{threads},\"median_ms\":{},\"min_ms\":{}}}",
+        cam.width,
+        cam.height,
+        round3(median),
+        round3(min),
+    );
     if let Some(out) = &args.out {
         write_png(out, cam.width, cam.height, &rgba)
             .with_context(|| format!("{}: cannot write the last frame", out.display()))?;

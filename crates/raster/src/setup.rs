@@ -510,7 +510,7 @@ struct RowPlanes {
 /// The hot loop of the design view and the benchmark: an opaque, untextured run of
 /// samples, four at a time in `Vec4` lanes (SSE2 on x86-64, scalar elsewhere). `kx` is
 /// the run's first column relative to the plane origin.
-#[inline(never)]
+#[inline]
 fn opaque_span<const FLAT: bool>(
     depth: &mut [f32],
     color: &mut [[u8; 4]],
