@@ -94,7 +94,7 @@ impl CameraKeys {
             axis(self.up, self.down()),
             axis(self.forward, self.back),
         );
-        if dir == Vec3::ZERO || !(dt > 0.0) {
+        if dir == Vec3::ZERO || dt.is_nan() || dt <= 0.0 {
             return false;
         }
         // Clamp dt so that a stall does not fling the camera away.
@@ -141,8 +141,8 @@ mod tests {
         keys.apply(&mut c, 0.05);
         assert_eq!(c.position.y, y, "Ctrl alone moves only after a moment");
         std::thread::sleep(CTRL_DELAY);
-        keys.apply(&mut c, 0.2);
-        assert!(c.position.y < 0.0);
+        keys.apply(&mut c, 0.05);
+        assert!(c.position.y < y, "held Ctrl goes down");
         keys.ctrl_used();
         let y = c.position.y;
         keys.apply(&mut c, 0.2);
