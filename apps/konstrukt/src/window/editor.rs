@@ -143,7 +143,7 @@ impl Editor {
         })
     }
 
-    /// The window title: "konstrukt — <scene name>", with a star when unsaved. A scene
+    /// The window title: "konstrukt — `name`", with a star when unsaved. A scene
     /// saved to a file is named after it.
     pub fn title(&self) -> String {
         let star = if self.is_dirty() { " *" } else { "" };
