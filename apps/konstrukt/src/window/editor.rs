@@ -539,10 +539,16 @@ impl Editor {
                 })
                 .collect();
         }
+        // The rasterizer takes at most 32768 samples on a side: a huge window gets less
+        // supersampling rather than a panic.
+        let mut ssaa = self.ssaa;
+        while ssaa > 1 && w.max(h) * ssaa > 32768 {
+            ssaa /= 2;
+        }
         let settings = RenderSettings {
             background: BACKGROUND,
             ..RenderSettings::new(w, h)
-                .with_ssaa(self.ssaa)
+                .with_ssaa(ssaa)
                 .with_shading(self.shading)
         };
         let mut scene = self.render_scene()?.clone();
