@@ -51,12 +51,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("fast", BvhBuildParams::fast_build()),
         ("medium", BvhBuildParams::medium_build()),
         ("slow", BvhBuildParams::slow_build()),
+        (
+            "fast/min-search",
+            BvhBuildParams {
+                ploc_search_distance: obvhs::ploc::PlocSearchDistance::Minimum,
+                search_depth_threshold: 0,
+                ..BvhBuildParams::fast_build()
+            },
+        ),
+        (
+            "fast/reins.05",
+            BvhBuildParams {
+                reinsertion_batch_ratio: 0.05,
+                ..BvhBuildParams::fast_build()
+            },
+        ),
     ];
     let mut rgba = vec![0u8; view.width as usize * view.height as usize * 4];
     for (name, params) in presets {
         let mut builds = Vec::new();
         let mut bvh = None;
-        for _ in 0..3 {
+        for _ in 0..5 {
             let t = Instant::now();
             let b = MeshBvh::build_with(mesh.clone(), params);
             builds.push(t.elapsed().as_secs_f64() * 1e3);

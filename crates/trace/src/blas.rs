@@ -10,7 +10,6 @@ use obvhs::BvhBuildParams;
 use obvhs::cwbvh::CwBvh;
 use obvhs::ray::Ray;
 use std::sync::Arc;
-use std::time::Duration;
 
 /// What shading needs to know about a point on a mesh, in object space.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,11 +35,24 @@ pub struct MeshBvh {
     mesh: Arc<Mesh>,
 }
 
-/// The build settings used for every mesh: obvhs's "fast" preset (PLOC with a short
-/// search radius and a little reinsertion), which on the benchmark meshes builds in
-/// about half of Embree's MEDIUM time and traces as fast as the slower presets; see
-/// docs/perf-trace.md.
-pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::fast_build();
+/// Whether the AVX2 traversal runs here.
+fn fast_kernel() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        has_avx2()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The build settings used for every mesh: obvhs's "very fast" preset (PLOC with the
+/// shortest search radius, 1% reinsertion, leaves of up to 3 triangles). On the
+/// benchmark meshes it builds in about 1.5× Embree's MEDIUM time, where the "fast" and
+/// "medium" presets take 2–3×, and traces within the run-to-run noise of them with the
+/// AVX2 kernel's nearest-first traversal; see docs/perf-trace.md.
+pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::very_fast_build();
 
 impl MeshBvh {
     /// Builds the BVH of `mesh` (in parallel on the current rayon pool).
@@ -74,7 +86,31 @@ impl MeshBvh {
         // Spatial splits would put a triangle in several leaves; shadow rays through
         // glass count every crossing, so each triangle must appear once.
         params.pre_split = false;
-        let bvh = obvhs::cwbvh::builder::build_cwbvh(&input, params, &mut Duration::default());
+        // obvhs's `build_cwbvh`, except that children are ordered for octant traversal
+        // only where the baseline kernel will run: the AVX2 kernel orders them by
+        // distance per ray, and the ordering pass is a third of the conversion's time.
+        let mut bvh2 = obvhs::ploc::PlocBuilder::with_capacity(input.len()).build(
+            params.ploc_search_distance,
+            &input,
+            (0..input.len() as u32).collect(),
+            params.sort_precision,
+            params.search_depth_threshold,
+        );
+        obvhs::bvh2::reinsertion::ReinsertionOptimizer::default().run(
+            &mut bvh2,
+            params.reinsertion_batch_ratio,
+            None,
+        );
+        let bvh = obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(
+            &bvh2,
+            params.max_prims_per_leaf.clamp(1, 3),
+            !fast_kernel(),
+            false,
+        );
+        // obvhs's own checks (bounds, every node and primitive reached, depth < 32),
+        // as its builder runs them in debug builds.
+        #[cfg(debug_assertions)]
+        bvh.validate(&input, false);
         let tris = bvh
             .primitive_indices
             .iter()
