@@ -382,77 +382,14 @@ fn right_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
 }
 
 fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
-    if let Some(mut path) = state.open_dialog.take() {
-        let mut keep = true;
-        egui::Window::new("Open scene")
-            .collapsible(false)
-            .show(ctx, |ui| {
-                let field = ui.text_edit_singleline(&mut path);
-                field.request_focus();
-                let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
-                ui.horizontal(|ui| {
-                    if ui.button("Open").clicked() || enter {
-                        editor.open_file(&PathBuf::from(path.trim()), state);
-                        keep = false;
-                    }
-                    if ui.button("Cancel").clicked()
-                        || ui.input(|i| i.key_pressed(egui::Key::Escape))
-                    {
-                        keep = false;
-                    }
-                });
-            });
-        if keep {
-            state.open_dialog = Some(path);
-        }
+    if let Some(path) = path_dialog(ctx, "Open scene", "Open", &mut state.open_dialog) {
+        editor.open_file(&path, state);
     }
-    if let Some(mut path) = state.save_dialog.take() {
-        let mut keep = true;
-        egui::Window::new("Save scene as")
-            .collapsible(false)
-            .show(ctx, |ui| {
-                let field = ui.text_edit_singleline(&mut path);
-                field.request_focus();
-                let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
-                ui.horizontal(|ui| {
-                    if ui.button("Save").clicked() || enter {
-                        editor.save_as(&PathBuf::from(path.trim()), state);
-                        keep = false;
-                    }
-                    if ui.button("Cancel").clicked()
-                        || ui.input(|i| i.key_pressed(egui::Key::Escape))
-                    {
-                        keep = false;
-                    }
-                });
-            });
-        if keep {
-            state.save_dialog = Some(path);
-        }
+    if let Some(path) = path_dialog(ctx, "Save scene as", "Save", &mut state.save_dialog) {
+        editor.save_as(&path, state);
     }
-    if let Some(mut path) = state.export_dialog.take() {
-        let mut keep = true;
-        egui::Window::new("Export PNG")
-            .collapsible(false)
-            .show(ctx, |ui| {
-                let field = ui.text_edit_singleline(&mut path);
-                field.request_focus();
-                let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
-                ui.horizontal(|ui| {
-                    if ui.button("Export").clicked() || enter {
-                        editor.export_png(&PathBuf::from(path.trim()), state);
-                        keep = false;
-                    }
-                    if ui.button("Cancel").clicked()
-                        || ui.input(|i| i.key_pressed(egui::Key::Escape))
-                    {
-                        keep = false;
-                    }
-                });
-            });
-        if keep {
-            state.export_dialog = Some(path);
-        }
+    if let Some(path) = path_dialog(ctx, "Export PNG", "Export", &mut state.export_dialog) {
+        editor.export_png(&path, state);
     }
     if let Some(path) = state.offer_recovery.clone() {
         egui::Window::new("Recover unsaved work?")
@@ -492,6 +429,37 @@ fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
                 });
             });
     }
+}
+
+/// A window with a path field, an action button and Cancel, shown while `field` holds
+/// the path being typed. Returns the path when the action is chosen (button or
+/// Enter); the dialog then closes, as it does on Cancel or Escape.
+fn path_dialog(
+    ctx: &egui::Context,
+    title: &str,
+    action: &str,
+    field: &mut Option<String>,
+) -> Option<PathBuf> {
+    let mut path = field.take()?;
+    let mut keep = true;
+    let mut chosen = None;
+    egui::Window::new(title).collapsible(false).show(ctx, |ui| {
+        ui.text_edit_singleline(&mut path).request_focus();
+        let enter = ui.input(|i| i.key_pressed(egui::Key::Enter));
+        ui.horizontal(|ui| {
+            if ui.button(action).clicked() || enter {
+                chosen = Some(PathBuf::from(path.trim()));
+                keep = false;
+            }
+            if ui.button("Cancel").clicked() || ui.input(|i| i.key_pressed(egui::Key::Escape)) {
+                keep = false;
+            }
+        });
+    });
+    if keep {
+        *field = Some(path);
+    }
+    chosen
 }
 
 fn part_key(p: StandardPart) -> &'static str {
