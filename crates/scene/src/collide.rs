@@ -435,11 +435,20 @@ pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
     if a.sample_inside(b, tol) || b.sample_inside(a, tol) {
         return true;
     }
-    match parry3d::query::contact(&a.pose, sa, &b.pose, sb, 0.0) {
-        Ok(Some(c)) if c.dist < -tol => return true,
-        Ok(_) => {}
-        // No pair of our shape kinds is unsupported; if one were, assume the worst.
-        Err(_) => return true,
+    // Penetration depth, asked both ways round: parry's EPA can miss a deep overlap
+    // in one order and find it in the other (two cones standing side by side on one
+    // plane, found by the soak test), so a pair is apart only if both orders agree.
+    let deep =
+        |p: &Pose, s: &dyn parry3d::shape::Shape, q: &Pose, t: &dyn parry3d::shape::Shape| {
+            match parry3d::query::contact(p, s, q, t, 0.0) {
+                Ok(Some(c)) => c.dist < -tol,
+                Ok(None) => false,
+                // No pair of our shape kinds is unsupported; if one were, assume the worst.
+                Err(_) => true,
+            }
+        };
+    if deep(&a.pose, sa, &b.pose, sb) || deep(&b.pose, sb, &a.pose, sa) {
+        return true;
     }
     // No triangle crosses deeper than `tol`, so each part is wholly inside or outside
     // the other; the samples above were that containment test.
@@ -458,6 +467,30 @@ mod tests {
 
     fn at(x: f32, y: f32, z: f32) -> Transform {
         Transform::new(Vec3::new(x, y, z), Quat::IDENTITY, Vec3::ONE)
+    }
+
+    #[test]
+    fn cones_side_by_side_on_one_plane_overlap_whichever_is_asked_first() {
+        // Found by the soak test: parry's contact() gave 0 depth for (a, b) and -0.45
+        // for (b, a); the phantom for b was offered though it cut deep into a.
+        let a = posed(
+            StandardPart::Cone,
+            Transform::new(
+                Vec3::new(9.148081, -5.8653884, 0.5859374),
+                Quat::from_xyzw(0.0, 0.70710677, 0.0, -0.70710677),
+                Vec3::new(1.0, 2.0, 1.0),
+            ),
+        );
+        let b = posed(
+            StandardPart::Cone,
+            Transform::new(
+                Vec3::new(8.648081, -6.3653884, 0.5859374),
+                Quat::from_xyzw(0.0, 1.0, 0.0, -4.371139e-8),
+                Vec3::ONE,
+            ),
+        );
+        assert!(overlap(&a, &b));
+        assert!(overlap(&b, &a));
     }
 
     #[test]

@@ -364,6 +364,11 @@ impl Document {
             } => {
                 check_transform(&transform)?;
                 check_material(&material)?;
+                let source = match source {
+                    PartSource::File(p) => PartSource::File(settled(&p, assets)),
+                    standard => standard,
+                };
+                let material = settle_texture(material, assets);
                 let faces = assets.shape(&source)?.faces.len();
                 if scene.parts.is_empty() && !attachments.is_empty() {
                     return Err(EditError::FirstAttached);
@@ -436,6 +441,7 @@ impl Document {
             }
             Edit::SetMaterial(id, after) => {
                 check_material(&after)?;
+                let after = settle_texture(after, assets);
                 Change::SetMaterial {
                     id,
                     before: part(id)?.material.clone(),
@@ -515,6 +521,20 @@ impl Document {
         }
         Ok(out)
     }
+}
+
+/// A file path as the scene keeps it in memory: absolute (against the assets' base
+/// folder) and without `.` or `..`, which is also how a saved file loads back, so that
+/// a scene round-trips through its file unchanged.
+fn settled(path: &std::path::Path, assets: &Assets) -> std::path::PathBuf {
+    crate::file::normalize(&crate::file::absolute(&assets.resolve(path)))
+}
+
+fn settle_texture(mut m: Material, assets: &Assets) -> Material {
+    if let Some(t) = &m.texture {
+        m.texture = Some(settled(t, assets));
+    }
+    m
 }
 
 #[cfg(test)]
