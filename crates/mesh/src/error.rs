@@ -111,3 +111,33 @@ impl MeshError {
         }
     }
 }
+
+/// `text` as one printable line: surrounding whitespace trimmed, and every control
+/// character left inside (line breaks, tabs, DEL, C1 controls) written as its Rust
+/// escape. Text quoted from a file or a decoder goes through this, so that a message
+/// stays one line and cannot move a terminal's cursor.
+pub(crate) fn one_line(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.trim().chars() {
+        if c.is_control() {
+            out.extend(c.escape_debug());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_line_escapes_controls_and_trims() {
+        assert_eq!(
+            one_line(" a\nb\r\tc\u{7f}\u{85}é \n"),
+            "a\\nb\\r\\tc\\u{7f}\\u{85}é"
+        );
+        assert_eq!(one_line("plain"), "plain");
+    }
+}

@@ -9,6 +9,7 @@
 //! (vertex colours on some vertices only, trailing comments) as errors; the first pass
 //! is what makes every error name its line.
 
+use crate::error::one_line;
 use crate::{Mesh, MeshError};
 use konstrukt_math::glam::{Vec2, Vec3};
 use std::fmt::Write as _;
@@ -92,7 +93,7 @@ pub fn parse_obj(bytes: &[u8], path: &Path, options: &LoadOptions) -> Result<Mes
     .map_err(|e| MeshError::Parse {
         path: path.into(),
         line: None,
-        what: format!("tobj could not read the file: {e}"),
+        what: one_line(&format!("tobj could not read the file: {e}")),
     })?;
     let mesh = merge(models);
     if mesh.indices.is_empty() {
@@ -277,7 +278,7 @@ impl<'a> Cleaner<'a> {
                 return Err(MeshError::NonFinite {
                     path: self.path.into(),
                     line,
-                    value: w.into(),
+                    value: one_line(w),
                 });
             }
             v.push(x);
@@ -297,7 +298,7 @@ impl<'a> Cleaner<'a> {
             Err(MeshError::NonFinite {
                 path: self.path.into(),
                 line,
-                value: text.trim().into(),
+                value: one_line(text),
             })
         }
     }
@@ -382,7 +383,7 @@ impl<'a> Cleaner<'a> {
         MeshError::Parse {
             path: self.path.into(),
             line: Some(line),
-            what: what.into(),
+            what: one_line(what),
         }
     }
 }

@@ -1,5 +1,6 @@
 //! Texture images: loading with a size limit, and bilinear sampling.
 
+use crate::error::one_line;
 use konstrukt_math::Color;
 use konstrukt_math::glam::{Vec2, Vec3};
 use std::path::{Path, PathBuf};
@@ -108,9 +109,10 @@ impl Texture {
 
     /// Decodes PNG or JPEG bytes; `path` is used in error messages.
     pub fn decode(bytes: &[u8], path: &Path) -> Result<Self, TextureError> {
+        // Decoder messages may end in a line break (zune-jpeg's do) or quote the file.
         let not_image = |e: image::ImageError| TextureError::NotImage {
             path: path.into(),
-            what: e.to_string(),
+            what: one_line(&e.to_string()),
         };
         let reader = || {
             image::ImageReader::new(std::io::Cursor::new(bytes))
