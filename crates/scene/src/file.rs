@@ -121,7 +121,7 @@ impl Scene {
     pub fn from_json(text: &str, path: &Path) -> Result<Scene, SceneFileError> {
         let malformed = |e: serde_json::Error| SceneFileError::Malformed {
             path: path.into(),
-            what: describe(&e),
+            what: one_line(&describe(&e)),
         };
         let probe: Probe = serde_json::from_str(text).map_err(malformed)?;
         let version = match probe.version {
@@ -133,7 +133,7 @@ impl Scene {
             }
             Some(v) => v.as_u64().ok_or_else(|| SceneFileError::Invalid {
                 path: path.into(),
-                what: format!("\"version\" is {v}, not a whole number"),
+                what: one_line(&format!("\"version\" is {v}, not a whole number")),
             })?,
         };
         if version > SCENE_VERSION {
@@ -168,7 +168,7 @@ impl Scene {
         if let Some(what) = scene.problem() {
             return Err(SceneFileError::Invalid {
                 path: path.into(),
-                what,
+                what: one_line(&what),
             });
         }
         let dir = folder_of(path);
@@ -207,7 +207,7 @@ impl Scene {
         if let Some(what) = self.problem() {
             return Err(SceneFileError::Invalid {
                 path: path.into(),
-                what: format!("refusing to save an invalid scene: {what}"),
+                what: one_line(&format!("refusing to save an invalid scene: {what}")),
             });
         }
         crate::check_writable(path)?;
@@ -232,6 +232,21 @@ fn describe(e: &serde_json::Error) -> String {
         serde_json::error::Category::Syntax => format!("{at}: not valid JSON: {msg}"),
         _ => format!("{at}: {msg}"),
     }
+}
+
+/// `text` as one printable line: every control character (a line break in a part's
+/// name or an unknown field, DEL, C1 controls) written as its Rust escape, so that a
+/// message quoting the file stays one line and cannot move a terminal's cursor.
+fn one_line(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if c.is_control() {
+            out.extend(c.escape_debug());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 fn map_paths(scene: &mut Scene, mut f: impl FnMut(&Path) -> PathBuf) {
