@@ -171,6 +171,49 @@ check "Ctrl+Q quits a saved scene at once, exit code 0 (got $code)" '[ "$code" -
 check "a clean quit leaves no recovery file" '[ ! -e "$work/recovery.json" ]'
 check "nothing panicked" '! grep -q panicked "$work/app.log"'
 
+# The recovery file: unsaved work survives a kill.
+start_app() {
+    rm -f "$work/layout.json"
+    "$bin" >>"$work/app.log" 2>&1 &
+    app=$!
+    wid=$(xdotool search --sync --name "konstrukt" | head -1)
+    xdotool windowmove "$wid" 0 0
+    xdotool windowfocus --sync "$wid"
+}
+start_app
+check "a new session opens an empty scene" 'wait_for "\"add\" in l[\"widgets\"] and l[\"parts\"] == 0"'
+click_widget add
+wait_for 'l["parts"] == 1' || true
+click_widget add
+wait_for 'len(l["phantoms"]) > 0 and any(l["phantoms"])' || true
+target=$(layout "' '.join(map(str, next(p for p in l['phantoms'] if p)))")
+# shellcheck disable=SC2086
+xdotool mousemove --sync $target click 1
+check "two unsaved cubes are placed" 'wait_for "l[\"parts\"] == 2 and l[\"dirty\"]"'
+recovery_parts() { python3 -c "import json; print(len(json.load(open('$work/recovery.json'))['parts']))" 2>/dev/null; }
+check "the unsaved work reaches the recovery file within seconds" 'for _ in $(seq 50); do [ "$(recovery_parts)" = 2 ] && break; sleep 0.1; done; [ "$(recovery_parts)" = 2 ]'
+kill -9 "$app"
+wait "$app" 2>/dev/null || true
+app=""
+check "a kill leaves the recovery file" '[ "$(recovery_parts)" = 2 ]'
+start_app
+check "the next start offers to recover" 'wait_for "\"recover\" in l[\"widgets\"]"'
+shot 5-recover-offer
+click_widget recover
+check "Recover brings back the two cubes, unsaved" 'wait_for "l[\"parts\"] == 2 and l[\"dirty\"] and \"recover\" not in l[\"widgets\"]"'
+shot 6-recovered
+kill -9 "$app"
+wait "$app" 2>/dev/null || true
+app=""
+start_app
+check "a recovery file is offered until it is answered" 'wait_for "\"discard\" in l[\"widgets\"]"'
+click_widget discard
+check "Discard removes it and keeps the empty scene" 'wait_for "\"discard\" not in l[\"widgets\"] and l[\"parts\"] == 0" && [ ! -e "$work/recovery.json" ]'
+xdotool key --clearmodifiers ctrl+q
+for _ in $(seq 50); do kill -0 "$app" 2>/dev/null || break; sleep 0.1; done
+app=""
+check "nothing panicked after the kills" '! grep -q panicked "$work/app.log"'
+
 echo "screenshots in $out"
 echo "window: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

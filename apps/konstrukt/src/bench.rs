@@ -37,8 +37,7 @@ pub struct ProtocolCamera {
 impl ProtocolCamera {
     /// Reads and checks a camera file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let text = crate::output::read_text(path)?;
         let cam: Self = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a protocol camera file", path.display()))?;
         let ok = cam.width > 0

@@ -1,6 +1,6 @@
 //! Writing the command line's output files: checked first, written atomically.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, anyhow};
 use konstrukt_scene::write_atomic;
 use std::path::Path;
 
@@ -18,4 +18,24 @@ pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<()
     .with_context(|| format!("{}: cannot encode PNG", path.display()))?;
     write_atomic(path, &bytes)?;
     Ok(())
+}
+
+/// Reads a small text input file (a camera file), with one-line messages for the
+/// usual problems: no such file, a directory, not text.
+pub fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        let what = match e.kind() {
+            std::io::ErrorKind::NotFound => "no such file".to_string(),
+            _ if path.is_dir() => "is a directory, not a file".to_string(),
+            _ => e.to_string(),
+        };
+        anyhow!("{}: cannot read: {what}", path.display())
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        anyhow!(
+            "{}: not a text file (invalid UTF-8 at byte {})",
+            path.display(),
+            e.utf8_error().valid_up_to()
+        )
+    })
 }

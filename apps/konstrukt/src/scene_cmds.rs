@@ -36,8 +36,8 @@ fn load_assets(scene: &Scene, path: &Path, assets: &mut Assets) -> Result<()> {
     Ok(())
 }
 
-/// Reads a scene file and everything it names.
-fn open(path: &Path) -> Result<(Scene, Assets)> {
+/// Reads a scene file and everything it names (the editor opens files this way too).
+pub(crate) fn open(path: &Path) -> Result<(Scene, Assets)> {
     let scene = Scene::load(path)?;
     let mut assets = assets_for(Some(path))?;
     load_assets(&scene, path, &mut assets)?;

@@ -1,6 +1,5 @@
 //! The winit application: window, surface, egui state, input routing and the frame.
 
-use super::Startup;
 use super::camera_keys::{CameraKeys, TURN_PER_PIXEL};
 use super::editor::Editor;
 use super::panels::{self, UiState};
@@ -41,11 +40,9 @@ pub struct App {
 
 impl App {
     /// The application before its window exists.
-    pub fn new(event_loop: &EventLoop<()>, startup: Startup) -> Result<Self> {
+    pub fn new(event_loop: &EventLoop<()>, editor: Editor, ui: UiState) -> Result<Self> {
         let context = softbuffer::Context::new(event_loop.owned_display_handle())
             .map_err(|e| anyhow::anyhow!("cannot reach the display: {e}"))?;
-        let mut ui = UiState::default();
-        let editor = Editor::open(&startup, &mut ui)?;
         Ok(Self {
             context,
             gui: None,

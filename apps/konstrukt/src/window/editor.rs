@@ -27,8 +27,9 @@ use std::time::{Duration, Instant};
 const STILL_BEFORE_TRACE: Duration = Duration::from_millis(300);
 /// The background of both views.
 const BACKGROUND: Color = Color::rgb(0.36, 0.40, 0.48);
-/// How often unsaved work is written to the recovery file.
-const RECOVERY_EVERY: Duration = Duration::from_secs(30);
+/// How soon after an edit unsaved work is written to the recovery file: edits in quick
+/// succession share one write, and a kill loses at most this much work.
+const RECOVERY_DELAY: Duration = Duration::from_millis(500);
 
 /// Which view is shown.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -85,7 +86,10 @@ pub struct Editor {
     trace: Option<Trace>,
     bvh_cache: BvhCache,
     last_change: Instant,
-    last_recovery: Instant,
+    /// When the scene last changed by an edit.
+    edited_at: Instant,
+    /// The revision last written to the recovery file.
+    recovered_revision: Option<u64>,
     /// The last frame's time.
     pub frame_time: Duration,
     /// Frames drawn since the start.
@@ -98,18 +102,24 @@ impl Editor {
     /// Opens the startup scene (a file, the demo, or an empty scene). A recovery file
     /// left by a killed session is offered through `ui`.
     pub fn open(startup: &Startup, ui: &mut UiState) -> Result<Self> {
-        let mut assets = Assets::new(crate::parts::parts_dir()?);
-        let (scene, path) = match (&startup.scene, startup.demo) {
+        // Every mesh and texture is loaded now, so that a broken scene fails at the
+        // start with one line naming the scene, the part and the file.
+        let (scene, assets, path) = match (&startup.scene, startup.demo) {
             (Some(path), _) => {
-                let scene = Scene::load(path)?;
-                assets.set_base_dir(path.parent().unwrap_or(Path::new(".")));
-                (scene, Some(path.clone()))
+                let (scene, assets) = crate::scene_cmds::open(path)?;
+                (scene, assets, Some(path.clone()))
             }
-            (None, true) => (crate::demo::demo_scene(&mut assets)?, None),
-            (None, false) => (Scene::default(), None),
+            (None, demo) => {
+                let mut assets = Assets::new(crate::parts::parts_dir()?);
+                let scene = if demo {
+                    crate::demo::demo_scene(&mut assets)?
+                } else {
+                    Scene::default()
+                };
+                RenderScene::from_scene(&scene, &mut assets)?;
+                (scene, assets, None)
+            }
         };
-        // Load every mesh and texture now, so that a broken scene fails at the start.
-        RenderScene::from_scene(&scene, &mut assets)?;
         let recovery = recovery_path();
         if recovery.as_ref().is_some_and(|p| p.is_file()) {
             ui.offer_recovery = recovery;
@@ -135,7 +145,8 @@ impl Editor {
             trace: None,
             bvh_cache: BvhCache::new(),
             last_change: now,
-            last_recovery: now,
+            edited_at: now,
+            recovered_revision: None,
             frame_time: Duration::ZERO,
             frames: 0,
             view_size: (0, 0),
@@ -236,6 +247,7 @@ impl Editor {
 
     fn after_edit(&mut self) {
         self.revision += 1;
+        self.edited_at = Instant::now();
         self.changed();
         if let Some(id) = self.selected {
             if self.doc.scene().part(id).is_none() {
@@ -416,14 +428,10 @@ impl Editor {
 
     /// Opens a scene file; on error the current scene stays as it is.
     pub fn open_file(&mut self, path: &Path, ui: &mut UiState) {
-        let result = (|| -> Result<Scene> {
-            let scene = Scene::load(path)?;
-            let mut assets = Assets::new(self.assets.parts_dir().to_path_buf());
-            assets.set_base_dir(path.parent().unwrap_or(Path::new(".")));
-            RenderScene::from_scene(&scene, &mut assets)?;
+        let result = crate::scene_cmds::open(path).map(|(scene, assets)| {
             self.assets = assets;
-            Ok(scene)
-        })();
+            scene
+        });
         match result {
             Ok(scene) => self.replace_scene(scene, Some(path.into()), ui),
             Err(e) => ui.error = Some(format!("{e:#}")),
@@ -586,9 +594,14 @@ impl Editor {
     }
 
     /// Periodic work between frames: the recovery file.
-    pub fn tick(&mut self, _ui: &mut UiState) {
-        if self.is_dirty() && self.last_recovery.elapsed() >= RECOVERY_EVERY {
-            self.last_recovery = Instant::now();
+    pub fn tick(&mut self, ui: &mut UiState) {
+        // The recovery file of the last session is not overwritten while it is offered.
+        if ui.offer_recovery.is_some() {
+            return;
+        }
+        let pending = self.is_dirty() && self.recovered_revision != Some(self.revision);
+        if pending && self.edited_at.elapsed() >= RECOVERY_DELAY {
+            self.recovered_revision = Some(self.revision);
             if let Some(path) = recovery_path() {
                 if let Some(dir) = path.parent() {
                     let _ = std::fs::create_dir_all(dir);

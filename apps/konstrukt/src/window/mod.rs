@@ -31,6 +31,10 @@ pub fn run(startup: Startup) -> Result<ExitCode> {
         );
         Ok(ExitCode::from(2))
     };
+    // The scene is opened first, so that a broken file is reported as such (exit 1)
+    // with or without a display.
+    let mut ui = panels::UiState::default();
+    let editor = editor::Editor::open(&startup, &mut ui)?;
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         return no_display();
     }
@@ -38,7 +42,7 @@ pub fn run(startup: Startup) -> Result<ExitCode> {
         Ok(el) => el,
         Err(_) => return no_display(),
     };
-    let mut app = app::App::new(&event_loop, startup)?;
+    let mut app = app::App::new(&event_loop, editor, ui)?;
     if event_loop.run_app(&mut app).is_err() {
         return no_display();
     }

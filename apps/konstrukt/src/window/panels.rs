@@ -394,15 +394,20 @@ fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
     if let Some(path) = state.offer_recovery.clone() {
         egui::Window::new("Recover unsaved work?")
             .collapsible(false)
+            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
             .show(ctx, |ui| {
                 ui.label("konstrukt did not exit cleanly last time.");
                 ui.label(format!("Unsaved work was kept in {}.", path.display()));
                 ui.horizontal(|ui| {
-                    if ui.button("Recover").clicked() {
+                    let recover = ui.button("Recover");
+                    let discard = ui.button("Discard");
+                    state.record("recover", &recover);
+                    state.record("discard", &discard);
+                    if recover.clicked() {
                         editor.recover(&path, state);
                         state.offer_recovery = None;
                     }
-                    if ui.button("Discard").clicked() {
+                    if discard.clicked() {
                         let _ = std::fs::remove_file(&path);
                         state.offer_recovery = None;
                     }
@@ -412,6 +417,7 @@ fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
     if state.confirm_quit {
         egui::Window::new("Quit without saving?")
             .collapsible(false)
+            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
             .show(ctx, |ui| {
                 ui.label("The scene has unsaved changes.");
                 ui.horizontal(|ui| {
