@@ -1,21 +1,10 @@
 //! End-to-end tests of `konstrukt inspect` and of the command line's error contract:
 //! one line on stderr naming the file, exit code 1, nothing on stdout.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/data")
-        .join(rel)
-}
-
-fn konstrukt(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_konstrukt"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::{data, run as konstrukt};
+use std::path::Path;
 
 fn inspect(path: &Path) -> serde_json::Value {
     let out = konstrukt(&["inspect", path.to_str().expect("utf-8 path")]);
@@ -115,11 +104,7 @@ fn inspect_gives_one_line_errors_for_every_bad_file() {
 
 #[test]
 fn triangle_limit_is_configurable() {
-    let out = Command::new(env!("CARGO_BIN_EXE_konstrukt"))
-        .args([
-            "inspect",
-            data("meshes/teapot.obj").to_str().expect("utf-8"),
-        ])
+    let out = common::command(["inspect", common::s(&data("meshes/teapot.obj"))])
         .env("KONSTRUKT_MAX_TRIANGLES", "1000")
         .output()
         .expect("runs");
@@ -142,9 +127,8 @@ fn usage_errors_do_not_panic() {
 
 #[test]
 fn the_editor_without_a_display_says_so_and_exits_2() {
-    let out = Command::new(env!("CARGO_BIN_EXE_konstrukt"))
-        .env_remove("DISPLAY")
-        .env_remove("WAYLAND_DISPLAY")
+    // common::command runs it without DISPLAY and WAYLAND_DISPLAY.
+    let out = common::command::<[&str; 0], &str>([])
         .output()
         .expect("runs");
     assert_eq!(out.status.code(), Some(2));

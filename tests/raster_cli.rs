@@ -3,30 +3,20 @@
 //! same picture on any number of threads, and the error contract (one line on stderr
 //! naming the file, exit code 1, no output file left behind).
 
+mod common;
+
+use common::{run as konstrukt, s};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn repo(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .join(rel)
-}
-
-fn konstrukt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_konstrukt"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
+    common::root().join(rel)
 }
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("konstrukt-raster-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch folder");
     dir.join(name)
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
 }
 
 fn bench(threads: &str, out: &Path) -> serde_json::Value {
@@ -162,10 +152,7 @@ fn bench_raster_clips_at_the_near_plane() {
 }
 
 fn assert_fails_cleanly(o: &Output, names: &str) {
-    assert_eq!(o.status.code(), Some(1), "exit code");
-    assert!(o.stdout.is_empty(), "nothing on stdout");
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    let err = common::failed_as_documented(names, o);
     assert!(err.contains(names), "{err} should name {names}");
 }
 

@@ -1,20 +1,14 @@
 //! End-to-end tests of `konstrukt bench trace` and `konstrukt render --mode trace`
 //! through the built binary.
 
+mod common;
+
+use common::{run as konstrukt, s};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/data/trace")
-        .join(rel)
-}
-
-fn konstrukt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_konstrukt"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
+    common::data("trace").join(rel)
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -25,17 +19,10 @@ fn scratch(name: &str) -> PathBuf {
     path
 }
 
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
 /// A failed command: exit code 1, one line on stderr that names `what`, no stdout.
 fn assert_fails_naming(out: &Output, what: &str) {
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    let err = common::failed_as_documented(what, out);
     assert!(err.contains(what), "{err} should name {what}");
-    assert!(out.stdout.is_empty());
 }
 
 #[test]
