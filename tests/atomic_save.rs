@@ -120,8 +120,9 @@ fn a_save_killed_at_any_moment_leaves_the_old_or_the_new_scene() {
         assert!(check.status.success(), "round {round}");
     }
     eprintln!(
-        "{ROUNDS} kills: {kept_old} left the old scene, {got_new} the new one, \
-         {mid_save} landed while the new file was being written"
+        "{ROUNDS} kills of a save of {} bytes: {kept_old} left the old scene, {got_new} \
+         the new one, {mid_save} landed while the new file was being written",
+        new.len()
     );
     assert_eq!(kept_old + got_new, ROUNDS);
     // The test means something only if many kills hit the save itself.
