@@ -200,4 +200,24 @@ mod tests {
         );
         assert!(scene.problem().is_none());
     }
+
+    /// `assets/scenes/castle.json` is the demo as a file, to open, change and save.
+    /// `UPDATE_ASSETS=1 cargo test -p konstrukt demo` rewrites it.
+    #[test]
+    fn the_bundled_castle_file_is_the_demo() {
+        let mut assets = Assets::new(crate::parts::parts_dir().expect("parts"));
+        let mut scene = demo_scene(&mut assets).expect("demo");
+        scene.name = "castle".into();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../assets/scenes/castle.json");
+        if std::env::var_os("UPDATE_ASSETS").is_some() {
+            scene.save(&path).expect("write castle.json");
+        }
+        let file = Scene::load(&path).expect("assets/scenes/castle.json (UPDATE_ASSETS=1)");
+        assert!(
+            file == scene,
+            "{} differs from the demo; run with UPDATE_ASSETS=1",
+            path.display()
+        );
+    }
 }
