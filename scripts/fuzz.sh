@@ -48,6 +48,22 @@ shopt -s nullglob
 seed obj tests/data/meshes/*.obj tests/data/trace/*.obj tests/data/bad/*.obj assets/parts/*.obj
 seed texture tests/data/*/*.png tests/data/*/*.jpg tests/data/*/*.jpeg \
     tests/golden/*/*.png assets/textures/*.png assets/textures/*.jpg assets/textures/*.jpeg
+# The tree holds no JPEG; this 8×8 one (the image crate's encoder, quality 75) gives the
+# JPEG decoder real tables and scans to start from.
+base64 -d >fuzz/corpus/texture/seed-inline-8x8.jpg <<'EOF'
+/9j/4AAQSkZJRgABAgAAAQABAAD/wAARCAAIAAgDAREAAhEBAxEB/9sAQwAIBgYHBgUIBwcHCQkI
+CgwUDQwLCwwZEhMPFB0aHx4dGhwcICQuJyAiLCMcHCg3KSwwMTQ0NB8nOT04MjwuMzQy/9sAQwEJ
+CQkMCwwYDQ0YMiEcITIyMjIyMjIyMjIyMjIyMjIyMjIyMjIyMjIyMjIyMjIyMjIyMjIyMjIyMjIy
+MjIyMjIy/8QAHwAAAQUBAQEBAQEAAAAAAAAAAAECAwQFBgcICQoL/8QAtRAAAgEDAwIEAwUFBAQA
+AAF9AQIDAAQRBRIhMUEGE1FhByJxFDKBkaEII0KxwRVS0fAkM2JyggkKFhcYGRolJicoKSo0NTY3
+ODk6Q0RFRkdISUpTVFVWV1hZWmNkZWZnaGlqc3R1dnd4eXqDhIWGh4iJipKTlJWWl5iZmqKjpKWm
+p6ipqrKztLW2t7i5usLDxMXGx8jJytLT1NXW19jZ2uHi4+Tl5ufo6erx8vP09fb3+Pn6/8QAHwEA
+AwEBAQEBAQEBAQAAAAAAAAECAwQFBgcICQoL/8QAtREAAgECBAQDBAcFBAQAAQJ3AAECAxEEBSEx
+BhJBUQdhcRMiMoEIFEKRobHBCSMzUvAVYnLRChYkNOEl8RcYGRomJygpKjU2Nzg5OkNERUZHSElK
+U1RVVldYWVpjZGVmZ2hpanN0dXZ3eHl6goOEhYaHiImKkpOUlZaXmJmaoqOkpaanqKmqsrO0tba3
+uLm6wsPExcbHyMnK0tPU1dbX2Nna4uPk5ebn6Onq8vP09fb3+Pn6/9oADAMBAAIRAxEAPwDltE8N
+/d+T9K9TFY3zOvIcx21P/9k=
+EOF
 # Every JSON file in the tree: scene files where there are any, and the benchmark
 # camera files, which are JSON but no scene (they reach the error paths).
 mapfile -t json < <(find tests assets -name '*.json' -type f 2>/dev/null | sort)
