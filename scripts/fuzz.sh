@@ -21,9 +21,10 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
 
 targets=(obj scene texture)
-# Longest input per target: enough for a few hundred lines of OBJ or a scene with
-# many parts, and for small PNG/JPEG files; larger seeds are cut to this length.
-declare -A max_len=([obj]=65536 [scene]=16384 [texture]=65536)
+# Longest input per target: enough for a few thousand lines of OBJ, for the largest
+# scene in assets/ (20 KB as saved) and for small PNG/JPEG files; larger seeds are cut
+# to this length.
+declare -A max_len=([obj]=65536 [scene]=32768 [texture]=65536)
 
 if ! rustup run nightly rustc --version >/dev/null 2>&1; then
     echo "fuzz.sh: cargo-fuzz needs a nightly toolchain: rustup toolchain install nightly" >&2
