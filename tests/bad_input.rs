@@ -549,41 +549,60 @@ fn changed_files(
         .collect()
 }
 
+type Commands = fn(&Fixture, &Path) -> Vec<Vec<String>>;
+
+/// One slot of the matrix: every broken input `bad` gives, under every command line of
+/// `commands`, in a fresh fixture. There must be at least `min_cases` inputs.
+fn slot(name: &str, bad: fn(&Fixture) -> Vec<Bad>, commands: Commands, min_cases: usize) {
+    let f = Fixture::new(name);
+    let bad = bad(&f);
+    let cases = bad.len();
+    let per_case = commands(&f, &f.scene).len();
+    let ran = f.check_all(bad, commands);
+    assert!(
+        cases >= min_cases && ran == cases * per_case,
+        "{name}: {cases} inputs × {per_case} command lines, {ran} runs"
+    );
+}
+
 #[test]
 fn every_command_refuses_every_broken_scene() {
-    let f = Fixture::new("bad-scenes");
-    let bad = f.bad_scenes();
-    let cases = bad.len();
-    let ran = f.check_all(bad, Fixture::scene_commands);
-    assert!(
-        cases >= 30 && ran == cases * 8,
-        "{cases} scenes, {ran} runs"
+    slot(
+        "bad-scenes",
+        Fixture::bad_scenes,
+        Fixture::scene_commands,
+        34,
     );
 }
 
 #[test]
 fn every_command_refuses_every_broken_mesh() {
-    let f = Fixture::new("bad-meshes");
-    let bad = f.bad_meshes();
-    let cases = bad.len();
-    let ran = f.check_all(bad, Fixture::mesh_commands);
-    assert!(
-        cases >= 14 && ran == cases * 5,
-        "{cases} meshes, {ran} runs"
+    slot(
+        "bad-meshes",
+        Fixture::bad_meshes,
+        Fixture::mesh_commands,
+        14,
     );
 }
 
 #[test]
-fn broken_textures_and_cameras_are_refused() {
-    let f = Fixture::new("bad-textures");
-    let bad = f.bad_textures();
-    let textures = bad.len();
-    let ran = f.check_all(bad, Fixture::texture_commands);
-    assert_eq!(ran, textures);
-    let bad = f.bad_cameras();
-    let cameras = bad.len();
-    let ran = f.check_all(bad, Fixture::camera_commands);
-    assert_eq!(ran, cameras * 2);
+fn every_command_refuses_every_broken_texture() {
+    slot(
+        "bad-textures",
+        Fixture::bad_textures,
+        Fixture::texture_commands,
+        7,
+    );
+}
+
+#[test]
+fn every_command_refuses_every_broken_camera_file() {
+    slot(
+        "bad-cameras",
+        Fixture::bad_cameras,
+        Fixture::camera_commands,
+        6,
+    );
 }
 
 #[test]

@@ -15,6 +15,9 @@
 //! The edits come from a fixed xorshift sequence, so a failure names its step and
 //! replays. `KONSTRUKT_SOAK_STEPS` runs longer (or shorter) soaks.
 
+mod common;
+
+use common::{Rng, assets, suzanne};
 use konstrukt_math::glam::{Quat, Vec3};
 use konstrukt_math::{Color, Transform};
 use konstrukt_mesh::StandardPart;
@@ -23,42 +26,12 @@ use konstrukt_scene::{
     faces_touch,
 };
 use std::collections::{BTreeSet, HashSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const STEPS: usize = 10_000;
 /// Above this many parts, placements give way to deletions, so the scene stays a size
 /// where 10,000 steps take seconds.
 const MAX_PARTS: usize = 40;
-
-fn assets() -> Assets {
-    Assets::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/parts"))
-}
-
-fn suzanne() -> PathBuf {
-    PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../tests/data/meshes/suzanne.obj"
-    ))
-}
-
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-
-    fn chance(&mut self, percent: u64) -> bool {
-        self.next() % 100 < percent
-    }
-}
 
 /// A random part to add: a standard part or suzanne, turned by quarter turns and
 /// scaled.

@@ -6,35 +6,10 @@
 use konstrukt_math::glam::{DVec3, Quat, Vec3};
 use konstrukt_math::{Aabb, Transform};
 use konstrukt_mesh::{Mesh, StandardPart};
-use konstrukt_scene::{Assets, Document, Material, NewPart, PartSource, REL_TOL, Snapper};
-use std::path::PathBuf;
+mod common;
 
-fn assets() -> Assets {
-    Assets::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/parts"))
-}
-
-fn suzanne() -> PathBuf {
-    PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../tests/data/meshes/suzanne.obj"
-    ))
-}
-
-/// A fixed xorshift sequence, so a failure can be replayed.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
+use common::{Rng, assets, suzanne};
+use konstrukt_scene::{Document, Material, NewPart, PartSource, REL_TOL, Snapper};
 
 /// A part in world space, as plain triangles.
 struct World {
