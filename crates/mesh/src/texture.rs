@@ -52,18 +52,34 @@ pub enum TextureError {
 
 /// An RGB texture in linear `0..=1` values (bytes divided by 255, no gamma curve,
 /// like every colour in konstrukt). Row 0 is the top of the image.
+///
+/// Texels are kept as the image's bytes, three per texel, so the largest texture
+/// allowed (8192×8192) takes 201 MB rather than four times that as `f32`s.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
     width: u32,
     height: u32,
-    texels: Vec<Vec3>,
+    /// Row-major RGB bytes.
+    rgb: Vec<u8>,
 }
+
+/// A byte as a linear value, `b / 255`, by table (the same value the division gives).
+const BYTE_TO_UNIT: [f32; 256] = {
+    let mut t = [0.0f32; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = i as f32 / 255.0;
+        i += 1;
+    }
+    t
+};
 
 impl Texture {
     /// The largest accepted width or height, in pixels.
     pub const MAX_SIZE: u32 = 8192;
 
-    /// A texture from RGB texels, row-major from the top-left.
+    /// A texture from RGB texels, row-major from the top-left. Each is rounded to 8 bits
+    /// a channel (clamped to `0..=1`), as a texture loaded from a file is.
     pub fn from_texels(width: u32, height: u32, texels: Vec<Color>) -> Self {
         assert!(
             width > 0 && height > 0,
@@ -77,7 +93,7 @@ impl Texture {
         Self {
             width,
             height,
-            texels: texels.into_iter().map(|c| c.0).collect(),
+            rgb: texels.into_iter().flat_map(|c| c.to_rgb8()).collect(),
         }
     }
 
@@ -93,7 +109,18 @@ impl Texture {
 
     /// The texel at column `x`, row `y` (from the top).
     pub fn texel(&self, x: u32, y: u32) -> Color {
-        Color(self.texels[(y * self.width + x) as usize])
+        Color(self.unit(y as usize * self.width as usize + x as usize))
+    }
+
+    /// Texel `i` (row-major) as linear values.
+    #[inline]
+    fn unit(&self, i: usize) -> Vec3 {
+        let p = &self.rgb[3 * i..3 * i + 3];
+        Vec3::new(
+            BYTE_TO_UNIT[p[0] as usize],
+            BYTE_TO_UNIT[p[1] as usize],
+            BYTE_TO_UNIT[p[2] as usize],
+        )
     }
 
     /// Loads a PNG or JPEG file, refusing images above [`Self::MAX_SIZE`] before they
@@ -145,14 +172,10 @@ impl Texture {
         let mut probe = reader()?;
         probe.limits(limits);
         let rgb = probe.decode().map_err(not_image)?.into_rgb8();
-        let texels = rgb
-            .pixels()
-            .map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32) / 255.0)
-            .collect();
         Ok(Self {
             width: rgb.width(),
             height: rgb.height(),
-            texels,
+            rgb: rgb.into_raw(),
         })
     }
 
@@ -164,14 +187,14 @@ impl Texture {
         let x = uv.x * w - 0.5;
         let y = (1.0 - uv.y) * h - 0.5;
         if !(x.is_finite() && y.is_finite()) {
-            return Color(self.texels[0]);
+            return Color(self.unit(0));
         }
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let wrap = |v: f32, n: u32| (v as i64).rem_euclid(n as i64) as u32;
         let (xa, xb) = (wrap(x0, self.width), wrap(x0 + 1.0, self.width));
         let (ya, yb) = (wrap(y0, self.height), wrap(y0 + 1.0, self.height));
-        let t = |x: u32, y: u32| self.texels[(y * self.width + x) as usize];
+        let t = |x: u32, y: u32| self.unit(y as usize * self.width as usize + x as usize);
         let top = t(xa, ya).lerp(t(xb, ya), fx);
         let bottom = t(xa, yb).lerp(t(xb, yb), fx);
         Color(top.lerp(bottom, fy))
