@@ -206,6 +206,12 @@ kill -9 "$app"
 wait "$app" 2>/dev/null || true
 app=""
 start_app
+wait_for '"recover" in l["widgets"]' || true
+xdotool key --clearmodifiers ctrl+q
+for _ in $(seq 50); do kill -0 "$app" 2>/dev/null || break; sleep 0.1; done
+app=""
+check "quitting without answering the offer keeps the recovery file" '[ "$(recovery_parts)" = 2 ]'
+start_app
 check "a recovery file is offered until it is answered" 'wait_for "\"discard\" in l[\"widgets\"]"'
 click_widget discard
 check "Discard removes it and keeps the empty scene" 'wait_for "\"discard\" not in l[\"widgets\"] and l[\"parts\"] == 0" && [ ! -e "$work/recovery.json" ]'

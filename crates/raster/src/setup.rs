@@ -615,11 +615,9 @@ fn shade<const TEX: bool, const FLAT: bool>(
     } else {
         [l.z * w, l.w * w, h.x * w]
     };
-    if TEX {
-        if let Some(tex) = paint.texture {
-            let t = tex.sample(Vec2::new(h.y * w, h.z * w));
-            c = [c[0] * t.r(), c[1] * t.g(), c[2] * t.b()];
-        }
+    if TEX && let Some(tex) = paint.texture {
+        let t = tex.sample(Vec2::new(h.y * w, h.z * w));
+        c = [c[0] * t.r(), c[1] * t.g(), c[2] * t.b()];
     }
     c
 }
@@ -878,7 +876,7 @@ mod tests {
             // Mostly on-screen corners, some far off-screen, some snapped to sample
             // centres and edges so that ties occur.
             let mut corner = || {
-                let far = rng(&mut seed) % 8 == 0;
+                let far = rng(&mut seed).is_multiple_of(8);
                 let range = if far {
                     400 * SUB as u32
                 } else {
@@ -888,7 +886,7 @@ mod tests {
                     (rng(&mut seed) % range) as i32 - (if far { 180 } else { 4 }) * SUB as i32;
                 let mut y =
                     (rng(&mut seed) % range) as i32 - (if far { 180 } else { 4 }) * SUB as i32;
-                if rng(&mut seed) % 3 == 0 {
+                if rng(&mut seed).is_multiple_of(3) {
                     x = (x >> 7) << 7;
                     y = (y >> 7) << 7;
                 }

@@ -184,7 +184,7 @@ fn round_trip(scene: &Scene, dir: &Path, step: usize) {
         &back, scene,
         "step {step}: the file text does not round-trip"
     );
-    if step % 500 == 0 {
+    if step.is_multiple_of(500) {
         scene.save(&file).expect("save");
         assert_eq!(
             &Scene::load(&file).expect("load"),

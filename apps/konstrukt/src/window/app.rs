@@ -60,7 +60,9 @@ impl App {
     /// The exit code after the event loop returns.
     pub fn finish(self) -> Result<ExitCode> {
         // A clean quit (confirmed or with nothing unsaved) needs no recovery file.
-        self.editor.shutdown(self.fatal.is_some());
+        // An offer not yet answered keeps the file for the next start.
+        let keep = self.fatal.is_some() || self.ui.offer_recovery.is_some();
+        self.editor.shutdown(keep);
         match self.fatal {
             Some(e) => Err(e),
             None => Ok(ExitCode::SUCCESS),

@@ -9,6 +9,7 @@
 
 use super::Startup;
 use super::panels::UiState;
+use super::recovery::RecoverySlot;
 use anyhow::{Context as _, Result};
 use konstrukt_math::glam::Vec3;
 use konstrukt_math::{Camera, Color, Transform};
@@ -88,6 +89,8 @@ pub struct Editor {
     last_change: Instant,
     /// When the scene last changed by an edit.
     edited_at: Instant,
+    /// This editor's recovery file (none if no slot could be had).
+    recovery: Option<RecoverySlot>,
     /// The revision last written to the recovery file.
     recovered_revision: Option<u64>,
     /// The last frame's time.
@@ -120,10 +123,8 @@ impl Editor {
                 (scene, assets, None)
             }
         };
-        let recovery = recovery_path();
-        if recovery.as_ref().is_some_and(|p| p.is_file()) {
-            ui.offer_recovery = recovery;
-        }
+        let recovery = super::recovery::base_path().and_then(|b| RecoverySlot::claim(&b));
+        ui.offer_recovery = recovery.as_ref().and_then(RecoverySlot::left_behind);
         let now = Instant::now();
         Ok(Self {
             doc: Document::new(scene),
@@ -146,6 +147,7 @@ impl Editor {
             bvh_cache: BvhCache::new(),
             last_change: now,
             edited_at: now,
+            recovery,
             recovered_revision: None,
             frame_time: Duration::ZERO,
             frames: 0,
@@ -185,10 +187,10 @@ impl Editor {
 
     fn changed(&mut self) {
         self.last_change = Instant::now();
-        if let Some(t) = self.trace.take() {
-            if let Some(job) = t.job {
-                job.cancel();
-            }
+        if let Some(t) = self.trace.take()
+            && let Some(job) = t.job
+        {
+            job.cancel();
         }
     }
 
@@ -249,10 +251,10 @@ impl Editor {
         self.revision += 1;
         self.edited_at = Instant::now();
         self.changed();
-        if let Some(id) = self.selected {
-            if self.doc.scene().part(id).is_none() {
-                self.selected = None;
-            }
+        if let Some(id) = self.selected
+            && self.doc.scene().part(id).is_none()
+        {
+            self.selected = None;
         }
     }
 
@@ -420,7 +422,7 @@ impl Editor {
                 self.saved_revision = self.revision;
                 ui.error = None;
                 ui.message = Some(format!("saved {}", path.display()));
-                remove_recovery();
+                self.clear_recovery();
             }
             Err(e) => ui.error = Some(e.to_string()),
         }
@@ -602,12 +604,9 @@ impl Editor {
         let pending = self.is_dirty() && self.recovered_revision != Some(self.revision);
         if pending && self.edited_at.elapsed() >= RECOVERY_DELAY {
             self.recovered_revision = Some(self.revision);
-            if let Some(path) = recovery_path() {
-                if let Some(dir) = path.parent() {
-                    let _ = std::fs::create_dir_all(dir);
-                }
+            if let Some(slot) = &self.recovery {
                 // Best effort: a failed recovery write must not disturb the user.
-                let _ = self.doc.scene().save(&path);
+                let _ = self.doc.scene().save(slot.path());
             }
         }
     }
@@ -630,17 +629,23 @@ impl Editor {
         self.frames += 1;
     }
 
+    fn clear_recovery(&self) {
+        if let Some(slot) = &self.recovery {
+            slot.clear();
+        }
+    }
+
     /// Stops background work before the process exits; a clean exit leaves no recovery
     /// file behind.
-    pub fn shutdown(self, keep_recovery: bool) {
-        if let Some(t) = self.trace {
-            if let Some(job) = t.job {
-                job.cancel();
-                let _ = job.wait();
-            }
+    pub fn shutdown(mut self, keep_recovery: bool) {
+        if let Some(t) = self.trace.take()
+            && let Some(job) = t.job
+        {
+            job.cancel();
+            let _ = job.wait();
         }
         if !keep_recovery {
-            remove_recovery();
+            self.clear_recovery();
         }
     }
 
@@ -664,10 +669,10 @@ impl Editor {
         let mut hits: Vec<Vec<(u32, u32)>> = vec![Vec::new(); p.phantoms.len()];
         for y in 0..frame.height() {
             for x in 0..frame.width() {
-                if let Some(k) = frame.phantom_at(x, y) {
-                    if let Some(v) = hits.get_mut(k) {
-                        v.push((x, y));
-                    }
+                if let Some(k) = frame.phantom_at(x, y)
+                    && let Some(v) = hits.get_mut(k)
+                {
+                    v.push((x, y));
                 }
             }
         }
@@ -696,13 +701,12 @@ fn drain(t: &mut Trace) {
         t.image.blit(&tile);
         t.tiles_done += 1;
     }
-    if job.is_finished() {
-        if let Some(job) = t.job.take() {
-            if let Some(img) = job.wait() {
-                t.image = img;
-                t.tiles_done = t.tiles_total;
-            }
-        }
+    if job.is_finished()
+        && let Some(job) = t.job.take()
+        && let Some(img) = job.wait()
+    {
+        t.image = img;
+        t.tiles_done = t.tiles_total;
     }
 }
 
@@ -729,22 +733,5 @@ fn preview_edit(scene: &mut RenderScene, edit: &Edit) {
         }
         Edit::SetAmbient(a) => scene.ambient = *a,
         _ => {}
-    }
-}
-
-/// Where unsaved work is kept: `KONSTRUKT_RECOVERY`, else the user's state folder.
-pub fn recovery_path() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("KONSTRUKT_RECOVERY") {
-        return Some(PathBuf::from(p));
-    }
-    let base = std::env::var_os("XDG_STATE_HOME")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/state")))?;
-    Some(base.join("konstrukt/recovery.json"))
-}
-
-fn remove_recovery() {
-    if let Some(p) = recovery_path() {
-        let _ = std::fs::remove_file(p);
     }
 }

@@ -7,6 +7,7 @@ mod app;
 mod camera_keys;
 mod editor;
 mod panels;
+mod recovery;
 
 use anyhow::Result;
 use std::path::PathBuf;

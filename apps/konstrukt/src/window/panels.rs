@@ -107,10 +107,8 @@ pub fn show(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) -> egui
 
     // A preview becomes an edit once no button is held (drag released, value typed).
     let released = !ui.ctx().input(|i| i.pointer.any_down());
-    if released {
-        if let Some(edit) = state.preview.take() {
-            editor.apply(edit, state);
-        }
+    if released && let Some(edit) = state.preview.take() {
+        editor.apply(edit, state);
     }
     rect
 }
