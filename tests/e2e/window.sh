@@ -174,50 +174,65 @@ check "nothing panicked" '! grep -q panicked "$work/app.log"'
 # The recovery file: unsaved work survives a kill.
 start_app() {
     rm -f "$work/layout.json"
-    "$bin" >>"$work/app.log" 2>&1 &
+    "$bin" "$@" >>"$work/app.log" 2>&1 &
     app=$!
     wid=$(xdotool search --sync --name "konstrukt" | head -1)
     xdotool windowmove "$wid" 0 0
     xdotool windowfocus --sync "$wid"
 }
-start_app
-check "a new session opens an empty scene" 'wait_for "\"add\" in l[\"widgets\"] and l[\"parts\"] == 0"'
-click_widget add
-wait_for 'l["parts"] == 1' || true
-click_widget add
-wait_for 'len(l["phantoms"]) > 0 and any(l["phantoms"])' || true
-target=$(layout "' '.join(map(str, next(p for p in l['phantoms'] if p)))")
-# shellcheck disable=SC2086
-xdotool mousemove --sync $target click 1
-check "two unsaved cubes are placed" 'wait_for "l[\"parts\"] == 2 and l[\"dirty\"]"'
+quit_app() {
+    xdotool key --clearmodifiers ctrl+q
+    for _ in $(seq 50); do kill -0 "$app" 2>/dev/null || break; sleep 0.1; done
+    kill -0 "$app" 2>/dev/null && kill "$app"
+    app=""
+}
+kill_app() {
+    kill -9 "$app"
+    wait "$app" 2>/dev/null || true
+    app=""
+}
+add_cube() { # add_cube N: adds a cube through a phantom to a scene of N-1 parts
+    click_widget add
+    if [ "$1" -gt 1 ]; then
+        wait_for 'len(l["phantoms"]) > 0 and any(l["phantoms"])' || true
+        # shellcheck disable=SC2046
+        xdotool mousemove --sync $(layout "' '.join(map(str, next(p for p in l['phantoms'] if p)))") click 1
+    fi
+    wait_for "l[\"parts\"] == $1 and l[\"dirty\"]"
+}
 recovery_parts() { python3 -c "import json; print(len(json.load(open('$work/recovery.json'))['parts']))" 2>/dev/null; }
-check "the unsaved work reaches the recovery file within seconds" 'for _ in $(seq 50); do [ "$(recovery_parts)" = 2 ] && break; sleep 0.1; done; [ "$(recovery_parts)" = 2 ]'
-kill -9 "$app"
-wait "$app" 2>/dev/null || true
-app=""
-check "a kill leaves the recovery file" '[ "$(recovery_parts)" = 2 ]'
+wait_recovery() { for _ in $(seq 50); do [ "$(recovery_parts)" = "$1" ] && return 0; sleep 0.1; done; return 1; }
+
+start_app "$work/scene.json"
+check "the saved scene opens with its two cubes" 'wait_for "\"add\" in l[\"widgets\"] and l[\"parts\"] == 2 and not l[\"dirty\"]"'
+check "a third cube is placed, unsaved" 'add_cube 3'
+check "the unsaved work reaches the recovery file within seconds" 'wait_recovery 3'
+kill_app
+check "a kill leaves the recovery file" '[ "$(recovery_parts)" = 3 ]'
 start_app
 check "the next start offers to recover" 'wait_for "\"recover\" in l[\"widgets\"]"'
 shot 5-recover-offer
-click_widget recover
-check "Recover brings back the two cubes, unsaved" 'wait_for "l[\"parts\"] == 2 and l[\"dirty\"] and \"recover\" not in l[\"widgets\"]"'
-shot 6-recovered
-kill -9 "$app"
-wait "$app" 2>/dev/null || true
-app=""
+quit_app
+check "quitting without answering the offer keeps the recovery file" '[ "$(recovery_parts)" = 3 ]'
 start_app
-wait_for '"recover" in l["widgets"]' || true
-xdotool key --clearmodifiers ctrl+q
-for _ in $(seq 50); do kill -0 "$app" 2>/dev/null || break; sleep 0.1; done
-app=""
-check "quitting without answering the offer keeps the recovery file" '[ "$(recovery_parts)" = 2 ]'
+check "the offer stands at the start after" 'wait_for "\"recover\" in l[\"widgets\"]"'
+click_widget recover
+check "Recover brings back the three cubes, unsaved" 'wait_for "l[\"parts\"] == 3 and l[\"dirty\"] and \"recover\" not in l[\"widgets\"]"'
+shot 6-recovered
+xdotool key --clearmodifiers ctrl+s
+check "Ctrl+S saves the recovered work back to the file it came from, without asking" 'for _ in $(seq 30); do python3 -c "import json,sys; sys.exit(len(json.load(open(\"$work/scene.json\"))[\"parts\"]) != 3)" && break; sleep 0.1; done; wait_for "not l[\"dirty\"]" 5'
+check "the save removes the recovery file" '[ ! -e "$work/recovery.json" ]'
+quit_app
+start_app
+check "a new start after a clean quit offers nothing" 'wait_for "\"add\" in l[\"widgets\"] and l[\"parts\"] == 0" && [ "$(layout "\"recover\" in l[\"widgets\"]")" = False ]'
+add_cube 1 || true
+wait_recovery 1 || true
+kill_app
 start_app
 check "a recovery file is offered until it is answered" 'wait_for "\"discard\" in l[\"widgets\"]"'
 click_widget discard
 check "Discard removes it and keeps the empty scene" 'wait_for "\"discard\" not in l[\"widgets\"] and l[\"parts\"] == 0" && [ ! -e "$work/recovery.json" ]'
-xdotool key --clearmodifiers ctrl+q
-for _ in $(seq 50); do kill -0 "$app" 2>/dev/null || break; sleep 0.1; done
-app=""
+quit_app
 check "nothing panicked after the kills" '! grep -q panicked "$work/app.log"'
 
 echo "screenshots in $out"

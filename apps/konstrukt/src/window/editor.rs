@@ -456,7 +456,9 @@ impl Editor {
     pub fn recover(&mut self, path: &Path, ui: &mut UiState) {
         match Scene::load(path) {
             Ok(scene) => {
-                self.replace_scene(scene, None, ui);
+                // Work on a named scene file saves back to it.
+                let source = super::recovery::source_of(path);
+                self.replace_scene(scene, source, ui);
                 // Recovered work is unsaved until the user saves it.
                 self.saved_revision = self.revision.wrapping_sub(1);
                 ui.message = Some("recovered unsaved work".into());
@@ -606,7 +608,7 @@ impl Editor {
             self.recovered_revision = Some(self.revision);
             if let Some(slot) = &self.recovery {
                 // Best effort: a failed recovery write must not disturb the user.
-                let _ = self.doc.scene().save(slot.path());
+                let _ = slot.save(self.doc.scene(), self.path.as_deref());
             }
         }
     }

@@ -6,6 +6,7 @@
 //! open at once so keep their own files; the file a killed editor left is offered to
 //! the next editor that takes its slot (the lock dies with the process).
 
+use konstrukt_scene::{Scene, SceneFileError, write_atomic};
 use std::fs::{File, OpenOptions};
 use std::path::{Path, PathBuf};
 
@@ -40,6 +41,7 @@ impl RecoverySlot {
     }
 
     /// The recovery file of this slot.
+    #[cfg(test)]
     pub fn path(&self) -> &Path {
         &self.path
     }
@@ -49,10 +51,35 @@ impl RecoverySlot {
         self.path.is_file().then(|| self.path.clone())
     }
 
+    /// Writes the unsaved work, with the scene file it came from (if any) in a
+    /// `.source` file beside it, so that recovering it can save back to that file.
+    pub fn save(&self, scene: &Scene, source: Option<&Path>) -> Result<(), SceneFileError> {
+        scene.save(&self.path)?;
+        let side = source_file(&self.path);
+        match source {
+            Some(p) => write_atomic(&side, p.as_os_str().as_encoded_bytes())?,
+            None => {
+                let _ = std::fs::remove_file(side);
+            }
+        }
+        Ok(())
+    }
+
     /// Removes the recovery file (after a save or a clean quit).
     pub fn clear(&self) {
         let _ = std::fs::remove_file(&self.path);
+        let _ = std::fs::remove_file(source_file(&self.path));
     }
+}
+
+/// The scene file that the work in recovery file `path` was opened from, if it had one.
+pub fn source_of(path: &Path) -> Option<PathBuf> {
+    let text = std::fs::read_to_string(source_file(path)).ok()?;
+    (!text.is_empty()).then(|| PathBuf::from(text))
+}
+
+fn source_file(path: &Path) -> PathBuf {
+    path.with_extension("source")
 }
 
 /// `recovery.json` for slot 1, `recovery-K.json` for slot K.
@@ -106,6 +133,15 @@ mod tests {
         assert_eq!(third.left_behind(), Some(dir.join("state/recovery-2.json")));
         third.clear();
         assert_eq!(third.left_behind(), None);
+        // Work on a named file remembers it; work on an untitled scene does not.
+        let castle = dir.join("castle.json");
+        third.save(&Scene::default(), Some(&castle)).expect("save");
+        assert_eq!(third.left_behind(), Some(third.path().to_path_buf()));
+        assert_eq!(source_of(third.path()), Some(castle));
+        third.save(&Scene::default(), None).expect("save");
+        assert_eq!(source_of(third.path()), None);
+        third.clear();
+        assert!(!third.path().with_extension("source").exists());
         assert!(first.left_behind().is_some());
         std::fs::remove_dir_all(&dir).expect("clean up");
     }
