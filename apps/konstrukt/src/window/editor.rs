@@ -422,7 +422,11 @@ impl Editor {
                 self.saved_revision = self.revision;
                 ui.error = None;
                 ui.message = Some(format!("saved {}", path.display()));
-                self.clear_recovery();
+                // The last session's work, while still offered, is not this one's to
+                // remove.
+                if ui.offer_recovery.is_none() {
+                    self.clear_recovery();
+                }
             }
             Err(e) => ui.error = Some(e.to_string()),
         }
