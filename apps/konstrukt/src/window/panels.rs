@@ -395,7 +395,14 @@ fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
             .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
             .show(ctx, |ui| {
                 ui.label("konstrukt did not exit cleanly last time.");
-                ui.label(format!("Unsaved work was kept in {}.", path.display()));
+                match super::recovery::source_of(&path) {
+                    Some(scene) => ui.label(format!(
+                        "Unsaved changes to {} were kept in {}.",
+                        scene.display(),
+                        path.display()
+                    )),
+                    None => ui.label(format!("Unsaved work was kept in {}.", path.display())),
+                };
                 ui.horizontal(|ui| {
                     let recover = ui.button("Recover");
                     let discard = ui.button("Discard");
