@@ -116,7 +116,7 @@ impl MeshError {
 /// character left inside (line breaks, tabs, DEL, C1 controls) written as its Rust
 /// escape. Text quoted from a file or a decoder goes through this, so that a message
 /// stays one line and cannot move a terminal's cursor.
-pub(crate) fn one_line(text: &str) -> String {
+pub fn one_line(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.trim().chars() {
         if c.is_control() {

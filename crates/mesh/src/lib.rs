@@ -30,7 +30,7 @@ mod obj;
 mod primitives;
 mod texture;
 
-pub use error::MeshError;
+pub use error::{MeshError, one_line};
 pub use mesh::Mesh;
 pub use obj::{LoadOptions, load_obj, load_obj_with, parse_obj};
 pub use primitives::{StandardPart, cone, cube, cylinder, pyramid, uv_sphere};

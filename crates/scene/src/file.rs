@@ -8,6 +8,7 @@
 use crate::atomic::{WriteError, write_atomic};
 use crate::{Connection, Light, Part, PartId, PartSource, Scene};
 use konstrukt_math::Camera;
+use konstrukt_mesh::one_line;
 use serde::{Deserialize, Serialize};
 use std::path::{Component, Path, PathBuf};
 
@@ -232,21 +233,6 @@ fn describe(e: &serde_json::Error) -> String {
         serde_json::error::Category::Syntax => format!("{at}: not valid JSON: {msg}"),
         _ => format!("{at}: {msg}"),
     }
-}
-
-/// `text` as one printable line: every control character (a line break in a part's
-/// name or an unknown field, DEL, C1 controls) written as its Rust escape, so that a
-/// message quoting the file stays one line and cannot move a terminal's cursor.
-fn one_line(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        if c.is_control() {
-            out.extend(c.escape_debug());
-        } else {
-            out.push(c);
-        }
-    }
-    out
 }
 
 fn map_paths(scene: &mut Scene, mut f: impl FnMut(&Path) -> PathBuf) {
