@@ -125,6 +125,10 @@ impl Editor {
         };
         let recovery = super::recovery::base_path().and_then(|b| RecoverySlot::claim(&b));
         ui.offer_recovery = recovery.as_ref().and_then(RecoverySlot::left_behind);
+        ui.offer_source = ui
+            .offer_recovery
+            .as_deref()
+            .and_then(super::recovery::source_of);
         let now = Instant::now();
         Ok(Self {
             doc: Document::new(scene),
@@ -456,12 +460,11 @@ impl Editor {
         ui.message = Some(format!("opened {}", self.scene().name));
     }
 
-    /// Brings back the scene from the recovery file.
-    pub fn recover(&mut self, path: &Path, ui: &mut UiState) {
+    /// Brings back the scene from the recovery file; work on a named scene file
+    /// (`source`) saves back to it.
+    pub fn recover(&mut self, path: &Path, source: Option<PathBuf>, ui: &mut UiState) {
         match Scene::load(path) {
             Ok(scene) => {
-                // Work on a named scene file saves back to it.
-                let source = super::recovery::source_of(path);
                 self.replace_scene(scene, source, ui);
                 // Recovered work is unsaved until the user saves it.
                 self.saved_revision = self.revision.wrapping_sub(1);
@@ -635,7 +638,8 @@ impl Editor {
         self.frames += 1;
     }
 
-    fn clear_recovery(&self) {
+    /// Removes this editor's recovery file (after a save, a clean quit, or Discard).
+    pub fn clear_recovery(&self) {
         if let Some(slot) = &self.recovery {
             slot.clear();
         }

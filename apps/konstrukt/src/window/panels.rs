@@ -31,6 +31,8 @@ pub struct UiState {
     pub quit_now: bool,
     /// A recovery file found at start, offered until answered.
     pub offer_recovery: Option<PathBuf>,
+    /// The scene file the offered work was opened from, if it had one.
+    pub offer_source: Option<PathBuf>,
     /// The last error, shown in the status bar.
     pub error: Option<String>,
     /// The last message that is not an error.
@@ -63,6 +65,7 @@ impl Default for UiState {
             confirm_quit: false,
             quit_now: false,
             offer_recovery: None,
+            offer_source: None,
             error: None,
             message: None,
             catalog: StandardPart::Cube,
@@ -395,7 +398,7 @@ fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
             .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
             .show(ctx, |ui| {
                 ui.label("konstrukt did not exit cleanly last time.");
-                match super::recovery::source_of(&path) {
+                match &state.offer_source {
                     Some(scene) => ui.label(format!(
                         "Unsaved changes to {} were kept in {}.",
                         scene.display(),
@@ -409,12 +412,14 @@ fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
                     state.record("recover", &recover);
                     state.record("discard", &discard);
                     if recover.clicked() {
-                        editor.recover(&path, state);
+                        let source = state.offer_source.take();
+                        editor.recover(&path, source, state);
                         state.offer_recovery = None;
                     }
                     if discard.clicked() {
-                        let _ = std::fs::remove_file(&path);
+                        editor.clear_recovery();
                         state.offer_recovery = None;
+                        state.offer_source = None;
                     }
                 });
             });
