@@ -260,34 +260,38 @@ impl Fixture {
         for (name, label, change) in wrong_values() {
             out.push(Bad::new(label, self.scene_with(name, change)));
         }
-        out.push(
-            Bad::new(
+        for (name, file, label, limit) in [
+            (
+                "gone-part.json",
+                "gone.obj",
                 "a part whose OBJ file is gone",
-                self.scene_with("gone-part.json", |v| {
-                    v["parts"][1]["source"] = json!({"file": "gone.obj"});
-                }),
-            )
-            .naming(&["gone.obj"]),
-        );
-        out.push(
-            Bad::new(
+                None,
+            ),
+            (
+                "broken-part.json",
+                "nan-part.obj",
                 "a part whose OBJ file is broken",
-                self.scene_with("broken-part.json", |v| {
-                    v["parts"][1]["source"] = json!({"file": "nan-part.obj"});
-                }),
-            )
-            .naming(&["nan-part.obj"]),
-        );
-        out.push(
-            Bad::new(
+                None,
+            ),
+            (
+                "big-part.json",
+                "teapot.obj",
                 "a part above the triangle limit",
-                self.scene_with("big-part.json", |v| {
-                    v["parts"][1]["source"] = json!({"file": "teapot.obj"});
-                }),
+                Some("6000"),
+            ),
+        ] {
+            let mut bad = Bad::new(
+                label,
+                self.scene_with(name, |v| v["parts"][1]["source"] = json!({ "file": file })),
             )
-            .naming(&["teapot.obj", "6000"])
-            .with_env("KONSTRUKT_MAX_TRIANGLES", "6000"),
-        );
+            .naming(&[file]);
+            if let Some(limit) = limit {
+                bad = bad
+                    .naming(&[limit])
+                    .with_env("KONSTRUKT_MAX_TRIANGLES", limit);
+            }
+            out.push(bad);
+        }
         self.write("notes.txt", "not an image\n");
         image::RgbImage::new(2, 9000)
             .save(self.path("tall.png"))
