@@ -82,7 +82,7 @@ for _ in $(seq 50); do [[ -e /tmp/.X11-unix/X$display ]] && break; sleep 0.1; do
 export DISPLAY=":$display" HOME="$work/home" XDG_RUNTIME_DIR="$work/run"
 
 # Runs one program under GNU time; appends "seconds kilobytes" to the file $1.
-# Fails, with $reason set to its exit status and last message, when it exits non-zero
+# Fails, with $reason set to its exit status and error message, when it exits non-zero
 # or writes no picture.
 reason=
 timed() {
@@ -93,7 +93,8 @@ timed() {
     /usr/bin/time -f '%e %M' -o "$work/time" "$@" >"$work/log" 2>&1 || status=$?
     if ((status != 0)) || [[ ! -s $picture ]]; then
         local said
-        said=$(grep -v '^[[:space:]]*$' "$work/log" | tail -1 || true)
+        # The first line that says "error", else the last line it wrote.
+        said=$(grep -m1 -i 'error' "$work/log" || grep -v '^[[:space:]]*$' "$work/log" | tail -1 || true)
         if ((status != 0)); then
             reason="exit status $status${said:+: $said}"
         else
