@@ -7,13 +7,10 @@ use crate::output::{check_writable, write_png};
 use anyhow::{Context, Result};
 use konstrukt_math::Color;
 use konstrukt_math::glam::Vec3;
-use konstrukt_raster::{Overlay, Rasterizer, RenderSettings, Shading};
-use konstrukt_scene::{Light, Material, RenderScene};
+use konstrukt_raster::{MAX_SAMPLES_PER_SIDE, Rasterizer, RenderSettings, Shading};
+use konstrukt_scene::{Light, Material, Overlay, RenderScene};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// The largest sample grid side the rasterizer accepts (width or height times ssaa).
-const MAX_SAMPLES_PER_SIDE: u32 = 32768;
 
 /// `konstrukt render … --mode raster`: one still image of the design view.
 pub fn render(args: &RenderArgs) -> Result<()> {

@@ -1,15 +1,16 @@
 //! The coursework's two studies of the design view at 1280×720: frame time against the
 //! number of spheres (1…16 standard spheres of 7080 triangles) and of cubes (12…3108
-//! triangles). The scenes are those of `shared/bench/peers/gen_spheres.py` and
-//! `gen_cubes.py` (same grid, camera and light), built here with the mesh crate so the
-//! bench needs no files: run `cargo bench -p konstrukt-raster`.
+//! triangles). The scenes are those of the benchmark peers' `gen_spheres.py` and
+//! `gen_cubes.py` (same grid, camera and light; see the benchmark protocol,
+//! docs/BENCHMARKS.md), built here with the mesh crate so the bench needs no files: run
+//! `cargo bench -p konstrukt-raster`.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use konstrukt_math::glam::Vec3;
 use konstrukt_math::{Camera, Color, Transform};
 use konstrukt_mesh::Mesh;
-use konstrukt_raster::{Overlay, Rasterizer, RenderSettings};
-use konstrukt_scene::{Light, Material, RenderScene};
+use konstrukt_raster::{Rasterizer, RenderSettings};
+use konstrukt_scene::{Light, Material, Overlay, RenderScene};
 use std::sync::Arc;
 
 const WIDTH: u32 = 1280;

@@ -6,7 +6,7 @@
 //! of wrapping around through infinity, and attributes are interpolated linearly in
 //! clip space, which is what perspective-correct interpolation expects.
 
-use crate::setup::{ATTRS, Viewport, plane};
+use crate::viewport::{ATTRS, Viewport, plane};
 use konstrukt_math::glam::Vec4;
 
 /// A vertex in clip space with its attributes (not divided by `w`).

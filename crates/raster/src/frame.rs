@@ -1,7 +1,12 @@
 //! What a frame is drawn with (settings) and what it produces (colour, depth, part ids).
 
 use konstrukt_math::Color;
-use konstrukt_scene::PartId;
+use konstrukt_scene::{PartId, Pick};
+
+/// The most samples on a side of a frame: width and height times [`RenderSettings::ssaa`]
+/// may be at most this. The fixed-point rasterizer keeps sample coordinates, guard band
+/// included, below 2^16.
+pub const MAX_SAMPLES_PER_SIDE: u32 = 32768;
 
 /// The value of the part-id buffer where no part was drawn.
 pub const NO_PART: u32 = u32::MAX;
@@ -75,10 +80,10 @@ impl RenderSettings {
             "ssaa must be 1, 2 or 4, not {}",
             self.ssaa
         );
-        // The fixed-point rasterizer keeps sample coordinates below 2^16 (see `setup`).
         assert!(
-            self.width * self.ssaa <= 32768 && self.height * self.ssaa <= 32768,
-            "at most 32768 samples on a side ({}×{} at ssaa {})",
+            self.width * self.ssaa <= MAX_SAMPLES_PER_SIDE
+                && self.height * self.ssaa <= MAX_SAMPLES_PER_SIDE,
+            "at most {MAX_SAMPLES_PER_SIDE} samples on a side ({}×{} at ssaa {})",
             self.width,
             self.height,
             self.ssaa
@@ -92,6 +97,8 @@ impl RenderSettings {
 /// (`1` where nothing was drawn). With supersampling, colour is the box-filtered
 /// average of the pixel's samples, while depth, part id and phantom come from the
 /// sample nearest the pixel's centre, so picking answers with what is under the cursor.
+/// Picking is asked through [`Pick`], which a frame answers from its part-id and
+/// phantom buffers.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Frame {
     pub(crate) width: u32,
@@ -133,27 +140,6 @@ impl Frame {
         &self.ids
     }
 
-    /// The part drawn at pixel `(x, y)`, for picking; `None` for background or outside
-    /// the frame.
-    pub fn part_at(&self, x: u32, y: u32) -> Option<PartId> {
-        if x >= self.width || y >= self.height {
-            return None;
-        }
-        let id = self.ids[self.index(x, y)];
-        (id != NO_PART).then_some(id)
-    }
-
-    /// The nearest visible phantom at pixel `(x, y)`, as an index into
-    /// [`crate::Overlay::phantoms`]; `None` where no phantom is seen or outside the frame.
-    /// Use it to choose which phantom to highlight under the cursor.
-    pub fn phantom_at(&self, x: u32, y: u32) -> Option<usize> {
-        if x >= self.width || y >= self.height || self.phantoms.is_empty() {
-            return None;
-        }
-        let p = self.phantoms[self.index(x, y)];
-        (p != NO_PHANTOM).then_some(p as usize)
-    }
-
     /// The window depth at pixel `(x, y)` (`1` for background).
     pub fn depth_at(&self, x: u32, y: u32) -> f32 {
         self.depth[self.index(x, y)]
@@ -167,6 +153,25 @@ impl Frame {
             self.height
         );
         y as usize * self.width as usize + x as usize
+    }
+}
+
+/// Picking reads the part-id buffer and the phantom buffer.
+impl Pick for Frame {
+    fn part_at(&self, x: u32, y: u32) -> Option<PartId> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let id = self.ids[self.index(x, y)];
+        (id != NO_PART).then_some(id)
+    }
+
+    fn phantom_at(&self, x: u32, y: u32) -> Option<usize> {
+        if x >= self.width || y >= self.height || self.phantoms.is_empty() {
+            return None;
+        }
+        let p = self.phantoms[self.index(x, y)];
+        (p != NO_PHANTOM).then_some(p as usize)
     }
 }
 
@@ -190,6 +195,37 @@ mod tests {
         assert_eq!(f.phantom_at(1, 0), None);
         assert_eq!(f.depth_at(1, 0), 0.5);
         assert_eq!(f.rgba().len(), 8);
+    }
+
+    #[test]
+    fn picking_through_the_trait_reads_both_buffers() {
+        let f = Frame {
+            width: 3,
+            height: 2,
+            color: vec![[0, 0, 0, 255]; 6],
+            depth: vec![1.0; 6],
+            ids: vec![NO_PART, 4, 4, 9, NO_PART, 0],
+            phantoms: vec![NO_PHANTOM, NO_PHANTOM, 2, 0, 1, NO_PHANTOM],
+        };
+        let pick: &dyn Pick = &f;
+        let parts: Vec<_> = (0..6).map(|i| pick.part_at(i % 3, i / 3)).collect();
+        assert_eq!(parts, [None, Some(4), Some(4), Some(9), None, Some(0)]);
+        let phantoms: Vec<_> = (0..6).map(|i| pick.phantom_at(i % 3, i / 3)).collect();
+        assert_eq!(phantoms, [None, None, Some(2), Some(0), Some(1), None]);
+        for (x, y) in [(3, 0), (0, 2), (u32::MAX, u32::MAX)] {
+            assert_eq!(pick.part_at(x, y), None, "({x}, {y})");
+            assert_eq!(pick.phantom_at(x, y), None, "({x}, {y})");
+        }
+    }
+
+    #[test]
+    fn the_sample_limit_is_checked_with_supersampling() {
+        let side = MAX_SAMPLES_PER_SIDE / 4;
+        RenderSettings::new(side, 1).with_ssaa(4).check();
+        let too_wide = std::panic::catch_unwind(|| {
+            RenderSettings::new(side + 1, 1).with_ssaa(4).check();
+        });
+        assert!(too_wide.is_err(), "{} samples across", (side + 1) * 4);
     }
 
     #[test]

@@ -3,7 +3,9 @@
 //! It draws a [`RenderScene`] (parts, lights, ambient light, camera) and an [`Overlay`]
 //! (phantoms, the selected part, light markers) into a [`Frame`]: RGBA8 colour, `f32`
 //! window depth and a `u32` part-id buffer, so the editor can ask which part is under
-//! the cursor ([`Frame::part_at`]) and which phantom ([`Frame::phantom_at`]).
+//! the cursor and which phantom, through the scene crate's [`Pick`]. What to show is
+//! the scene crate's; how to draw it is this crate's, so another renderer can show the
+//! same scene and overlay and answer the same questions.
 //!
 //! # Why it is built this way
 //!
@@ -12,7 +14,7 @@
 //!   reaching behind the eye is cut, never dropped or wrapped around), perspective
 //!   divide, viewport, then triangle setup in fixed point with the Direct3D/OpenGL
 //!   top-left fill rule, a `LESS` depth test, and perspective-correct interpolation.
-//!   The conventions are Mesa's and the protocol's in `shared/bench/PROTOCOL.md`, so
+//!   The conventions are Mesa's and the benchmark protocol's (docs/BENCHMARKS.md), so
 //!   the picture can be compared with Mesa's llvmpipe pixel for pixel.
 //! - **Exact coverage.** Vertices snap to 1/256 of a sample and edge functions are
 //!   evaluated in `i64`: two triangles sharing an edge cover every sample on it exactly
@@ -27,7 +29,8 @@
 //!   vertex and interpolated ([`Shading::Gouraud`], the default) or per face
 //!   ([`Shading::Flat`]); a part's texture (bilinear, perspective-correct UVs) multiplies
 //!   its colour. Supersampling ([`RenderSettings::ssaa`]: 1, 2×2 or 4×4) draws at the
-//!   higher resolution and box-filters.
+//!   higher resolution and box-filters, at most [`MAX_SAMPLES_PER_SIDE`] samples on a
+//!   side.
 //! - **Overlays last.** Phantoms are blended after every opaque part, depth-tested but
 //!   not writing depth, the highlighted one brighter; the selected part gets an outline
 //!   and lights small markers, both drawn at sample resolution before the filter.
@@ -43,8 +46,8 @@
 //! use std::sync::Arc;
 //! use konstrukt_math::{Camera, Color, Transform, glam::Vec3};
 //! use konstrukt_mesh::StandardPart;
-//! use konstrukt_raster::{Overlay, Rasterizer, RenderSettings};
-//! use konstrukt_scene::{Light, Material, RenderScene};
+//! use konstrukt_raster::{Rasterizer, RenderSettings};
+//! use konstrukt_scene::{Light, Material, Overlay, Pick, RenderScene};
 //!
 //! let camera = Camera::look_at(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 60.0, 0.1, 100.0);
 //! let mut scene = RenderScene::new(vec![Light::white(Vec3::new(2.0, 3.0, 4.0))], 0.2, camera);
@@ -61,15 +64,19 @@
 //! ```
 //!
 //! [`RenderScene`]: konstrukt_scene::RenderScene
+//! [`Overlay`]: konstrukt_scene::Overlay
+//! [`Pick`]: konstrukt_scene::Pick
 #![deny(missing_docs)]
 
 mod clip;
+mod fill;
 mod frame;
+mod items;
 mod overlay;
 mod pipeline;
 mod post;
 mod setup;
+mod viewport;
 
-pub use frame::{Frame, NO_PART, NO_PHANTOM, RenderSettings, Shading};
-pub use overlay::{Overlay, Phantom};
+pub use frame::{Frame, MAX_SAMPLES_PER_SIDE, NO_PART, NO_PHANTOM, RenderSettings, Shading};
 pub use pipeline::{Rasterizer, render};

@@ -1,57 +1,8 @@
-//! What the editor draws over the model: phantoms, the selection outline, light markers.
+//! How the design view draws the scene crate's [`Overlay`]: how translucent and how
+//! bright phantoms are, the selection outline's colour and width, the light markers'
+//! size.
 //!
-//! The overlay is not part of the scene document: the app fills it every frame from the
-//! scene crate's phantom list, its selection and its view options, so the rasterizer
-//! never needs to know about snapping or editing.
-
-use konstrukt_math::{Color, Transform};
-use konstrukt_mesh::Mesh;
-use konstrukt_scene::PartId;
-use std::sync::Arc;
-
-/// A translucent preview of where the part being added could go.
-#[derive(Clone, Debug)]
-pub struct Phantom {
-    /// The new part's mesh.
-    pub mesh: Arc<Mesh>,
-    /// Where it would be placed.
-    pub transform: Transform,
-    /// The colour it will have.
-    pub color: Color,
-    /// Whether it is the one under the cursor (drawn brighter and less transparent).
-    pub highlighted: bool,
-}
-
-impl Phantom {
-    /// A phantom of `mesh` at `transform` in the default part colour, not highlighted.
-    pub fn new(mesh: Arc<Mesh>, transform: Transform) -> Self {
-        Self {
-            mesh,
-            transform,
-            color: Color::grey(0.8),
-            highlighted: false,
-        }
-    }
-}
-
-/// Everything drawn over the parts.
-#[derive(Clone, Debug, Default)]
-pub struct Overlay {
-    /// Phantoms, blended after the opaque parts without writing depth; their index is
-    /// what [`crate::Frame::phantom_at`] answers.
-    pub phantoms: Vec<Phantom>,
-    /// The part to outline.
-    pub selected: Option<PartId>,
-    /// Whether to mark every point light with a small disc in its colour.
-    pub show_lights: bool,
-}
-
-impl Overlay {
-    /// No phantoms, no selection, no light markers.
-    pub fn none() -> Self {
-        Self::default()
-    }
-}
+//! [`Overlay`]: konstrukt_scene::Overlay
 
 /// How strongly a phantom covers what is behind it.
 pub(crate) const PHANTOM_ALPHA: f32 = 0.45;

@@ -6,21 +6,15 @@
 //! bands their own rows. Bands draw triangles in submission order, because each band
 //! reads the chunks' bins in chunk order and each bin in the order it was filled. The
 //! picture is therefore the same bytes on one thread or sixteen.
-
-use crate::clip::{ClipVertex, MAX_CORNERS, clip_triangle};
+use crate::clip::{MAX_CORNERS, clip_triangle};
+use crate::fill::{Band, Paint, draw_triangle};
 use crate::frame::{Frame, NO_PART, NO_PHANTOM, RenderSettings, Shading};
-use crate::overlay::{
-    HIGHLIGHT_ALPHA, HIGHLIGHT_LIFT, MARKER_RADIUS, OUTLINE_WIDTH, Overlay, PHANTOM_ALPHA,
-    PHANTOM_LIFT,
-};
+use crate::items::{Item, Lighting, build_items, clip_vertex, face_color, for_items, vertex_job};
+use crate::overlay::{MARKER_RADIUS, OUTLINE_WIDTH};
 use crate::post;
-use crate::setup::{
-    ATTRS, Band, Paint, ScreenVertex, Viewport, area2, draw_triangle, is_drawn, sample_bounds,
-};
-use konstrukt_math::glam::{Mat3, Mat4, Vec2, Vec3};
-use konstrukt_math::{Color, Transform};
-use konstrukt_mesh::{Mesh, Texture};
-use konstrukt_scene::RenderScene;
+use crate::setup::{area2, is_drawn, sample_bounds};
+use crate::viewport::{ScreenVertex, Viewport};
+use konstrukt_scene::{Overlay, RenderScene};
 use rayon::prelude::*;
 
 /// Rows of samples per band: the unit of parallel rasterization. Small enough that a
@@ -33,111 +27,6 @@ const VERTEX_JOB: usize = 2048;
 const TRI_CHUNK: usize = 2048;
 /// Marks a bin entry that refers to a clipped sub-triangle.
 const CLIPPED: u32 = 1 << 31;
-
-/// One mesh to draw this frame: a part or a phantom.
-struct Item<'a> {
-    mesh: &'a Mesh,
-    model: Mat4,
-    mvp: Mat4,
-    normal: Mat3,
-    /// The transform has a negative determinant (turns the winding around).
-    mirrored: bool,
-    color: Vec3,
-    /// How far the lit colour is pushed towards white.
-    lift: f32,
-    texture: Option<&'a Texture>,
-    /// Part id, or phantom index for blended items.
-    id: u32,
-    alpha: f32,
-    blend: bool,
-    cull: bool,
-    first_vertex: usize,
-    first_tri: usize,
-}
-
-impl<'a> Item<'a> {
-    #[allow(clippy::too_many_arguments)] // reason: a private constructor, every field named once
-    fn new(
-        mesh: &'a Mesh,
-        transform: &Transform,
-        view_proj: Mat4,
-        color: Color,
-        texture: Option<&'a Texture>,
-        id: u32,
-        blend: Option<(f32, f32)>,
-        cull: bool,
-    ) -> Self {
-        assert_eq!(
-            mesh.normals.len(),
-            mesh.positions.len(),
-            "a mesh needs one normal per vertex"
-        );
-        assert!(
-            mesh.uvs.is_empty() || mesh.uvs.len() == mesh.positions.len(),
-            "a mesh needs one UV per vertex or none"
-        );
-        let model = transform.matrix();
-        let (alpha, lift) = blend.unwrap_or((1.0, 0.0));
-        Self {
-            mesh,
-            model,
-            mvp: view_proj * model,
-            normal: transform.normal_matrix(),
-            mirrored: model.determinant() < 0.0,
-            color: color.0,
-            lift,
-            texture,
-            id,
-            alpha,
-            blend: blend.is_some(),
-            cull,
-            first_vertex: 0,
-            first_tri: 0,
-        }
-    }
-
-    fn tri_end(&self) -> usize {
-        self.first_tri + self.mesh.triangle_count()
-    }
-
-    fn vertex_end(&self) -> usize {
-        self.first_vertex + self.mesh.vertex_count()
-    }
-
-    fn vertex_span(&self) -> (usize, usize) {
-        (self.first_vertex, self.vertex_end())
-    }
-
-    fn tri_span(&self) -> (usize, usize) {
-        (self.first_tri, self.tri_end())
-    }
-}
-
-/// Ambient light and point lights as (position, radiance).
-struct Lighting {
-    ambient: f32,
-    lights: Vec<(Vec3, Vec3)>,
-}
-
-impl Lighting {
-    /// Lambert: ambient plus every light's colour times `max(0, N·L)`.
-    #[inline]
-    fn at(&self, p: Vec3, n: Vec3) -> Vec3 {
-        let mut c = Vec3::splat(self.ambient);
-        for &(pos, radiance) in &self.lights {
-            let l = (pos - p).normalize_or_zero();
-            c += radiance * n.dot(l).max(0.0);
-        }
-        c
-    }
-
-    /// The clamped colour of a surface point of `item`.
-    #[inline]
-    fn shade(&self, item: &Item<'_>, p: Vec3, n: Vec3) -> Vec3 {
-        let c = self.at(p, n) * item.color;
-        (c + (Vec3::ONE - c) * item.lift).clamp(Vec3::ZERO, Vec3::ONE)
-    }
-}
 
 /// A clipped sub-triangle, kept by the chunk that clipped it.
 #[derive(Clone, Copy)]
@@ -157,8 +46,8 @@ struct ChunkBins {
 /// the same size allocates nothing but a small list of the meshes to draw.
 ///
 /// ```
-/// use konstrukt_raster::{Overlay, Rasterizer, RenderSettings};
-/// use konstrukt_scene::RenderScene;
+/// use konstrukt_raster::{Rasterizer, RenderSettings};
+/// use konstrukt_scene::{Overlay, Pick, RenderScene};
 ///
 /// let scene = RenderScene::default(); // nothing in it
 /// let mut raster = Rasterizer::new();
@@ -215,14 +104,7 @@ impl Rasterizer {
         let view_proj = scene
             .camera
             .view_projection(settings.width, settings.height);
-        let lighting = Lighting {
-            ambient: scene.ambient,
-            lights: scene
-                .lights
-                .iter()
-                .map(|l| (l.position, l.radiance().0))
-                .collect(),
-        };
+        let lighting = Lighting::new(scene);
         let items = build_items(scene, overlay, settings, view_proj);
         let gouraud = settings.shading == Shading::Gouraud;
         let nverts = items.last().map_or(0, Item::vertex_end);
@@ -339,151 +221,6 @@ pub fn render(scene: &RenderScene, overlay: &Overlay, settings: &RenderSettings)
     r.frame
 }
 
-/// Parts first, in the scene's order, then phantoms: bands draw in this order, so
-/// phantoms blend over every opaque part.
-fn build_items<'a>(
-    scene: &'a RenderScene,
-    overlay: &'a Overlay,
-    settings: &RenderSettings,
-    view_proj: Mat4,
-) -> Vec<Item<'a>> {
-    let mut items = Vec::with_capacity(scene.instances.len() + overlay.phantoms.len());
-    for inst in &scene.instances {
-        let texture = inst.texture.map(|t| &*scene.textures[t]);
-        items.push(Item::new(
-            &scene.meshes[inst.mesh],
-            &inst.transform,
-            view_proj,
-            inst.material.color,
-            texture,
-            inst.part,
-            None,
-            settings.cull_back_faces,
-        ));
-    }
-    for (index, p) in overlay.phantoms.iter().enumerate() {
-        let (alpha, lift) = if p.highlighted {
-            (HIGHLIGHT_ALPHA, HIGHLIGHT_LIFT)
-        } else {
-            (PHANTOM_ALPHA, PHANTOM_LIFT)
-        };
-        // Back faces of a translucent part would blend twice; a phantom is a closed
-        // part, so only its front is drawn.
-        items.push(Item::new(
-            &p.mesh,
-            &p.transform,
-            view_proj,
-            p.color,
-            None,
-            index as u32,
-            Some((alpha, lift)),
-            true,
-        ));
-    }
-    let (mut v, mut t) = (0, 0);
-    for it in &mut items {
-        it.first_vertex = v;
-        it.first_tri = t;
-        v = it.vertex_end();
-        t = it.tri_end();
-    }
-    items
-}
-
-/// Calls `f(item, lo, hi)` for every item overlapping the global range `start..end`,
-/// with the overlap as a local range of that item. `span` gives an item's global range
-/// (of vertices or of triangles); items are in increasing order of it.
-#[inline]
-fn for_items<'a>(
-    items: &[Item<'a>],
-    start: usize,
-    end: usize,
-    span: fn(&Item<'a>) -> (usize, usize),
-    mut f: impl FnMut(&Item<'a>, usize, usize),
-) {
-    let first = items.partition_point(|it| span(it).1 <= start);
-    for item in &items[first..] {
-        let (begin, stop) = span(item);
-        if begin >= end {
-            break;
-        }
-        let (lo, hi) = (start.max(begin) - begin, end.min(stop) - begin);
-        if lo < hi {
-            f(item, lo, hi);
-        }
-    }
-}
-
-/// Transforms, lights and projects the vertices `start..start + vs.len()`.
-#[inline(never)]
-fn vertex_job(
-    items: &[Item<'_>],
-    lighting: &Lighting,
-    vp: &Viewport,
-    gouraud: bool,
-    start: usize,
-    vs: &mut [ScreenVertex],
-    cs: &mut [u8],
-) {
-    for_items(
-        items,
-        start,
-        start + vs.len(),
-        Item::vertex_span,
-        |item, lo, hi| {
-            for i in lo..hi {
-                let g = item.first_vertex + i - start;
-                let cv = clip_vertex(item, lighting, i, gouraud);
-                let code = vp.outcode(cv.pos);
-                cs[g] = code;
-                vs[g] = if code == 0 {
-                    vp.project(cv.pos, &cv.attrs)
-                } else {
-                    ScreenVertex::default()
-                };
-            }
-        },
-    );
-}
-
-/// Vertex `i` of `item` in clip space, with its lit colour (Gouraud) and UV.
-#[inline]
-fn clip_vertex(item: &Item<'_>, lighting: &Lighting, i: usize, gouraud: bool) -> ClipVertex {
-    let mesh = item.mesh;
-    let p = mesh.positions[i];
-    let pos = item.mvp * p.extend(1.0);
-    let rgb = if gouraud {
-        let world = item.model.transform_point3(p);
-        let n = (item.normal * mesh.normals[i]).normalize_or_zero();
-        lighting.shade(item, world, n)
-    } else {
-        Vec3::ZERO
-    };
-    let uv = if mesh.has_uvs() {
-        mesh.uvs[i]
-    } else {
-        Vec2::ZERO
-    };
-    ClipVertex {
-        pos,
-        attrs: [rgb.x, rgb.y, rgb.z, uv.x, uv.y],
-    }
-}
-
-/// The flat colour of triangle `t` of `item`: lit at its centroid with its geometric
-/// normal (outward for a counter-clockwise mesh, also under a mirroring transform).
-fn face_color(item: &Item<'_>, lighting: &Lighting, t: usize) -> [f32; 3] {
-    let [a, b, c] = item
-        .mesh
-        .triangle(t)
-        .map(|p| item.model.transform_point3(p));
-    let mut n = (b - a).cross(c - a).normalize_or_zero();
-    if item.mirrored {
-        n = -n;
-    }
-    lighting.shade(item, (a + b + c) / 3.0, n).to_array()
-}
-
 /// The rows a drawn triangle covers, or `None` if it is culled or covers no sample.
 #[inline]
 fn covered_rows(tri: &[ScreenVertex; 3], item: &Item<'_>, vp: &Viewport) -> Option<[i32; 2]> {
@@ -587,21 +324,12 @@ fn raster_band(
                     .map(|i| verts[i as usize + item.first_vertex]),
             };
             let paint = Paint {
-                flat: if flat { faces[global] } else { [0.0; 3] },
+                flat: flat.then(|| faces[global]),
                 texture: item.texture,
-                id: item.id,
                 alpha: item.alpha,
+                id: item.id,
             };
-            match (item.texture.is_some(), flat, item.blend) {
-                (false, false, false) => draw_triangle::<false, false, false>(band, &tri, &paint),
-                (false, true, false) => draw_triangle::<false, true, false>(band, &tri, &paint),
-                (true, false, false) => draw_triangle::<true, false, false>(band, &tri, &paint),
-                (true, true, false) => draw_triangle::<true, true, false>(band, &tri, &paint),
-                (false, false, true) => draw_triangle::<false, false, true>(band, &tri, &paint),
-                (false, true, true) => draw_triangle::<false, true, true>(band, &tri, &paint),
-                (true, false, true) => draw_triangle::<true, false, true>(band, &tri, &paint),
-                (true, true, true) => draw_triangle::<true, true, true>(band, &tri, &paint),
-            }
+            draw_triangle(band, &tri, &paint);
         }
     }
 }
@@ -657,7 +385,3 @@ fn take<'a, T>(s: &mut &'a mut [T], n: usize) -> &'a mut [T] {
     *s = tail;
     head
 }
-
-/// Keeps [`ATTRS`] honest: the clip vertex carries exactly the attributes the screen
-/// vertex does.
-const _: () = assert!(ATTRS == 5);

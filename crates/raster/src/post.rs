@@ -3,7 +3,7 @@
 
 use crate::frame::Frame;
 use crate::overlay::OUTLINE_COLOR;
-use crate::setup::Viewport;
+use crate::viewport::Viewport;
 use konstrukt_math::glam::{Mat4, Vec3};
 use konstrukt_scene::{Light, PartId};
 use rayon::prelude::*;

@@ -9,8 +9,8 @@
 use konstrukt_math::glam::{Quat, Vec2, Vec3};
 use konstrukt_math::{Camera, Color, Transform};
 use konstrukt_mesh::{Mesh, StandardPart, Texture};
-use konstrukt_raster::{Frame, NO_PART, Overlay, Phantom, Rasterizer, RenderSettings, Shading};
-use konstrukt_scene::{Light, Material, RenderScene};
+use konstrukt_raster::{Frame, NO_PART, Rasterizer, RenderSettings, Shading};
+use konstrukt_scene::{Light, Material, Overlay, OverlayPhantom, Pick, RenderScene};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -329,7 +329,7 @@ fn golden_phantoms_outline_and_light_markers() {
         material(Color::rgb(0.9, 0.5, 0.2)),
         None,
     );
-    let phantom = |t: Transform, highlighted| Phantom {
+    let phantom = |t: Transform, highlighted| OverlayPhantom {
         mesh: cube.clone(),
         transform: t,
         color: Color::rgb(0.9, 0.9, 0.3),
@@ -518,7 +518,7 @@ fn busy_scene() -> (RenderScene, Overlay) {
     }
     let overlay = Overlay {
         phantoms: (0..3)
-            .map(|k| Phantom {
+            .map(|k| OverlayPhantom {
                 mesh: part(StandardPart::Cube),
                 transform: at(k as f32 - 1.0, 1.0, 0.5),
                 color: Color::rgb(0.9, 0.9, 0.2),
@@ -572,6 +572,62 @@ fn the_same_bytes_on_one_two_and_three_threads() {
 fn golden_busy_overlapping_parts() {
     let (s, overlay) = busy_scene();
     check_golden("busy", &draw(&s, &overlay, RenderSettings::new(96, 72)));
+}
+
+#[test]
+fn picking_through_the_trait_answers_what_is_nearest() {
+    // The oracle: the same scene with every phantom turned into an opaque part of id
+    // 1000 + its index, drawn after the parts as phantoms are. Where that shows a
+    // phantom, the overlay frame must pick that phantom; where it shows a part or
+    // nothing, no phantom. Parts are picked as without the overlay. Back faces are
+    // culled in both, as phantoms always are.
+    let (s, overlay) = busy_scene();
+    let mut solid = s.clone();
+    for (k, p) in overlay.phantoms.iter().enumerate() {
+        solid.push(
+            1000 + k as u32,
+            p.mesh.clone(),
+            p.transform,
+            material(p.color),
+            None,
+        );
+    }
+    for ssaa in [1, 2] {
+        let settings = RenderSettings {
+            cull_back_faces: true,
+            ..RenderSettings::new(96, 72).with_ssaa(ssaa)
+        };
+        let f = draw(&s, &overlay, settings);
+        let plain = draw(&s, &Overlay::none(), settings);
+        let oracle = draw(&solid, &Overlay::none(), settings);
+        let pick: &dyn Pick = &f;
+        let (mut parts, mut phantoms) = (0, 0);
+        for y in 0..72 {
+            for x in 0..96 {
+                let want_phantom = oracle
+                    .part_at(x, y)
+                    .and_then(|id| id.checked_sub(1000))
+                    .map(|k| k as usize);
+                assert_eq!(
+                    pick.phantom_at(x, y),
+                    want_phantom,
+                    "phantom at ({x}, {y}), ssaa {ssaa}"
+                );
+                assert_eq!(
+                    pick.part_at(x, y),
+                    plain.part_at(x, y),
+                    "part at ({x}, {y}), ssaa {ssaa}"
+                );
+                parts += pick.part_at(x, y).is_some() as u32;
+                phantoms += want_phantom.is_some() as u32;
+            }
+        }
+        assert!(
+            parts > 1000 && phantoms > 100,
+            "{parts} parts, {phantoms} phantoms"
+        );
+        assert_eq!((pick.part_at(96, 0), pick.phantom_at(0, 72)), (None, None));
+    }
 }
 
 /// Projects a point to pixel coordinates and window depth, as the pipeline does.

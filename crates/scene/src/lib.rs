@@ -67,6 +67,7 @@ mod document;
 mod export;
 mod file;
 mod history;
+mod overlay;
 mod render;
 mod snap;
 
@@ -79,5 +80,6 @@ pub use document::{
 pub use export::{ExportError, ExportStats, export_strings};
 pub use file::{SCENE_VERSION, SceneFileError};
 pub use history::{Document, Edit, EditError};
+pub use overlay::{Overlay, OverlayPhantom, Pick};
 pub use render::{AssetError, Assets, Instance, RenderScene};
 pub use snap::{Attachment, MAX_GRID_STEPS, NewPart, Phantom, SnapError, Snapper, faces_touch};

@@ -14,10 +14,10 @@ use anyhow::{Context as _, Result};
 use konstrukt_math::glam::Vec3;
 use konstrukt_math::{Camera, Color, Transform};
 use konstrukt_mesh::Mesh;
-use konstrukt_raster::{Overlay, Rasterizer, RenderSettings, Shading};
+use konstrukt_raster::{MAX_SAMPLES_PER_SIDE, Rasterizer, RenderSettings, Shading};
 use konstrukt_scene::{
-    Assets, Document, Edit, Light, Material, NewPart, PartId, PartSource, Phantom, RenderScene,
-    Scene, Snapper,
+    Assets, Document, Edit, Light, Material, NewPart, Overlay, OverlayPhantom, PartId, PartSource,
+    Phantom, Pick, RenderScene, Scene, Snapper,
 };
 use konstrukt_trace::{BvhCache, GeometrySettings, Image, RenderJob, RenderOptions};
 use std::path::{Path, PathBuf};
@@ -380,16 +380,10 @@ impl Editor {
     /// A left click at view pixel `(x, y)`: places the highlighted phantom, or selects
     /// the part under the cursor.
     pub fn click(&mut self, x: f32, y: f32, ui: &mut UiState) {
-        let frame = self.raster.frame();
+        let pick: &dyn Pick = self.raster.frame();
         let (px, py) = (x as u32, y as u32);
-        let inside = px < frame.width() && py < frame.height();
         if let Some(placing) = &self.placing {
-            let hit = if inside {
-                frame.phantom_at(px, py)
-            } else {
-                None
-            };
-            if let Some(k) = hit {
+            if let Some(k) = pick.phantom_at(px, py) {
                 let phantom = placing.phantoms[k].clone();
                 let (new, material) = (placing.new.clone(), placing.material.clone());
                 let id = self.apply(Edit::place(&new, Some(&phantom), material), ui);
@@ -401,7 +395,7 @@ impl Editor {
             }
             return;
         }
-        self.selected = if inside { frame.part_at(px, py) } else { None };
+        self.selected = pick.part_at(px, py);
         self.changed();
     }
 
@@ -531,13 +525,9 @@ impl Editor {
     fn draw_design(&mut self, w: u32, h: u32, preview: Option<&Edit>) -> Result<()> {
         // Highlight the phantom under the cursor in the previous frame.
         let hover_phantom = {
-            let frame = self.raster.frame();
-            self.hover.and_then(|(x, y)| {
-                let (x, y) = (x as u32, y as u32);
-                (x < frame.width() && y < frame.height())
-                    .then(|| frame.phantom_at(x, y))
-                    .flatten()
-            })
+            let pick: &dyn Pick = self.raster.frame();
+            self.hover
+                .and_then(|(x, y)| pick.phantom_at(x as u32, y as u32))
         };
         let mut overlay = Overlay {
             selected: self.selected,
@@ -550,7 +540,7 @@ impl Editor {
                 .phantoms
                 .iter()
                 .enumerate()
-                .map(|(k, ph)| konstrukt_raster::Phantom {
+                .map(|(k, ph)| OverlayPhantom {
                     mesh: p.mesh.clone(),
                     transform: ph.transform,
                     color: p.material.color,
@@ -558,10 +548,10 @@ impl Editor {
                 })
                 .collect();
         }
-        // The rasterizer takes at most 32768 samples on a side: a huge window gets less
-        // supersampling rather than a panic.
+        // The rasterizer takes at most MAX_SAMPLES_PER_SIDE samples on a side: a huge
+        // window gets less supersampling rather than a panic.
         let mut ssaa = self.ssaa;
-        while ssaa > 1 && w.max(h) * ssaa > 32768 {
+        while ssaa > 1 && w.max(h) * ssaa > MAX_SAMPLES_PER_SIDE {
             ssaa /= 2;
         }
         let settings = RenderSettings {
@@ -676,10 +666,11 @@ impl Editor {
             return Vec::new();
         };
         let frame = self.raster.frame();
+        let pick: &dyn Pick = frame;
         let mut hits: Vec<Vec<(u32, u32)>> = vec![Vec::new(); p.phantoms.len()];
         for y in 0..frame.height() {
             for x in 0..frame.width() {
-                if let Some(k) = frame.phantom_at(x, y)
+                if let Some(k) = pick.phantom_at(x, y)
                     && let Some(v) = hits.get_mut(k)
                 {
                     v.push((x, y));

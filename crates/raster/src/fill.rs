@@ -1,0 +1,388 @@
+//! The per-sample loops: one triangle's depth and attribute planes, and the runs of
+//! samples it covers in one band, depth-tested, shaded and written (or blended).
+//!
+//! Depth and the attributes are interpolated in `f32` from plane equations: depth and
+//! `1/w` linearly in screen space, the other attributes as `a/w` divided by the
+//! interpolated `1/w` (perspective-correct).
+
+use crate::setup::Setup;
+use crate::viewport::{SUB, ScreenVertex};
+use konstrukt_math::glam::{Vec2, Vec4};
+use konstrukt_mesh::Texture;
+
+/// One band of rows of the sample buffers, owned by one worker.
+pub(crate) struct Band<'a> {
+    /// Samples per row.
+    pub width: usize,
+    /// The band's first row in the frame.
+    pub y0: usize,
+    /// Rows in the band.
+    pub rows: usize,
+    /// RGBA8 colour.
+    pub color: &'a mut [[u8; 4]],
+    /// Window depth.
+    pub depth: &'a mut [f32],
+    /// Part ids.
+    pub ids: &'a mut [u32],
+    /// Depth of the nearest phantom (empty when there are no phantoms).
+    pub pdepth: &'a mut [f32],
+    /// Index of the nearest phantom (empty when there are no phantoms).
+    pub pids: &'a mut [u32],
+}
+
+/// What a triangle is painted with, besides its vertices. Each option picks a variant
+/// of the fill loop (see [`draw_triangle`]).
+#[derive(Clone, Copy)]
+pub(crate) struct Paint<'a> {
+    /// Flat shading's face colour; `None` interpolates the vertex colours (Gouraud).
+    pub flat: Option<[f32; 3]>,
+    /// The part's texture, multiplied with the colour.
+    pub texture: Option<&'a Texture>,
+    /// A phantom's coverage: blended over the parts, depth-tested against them without
+    /// writing depth, and kept in the phantom buffer where nearest. `None`: opaque.
+    pub alpha: Option<f32>,
+    /// Written to the id buffer (a part id), or the phantom buffer (a phantom index).
+    pub id: u32,
+}
+
+/// Draws one triangle into `band`.
+///
+/// Every option of `paint` is a const parameter of the fill loop, so the loop tests none
+/// of them per sample. They become parameters one at a time, each step passing on the
+/// ones already chosen: another option adds one step here, where a match over every
+/// combination would double.
+#[inline(always)]
+pub(crate) fn draw_triangle(band: &mut Band<'_>, tri: &[ScreenVertex; 3], paint: &Paint<'_>) {
+    if paint.texture.is_some() {
+        choose_flat::<true>(band, tri, paint);
+    } else {
+        choose_flat::<false>(band, tri, paint);
+    }
+}
+
+#[inline(always)]
+fn choose_flat<const TEX: bool>(band: &mut Band<'_>, tri: &[ScreenVertex; 3], paint: &Paint<'_>) {
+    if paint.flat.is_some() {
+        choose_blend::<TEX, true>(band, tri, paint);
+    } else {
+        choose_blend::<TEX, false>(band, tri, paint);
+    }
+}
+
+#[inline(always)]
+fn choose_blend<const TEX: bool, const FLAT: bool>(
+    band: &mut Band<'_>,
+    tri: &[ScreenVertex; 3],
+    paint: &Paint<'_>,
+) {
+    if paint.alpha.is_some() {
+        fill::<TEX, FLAT, true>(band, tri, paint);
+    } else {
+        fill::<TEX, FLAT, false>(band, tri, paint);
+    }
+}
+
+/// The fill loop for one choice of options. `TEX`: multiply by the texture at the
+/// interpolated UV. `FLAT`: the face colour instead of the interpolated vertex colour.
+/// `BLEND`: a phantom (see [`Paint::alpha`]).
+#[inline(never)]
+fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool>(
+    band: &mut Band<'_>,
+    tri: &[ScreenVertex; 3],
+    paint: &Paint<'_>,
+) {
+    let limit = [band.y0 as i32, (band.y0 + band.rows) as i32 - 1];
+    let Some(setup) = Setup::new(tri, band.width as u32, limit) else {
+        return;
+    };
+    let v = &setup.v;
+    let [c0, _] = setup.cols;
+    let [r0, _] = setup.rows;
+
+    // Plane equations in sample units, origin at vertex 0, then moved to sample (c0, r0).
+    let s = 1.0 / SUB as f32;
+    let x0 = v[0].x as f32 * s;
+    let y0 = v[0].y as f32 * s;
+    let (d1x, d1y) = ((v[1].x - v[0].x) as f32 * s, (v[1].y - v[0].y) as f32 * s);
+    let (d2x, d2y) = ((v[2].x - v[0].x) as f32 * s, (v[2].y - v[0].y) as f32 * s);
+    let inv_area = 1.0 / (setup.area as f32 * s * s);
+    let lo = |p: &ScreenVertex| Vec4::new(p.z, p.q, p.aq[0], p.aq[1]);
+    let hi = |p: &ScreenVertex| Vec4::new(p.aq[2], p.aq[3], p.aq[4], 0.0);
+    let ox = c0 as f32 + 0.5 - x0;
+    let oy = r0 as f32 + 0.5 - y0;
+    let plane = |f0: Vec4, f1: Vec4, f2: Vec4| {
+        let (g1, g2) = (f1 - f0, f2 - f0);
+        let ddx = (g1 * d2y - g2 * d1y) * inv_area;
+        let ddy = (g2 * d1x - g1 * d2x) * inv_area;
+        Plane {
+            at: f0 + ddx * ox + ddy * oy,
+            ddx,
+            ddy,
+        }
+    };
+    let lo = plane(lo(&v[0]), lo(&v[1]), lo(&v[2]));
+    let hi = if FLAT && !TEX {
+        Plane::default()
+    } else {
+        plane(hi(&v[0]), hi(&v[1]), hi(&v[2]))
+    };
+    let look = Look {
+        flat: paint.flat.unwrap_or_default(),
+        texture: paint.texture,
+    };
+    let alpha = paint.alpha.unwrap_or(1.0);
+    let id = paint.id;
+
+    let width = band.width;
+    let y0 = band.y0;
+    setup.spans(|r, first, last| {
+        let ky = (r - r0) as f32;
+        let row = RowPlanes {
+            lo: lo.at + lo.ddy * ky,
+            lo_dx: lo.ddx,
+            hi: hi.at + hi.ddy * ky,
+            hi_dx: hi.ddx,
+        };
+        let a = (r as usize - y0) * width + first as usize;
+        let n = (last - first + 1) as usize;
+        let depth = &mut band.depth[a..a + n];
+        let color = &mut band.color[a..a + n];
+        let kx = (first - c0) as f32;
+        if BLEND {
+            let phantom = PhantomRun {
+                depth: &mut band.pdepth[a..a + n],
+                ids: &mut band.pids[a..a + n],
+                alpha,
+            };
+            blended_span::<TEX, FLAT>(depth, color, phantom, &row, kx, &look, id);
+        } else {
+            let ids = &mut band.ids[a..a + n];
+            if TEX {
+                textured_span::<FLAT>(depth, color, ids, &row, kx, &look, id);
+            } else {
+                opaque_span::<FLAT>(depth, color, ids, &row, kx, look.flat, id);
+            }
+        }
+    });
+}
+
+/// What a sample's colour is made of besides the interpolated planes.
+struct Look<'a> {
+    /// The face colour, used when the loop is flat-shaded.
+    flat: [f32; 3],
+    /// The texture, used when the loop is textured.
+    texture: Option<&'a Texture>,
+}
+
+/// The phantom buffers of one run, and the phantom's coverage.
+struct PhantomRun<'a> {
+    depth: &'a mut [f32],
+    ids: &'a mut [u32],
+    alpha: f32,
+}
+
+/// A phantom's run of samples: blended where it is in front of the parts, and kept in
+/// the phantom buffer where it is the nearest phantom.
+#[inline(always)]
+fn blended_span<const TEX: bool, const FLAT: bool>(
+    depth: &[f32],
+    color: &mut [[u8; 4]],
+    phantom: PhantomRun<'_>,
+    p: &RowPlanes,
+    mut kx: f32,
+    look: &Look<'_>,
+    id: u32,
+) {
+    let dzdx = p.lo_dx.x;
+    let t = phantom.alpha;
+    for j in 0..depth.len() {
+        let z = p.lo.x + dzdx * kx;
+        if z < depth[j] {
+            let px = shade::<TEX, FLAT>(p, kx, look);
+            let dst = color[j];
+            let mix = |d: u8, s: f32| (d as f32 * (1.0 - t) + s * 255.0 * t + 0.5) as u8;
+            color[j] = [
+                mix(dst[0], px[0]),
+                mix(dst[1], px[1]),
+                mix(dst[2], px[2]),
+                255,
+            ];
+            if z < phantom.depth[j] {
+                phantom.depth[j] = z;
+                phantom.ids[j] = id;
+            }
+        }
+        kx += 1.0;
+    }
+}
+
+/// An opaque, textured run of samples, one at a time.
+#[inline(always)]
+fn textured_span<const FLAT: bool>(
+    depth: &mut [f32],
+    color: &mut [[u8; 4]],
+    ids: &mut [u32],
+    p: &RowPlanes,
+    mut kx: f32,
+    look: &Look<'_>,
+    id: u32,
+) {
+    let dzdx = p.lo_dx.x;
+    for j in 0..depth.len() {
+        let z = p.lo.x + dzdx * kx;
+        if z < depth[j] {
+            let px = shade::<true, FLAT>(p, kx, look);
+            depth[j] = z;
+            ids[j] = id;
+            color[j] = [quantize(px[0]), quantize(px[1]), quantize(px[2]), 255];
+        }
+        kx += 1.0;
+    }
+}
+
+/// A row's plane values and their change per column.
+struct RowPlanes {
+    lo: Vec4,
+    lo_dx: Vec4,
+    hi: Vec4,
+    hi_dx: Vec4,
+}
+
+/// The hot loop of the design view and the benchmark: an opaque, untextured run of
+/// samples, four at a time in `Vec4` lanes (SSE2 on x86-64, scalar elsewhere). `kx` is
+/// the run's first column relative to the plane origin.
+#[inline]
+fn opaque_span<const FLAT: bool>(
+    depth: &mut [f32],
+    color: &mut [[u8; 4]],
+    ids: &mut [u32],
+    p: &RowPlanes,
+    kx: f32,
+    flat: [f32; 3],
+    id: u32,
+) {
+    let lanes = Vec4::new(0.0, 1.0, 2.0, 3.0);
+    let splat = Vec4::splat;
+    let (z0, dz) = (splat(p.lo.x), splat(p.lo_dx.x));
+    let (q0, dq) = (splat(p.lo.y), splat(p.lo_dx.y));
+    let (r0, dr) = (splat(p.lo.z), splat(p.lo_dx.z));
+    let (g0, dg) = (splat(p.lo.w), splat(p.lo_dx.w));
+    let (b0, db) = (splat(p.hi.x), splat(p.hi_dx.x));
+    let flat = flat.map(quantize);
+    let flat = [flat[0], flat[1], flat[2], 255];
+    let n = depth.len();
+    let mut j = 0;
+    while j < n {
+        let m = (n - j).min(4);
+        let k = splat(kx + j as f32) + lanes;
+        let z = z0 + dz * k;
+        let old = if m == 4 {
+            Vec4::from_slice(&depth[j..j + 4])
+        } else {
+            // Lanes past the run never pass.
+            let mut d = [f32::NEG_INFINITY; 4];
+            for (l, x) in d.iter_mut().enumerate().take(m) {
+                *x = depth[j + l];
+            }
+            Vec4::from_array(d)
+        };
+        let mask = z.cmplt(old).bitmask();
+        if mask != 0 {
+            let px = if FLAT {
+                [flat; 4]
+            } else {
+                let w = Vec4::ONE / (q0 + dq * k);
+                let r = quantize4((r0 + dr * k) * w);
+                let g = quantize4((g0 + dg * k) * w);
+                let b = quantize4((b0 + db * k) * w);
+                [0, 1, 2, 3].map(|l| [r[l], g[l], b[l], 255])
+            };
+            let z = z.to_array();
+            if mask == 0b1111 {
+                depth[j..j + 4].copy_from_slice(&z);
+                color[j..j + 4].copy_from_slice(&px);
+                ids[j..j + 4].fill(id);
+            } else {
+                for l in 0..m {
+                    if mask & (1 << l) != 0 {
+                        depth[j + l] = z[l];
+                        color[j + l] = px[l];
+                        ids[j + l] = id;
+                    }
+                }
+            }
+        }
+        j += 4;
+    }
+}
+
+/// [`quantize`] on four lanes.
+#[inline(always)]
+fn quantize4(c: Vec4) -> [u8; 4] {
+    let v = c.max(Vec4::ZERO).min(Vec4::ONE) * 255.0 + Vec4::splat(QUANTIZE_BIAS);
+    v.to_array().map(|x| x.to_bits() as u8)
+}
+
+/// Adding 2^23 to a value in `0..=255` leaves its nearest integer in the low mantissa
+/// bits: rounding without a float-to-int conversion.
+const QUANTIZE_BIAS: f32 = 8_388_608.0;
+
+/// Four interpolated values: at the first sample, and their change per column and row.
+#[derive(Clone, Copy, Default)]
+struct Plane {
+    at: Vec4,
+    ddx: Vec4,
+    ddy: Vec4,
+}
+
+/// The colour of one sample `kx` columns right of a row's plane values, `0..=1` per
+/// channel before quantisation.
+#[inline(always)]
+fn shade<const TEX: bool, const FLAT: bool>(p: &RowPlanes, kx: f32, look: &Look<'_>) -> [f32; 3] {
+    if FLAT && !TEX {
+        return look.flat;
+    }
+    let l = p.lo + p.lo_dx * kx;
+    let h = p.hi + p.hi_dx * kx;
+    let w = 1.0 / l.y;
+    let mut c = if FLAT {
+        look.flat
+    } else {
+        [l.z * w, l.w * w, h.x * w]
+    };
+    if TEX && let Some(tex) = look.texture {
+        let t = tex.sample(Vec2::new(h.y * w, h.z * w));
+        c = [c[0] * t.r(), c[1] * t.g(), c[2] * t.b()];
+    }
+    c
+}
+
+/// `round(clamp(c, 0, 1) · 255)`, ties to even (NaN gives 0).
+#[inline(always)]
+#[allow(clippy::manual_clamp)] // reason: `clamp` keeps NaN; `max` then `min` maps it to 0
+pub(crate) fn quantize(c: f32) -> u8 {
+    ((c.max(0.0).min(1.0) * 255.0 + QUANTIZE_BIAS).to_bits() & 0xff) as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantisation_rounds_and_clamps() {
+        let cases = [
+            (0.0, 0),
+            (1.0, 255),
+            (0.5, 128),
+            (-1.0, 0),
+            (2.0, 255),
+            (0.12, 31),
+        ];
+        for (c, q) in cases {
+            assert_eq!(quantize(c), q, "{c}");
+            assert_eq!(quantize4(Vec4::splat(c)), [q; 4], "{c}");
+        }
+        assert_eq!(quantize(f32::NAN), 0);
+        assert_eq!(quantize(0.8 * (0.15 + 0.5)), 133); // 132.6
+    }
+}
