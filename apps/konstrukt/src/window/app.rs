@@ -3,6 +3,7 @@
 use super::camera_keys::{CameraKeys, TURN_PER_PIXEL};
 use super::editor::Editor;
 use super::panels::{self, UiState};
+use super::state::{Mode, ViewRect};
 use anyhow::{Context as _, Result};
 use egui_software_backend::{BufferMutRef, ColorFieldOrder, EguiSoftwareRender};
 use std::num::NonZeroU32;
@@ -40,14 +41,14 @@ pub struct App {
 
 impl App {
     /// The application before its window exists.
-    pub fn new(event_loop: &EventLoop<()>, editor: Editor, ui: UiState) -> Result<Self> {
+    pub fn new(event_loop: &EventLoop<()>, editor: Editor) -> Result<Self> {
         let context = softbuffer::Context::new(event_loop.owned_display_handle())
             .map_err(|e| anyhow::anyhow!("cannot reach the display: {e}"))?;
         Ok(Self {
             context,
             gui: None,
             editor,
-            ui,
+            ui: UiState::default(),
             keys: CameraKeys::default(),
             last_tick: Instant::now(),
             cursor: None,
@@ -60,9 +61,7 @@ impl App {
     /// The exit code after the event loop returns.
     pub fn finish(self) -> Result<ExitCode> {
         // A clean quit (confirmed or with nothing unsaved) needs no recovery file.
-        // An offer not yet answered keeps the file for the next start.
-        let keep = self.fatal.is_some() || self.ui.offer_recovery.is_some();
-        self.editor.shutdown(keep);
+        self.editor.shutdown(self.fatal.is_some());
         match self.fatal {
             Some(e) => Err(e),
             None => Ok(ExitCode::SUCCESS),
@@ -104,8 +103,9 @@ impl App {
         let Some(gui) = self.gui.as_mut() else {
             return Ok(());
         };
-        if !gui.ctx.egui_wants_keyboard_input() && self.keys.apply(self.editor.camera_mut(), dt) {
-            self.editor.camera_moved();
+        if !gui.ctx.egui_wants_keyboard_input() {
+            let keys = &self.keys;
+            self.editor.move_camera(|camera| keys.apply(camera, dt));
         }
 
         let raw_input = gui.state.take_egui_input(&gui.window);
@@ -144,7 +144,7 @@ impl App {
         let view = ViewRect::from_points(view_rect, ppp, w, h);
         self.ui.view = view;
         if view.w > 0 && view.h > 0 {
-            let pixels = self.editor.draw(view.w, view.h, &self.ui);
+            let pixels = self.editor.draw(view.w, view.h, self.ui.preview.as_ref());
             blit(&mut buffer, w as usize, &view, pixels);
         }
 
@@ -172,7 +172,7 @@ impl App {
                 KeyCode::KeyZ if shift => self.editor.redo(),
                 KeyCode::KeyZ => self.editor.undo(),
                 KeyCode::KeyY => self.editor.redo(),
-                KeyCode::KeyS => self.editor.save(&mut self.ui),
+                KeyCode::KeyS => panels::save(&mut self.editor, &mut self.ui),
                 KeyCode::KeyO => self.ui.open_dialog = Some(String::new()),
                 KeyCode::KeyE => self.ui.export_dialog = Some("view.png".into()),
                 KeyCode::KeyQ => self.request_quit(el),
@@ -187,7 +187,7 @@ impl App {
         if pressed && !repeat {
             match code {
                 KeyCode::Escape => self.editor.cancel_placement(),
-                KeyCode::Delete => self.editor.delete_selected(&mut self.ui),
+                KeyCode::Delete => self.editor.delete_selected(),
                 _ => {}
             }
         }
@@ -200,43 +200,6 @@ impl App {
         } else {
             el.exit();
         }
-    }
-}
-
-/// The 3D view's rectangle in physical pixels of the window.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ViewRect {
-    /// Left edge.
-    pub x: u32,
-    /// Top edge.
-    pub y: u32,
-    /// Width.
-    pub w: u32,
-    /// Height.
-    pub h: u32,
-}
-
-impl ViewRect {
-    fn from_points(r: egui::Rect, ppp: f32, w: u32, h: u32) -> Self {
-        if !r.is_positive() || !r.is_finite() {
-            return Self::default();
-        }
-        let x0 = (r.min.x * ppp).round().clamp(0.0, w as f32) as u32;
-        let y0 = (r.min.y * ppp).round().clamp(0.0, h as f32) as u32;
-        let x1 = (r.max.x * ppp).round().clamp(0.0, w as f32) as u32;
-        let y1 = (r.max.y * ppp).round().clamp(0.0, h as f32) as u32;
-        Self {
-            x: x0,
-            y: y0,
-            w: x1.saturating_sub(x0),
-            h: y1.saturating_sub(y0),
-        }
-    }
-
-    /// The point `(px, py)` of the window in view pixels, if it is inside the view.
-    pub fn local(&self, px: f32, py: f32) -> Option<(f32, f32)> {
-        let (lx, ly) = (px - self.x as f32, py - self.y as f32);
-        (lx >= 0.0 && ly >= 0.0 && lx < self.w as f32 && ly < self.h as f32).then_some((lx, ly))
     }
 }
 
@@ -263,9 +226,9 @@ fn write_layout(path: &std::path::Path, editor: &Editor, ui: &UiState, ppp: f32)
         "phantoms": phantoms,
         "parts": editor.scene().parts.len(),
         "dirty": editor.is_dirty(),
-        "render": editor.mode == super::editor::Mode::Render,
+        "render": editor.mode() == Mode::Render,
         "trace_finished": editor.trace_finished(),
-        "error": ui.error,
+        "error": editor.status().error(),
         "frames": editor.frames,
         "frame_ms": editor.frame_time.as_secs_f64() * 1000.0,
     });
@@ -346,10 +309,10 @@ impl ApplicationHandler for App {
                 let p = (position.x as f32, position.y as f32);
                 if let Some(last) = self.looking {
                     let (dx, dy) = (p.0 - last.0, p.1 - last.1);
-                    self.editor
-                        .camera_mut()
-                        .turn(-dx * TURN_PER_PIXEL, -dy * TURN_PER_PIXEL);
-                    self.editor.camera_moved();
+                    self.editor.move_camera(|camera| {
+                        camera.turn(-dx * TURN_PER_PIXEL, -dy * TURN_PER_PIXEL);
+                        true
+                    });
                     self.looking = Some(p);
                 }
                 self.cursor = Some(p);
@@ -379,7 +342,7 @@ impl ApplicationHandler for App {
                         if let Some((x, y)) =
                             self.cursor.and_then(|(x, y)| self.ui.view.local(x, y))
                         {
-                            self.editor.click(x, y, &mut self.ui);
+                            self.editor.click(x, y);
                         }
                     }
                     _ => {}
@@ -394,7 +357,7 @@ impl ApplicationHandler for App {
                 self.keys.wheel(steps);
             }
             WindowEvent::DroppedFile(path) => {
-                self.editor.load_part(&path, &mut self.ui);
+                self.editor.load_part(&path, &self.ui.next_part);
                 gui.window.request_redraw();
             }
             _ => {}
@@ -408,7 +371,7 @@ impl ApplicationHandler for App {
         let Some(gui) = self.gui.as_ref() else {
             return;
         };
-        self.editor.tick(&mut self.ui);
+        self.editor.tick();
         if self.keys.moving() || self.editor.wants_redraw() {
             gui.window.request_redraw();
             el.set_control_flow(ControlFlow::Poll);

@@ -1,15 +1,20 @@
 //! The editor's document state as the window sees it: the document with its history,
 //! its file, the selection, the part being placed with its phantoms, the design view's
-//! rasterizer and the render view's background trace.
+//! rasterizer, the render view's background trace, the recovery file and the status
+//! line.
 //!
 //! Everything here calls into the crates: edits go through `konstrukt_scene::Document`,
 //! phantoms come from `konstrukt_scene::Snapper`, pixels from `konstrukt_raster` and
 //! `konstrukt_trace`. What stays here is the glue a window needs: caching per state,
-//! deferring previews until the mouse is released, and the trace's life cycle.
+//! drawing a preview edit that is not yet applied, and the trace's life cycle.
+//!
+//! The editor owns its status as helix's editor does: every command reports success or
+//! failure into [`Status`], and the panels only read it. Nothing here knows the panels
+//! or the window.
 
 use super::Startup;
-use super::panels::UiState;
 use super::recovery::RecoverySlot;
+use super::state::{Mode, NextPart, RecoveryOffer, Status};
 use anyhow::{Context as _, Result};
 use konstrukt_math::glam::Vec3;
 use konstrukt_math::{Camera, Color, Transform};
@@ -31,15 +36,6 @@ const BACKGROUND: Color = Color::rgb(0.36, 0.40, 0.48);
 /// How soon after an edit unsaved work is written to the recovery file: edits in quick
 /// succession share one write, and a kill loses at most this much work.
 const RECOVERY_DELAY: Duration = Duration::from_millis(500);
-
-/// Which view is shown.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Mode {
-    /// The z-buffer design view.
-    Design,
-    /// The ray-traced render, refined in tiles while nothing changes.
-    Render,
-}
 
 /// The part the user is about to place, with the places it can go.
 struct Placing {
@@ -72,18 +68,15 @@ pub struct Editor {
     render_cache: Option<(u64, RenderScene)>,
     snapper_cache: Option<(u64, Snapper)>,
     raster: Rasterizer,
-    /// What the last design frame showed (for picking), as (revision, camera revision).
+    /// What the view showed last, RGBA8 (for the PNG export).
     pixels: Vec<u8>,
     placing: Option<Placing>,
     hover: Option<(f32, f32)>,
-    /// The selected part.
-    pub selected: Option<PartId>,
-    /// Which view is shown.
-    pub mode: Mode,
-    /// Design-view shading.
-    pub shading: Shading,
+    selected: Option<PartId>,
+    mode: Mode,
+    shading: Shading,
     /// Supersampling, N×N (1, 2 or 4).
-    pub ssaa: u32,
+    ssaa: u32,
     trace: Option<Trace>,
     bvh_cache: BvhCache,
     last_change: Instant,
@@ -91,6 +84,8 @@ pub struct Editor {
     edited_at: Instant,
     /// This editor's recovery file (none if no slot could be had).
     recovery: Option<RecoverySlot>,
+    /// The last session's work left in `recovery`, while it is offered.
+    offer: Option<RecoveryOffer>,
     /// The revision last written to the recovery file.
     recovered_revision: Option<u64>,
     /// The last frame's time.
@@ -98,13 +93,13 @@ pub struct Editor {
     /// Frames drawn since the start.
     pub frames: u64,
     view_size: (u32, u32),
-    last_error: Option<String>,
+    status: Status,
 }
 
 impl Editor {
     /// Opens the startup scene (a file, the demo, or an empty scene). A recovery file
-    /// left by a killed session is offered through `ui`.
-    pub fn open(startup: &Startup, ui: &mut UiState) -> Result<Self> {
+    /// left by a killed session is offered ([`Editor::recovery_offer`]).
+    pub fn open(startup: &Startup) -> Result<Self> {
         // Every mesh and texture is loaded now, so that a broken scene fails at the
         // start with one line naming the scene, the part and the file.
         let (scene, assets, path) = match (&startup.scene, startup.demo) {
@@ -124,13 +119,26 @@ impl Editor {
             }
         };
         let recovery = super::recovery::base_path().and_then(|b| RecoverySlot::claim(&b));
-        ui.offer_recovery = recovery.as_ref().and_then(RecoverySlot::left_behind);
-        ui.offer_source = ui
-            .offer_recovery
-            .as_deref()
-            .and_then(super::recovery::source_of);
+        Ok(Self::new(scene, assets, path, recovery))
+    }
+
+    /// An editor of `scene` (from the file `path`, if any) keeping its unsaved work in
+    /// `recovery`.
+    fn new(
+        scene: Scene,
+        assets: Assets,
+        path: Option<PathBuf>,
+        recovery: Option<RecoverySlot>,
+    ) -> Self {
+        let offer = recovery
+            .as_ref()
+            .and_then(RecoverySlot::left_behind)
+            .map(|file| RecoveryOffer {
+                source: super::recovery::source_of(&file),
+                file,
+            });
         let now = Instant::now();
-        Ok(Self {
+        Self {
             doc: Document::new(scene),
             assets,
             path,
@@ -152,12 +160,23 @@ impl Editor {
             last_change: now,
             edited_at: now,
             recovery,
+            offer,
             recovered_revision: None,
             frame_time: Duration::ZERO,
             frames: 0,
             view_size: (0, 0),
-            last_error: None,
-        })
+            status: Status::default(),
+        }
+    }
+
+    /// What the status bar says: the last message and the last error.
+    pub fn status(&self) -> &Status {
+        &self.status
+    }
+
+    /// Reports a failure of the panels' own (a texture that cannot be read, say).
+    pub fn set_error(&mut self, error: impl Into<String>) {
+        self.status.set_error(error);
     }
 
     /// The window title: "konstrukt — `name`", with a star when unsaved. A scene
@@ -178,23 +197,65 @@ impl Editor {
         self.doc.scene()
     }
 
-    /// The camera, for moving it (not an edit: it is not undone).
-    pub fn camera_mut(&mut self) -> &mut Camera {
-        self.doc.camera_mut()
+    /// Moves the camera with `turn` (not an edit: it is not undone), which returns
+    /// whether it moved it; if so, the picture is out of date.
+    pub fn move_camera(&mut self, turn: impl FnOnce(&mut Camera) -> bool) {
+        if turn(self.doc.camera_mut()) {
+            self.camera_revision += 1;
+            self.invalidate_render();
+        }
     }
 
-    /// Called after the camera moved: a trace in progress is stale.
-    pub fn camera_moved(&mut self) {
-        self.camera_revision += 1;
-        self.changed();
-    }
-
-    fn changed(&mut self) {
+    /// What the view shows has changed: a trace in progress is cancelled, and the next
+    /// one waits until the view has been still for a moment again.
+    fn invalidate_render(&mut self) {
         self.last_change = Instant::now();
         if let Some(t) = self.trace.take()
             && let Some(job) = t.job
         {
             job.cancel();
+        }
+    }
+
+    /// The selected part.
+    pub fn selected(&self) -> Option<PartId> {
+        self.selected
+    }
+
+    /// Selects part `id` (or none).
+    pub fn select(&mut self, id: Option<PartId>) {
+        self.selected = id;
+        self.invalidate_render();
+    }
+
+    /// Which view is shown.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The design view's shading.
+    pub fn shading(&self) -> Shading {
+        self.shading
+    }
+
+    /// Sets the design view's shading.
+    pub fn set_shading(&mut self, shading: Shading) {
+        if self.shading != shading {
+            self.shading = shading;
+            self.invalidate_render();
+        }
+    }
+
+    /// Supersampling, N×N.
+    pub fn ssaa(&self) -> u32 {
+        self.ssaa
+    }
+
+    /// Sets supersampling to N×N (1, 2 or 4) for both views.
+    pub fn set_ssaa(&mut self, n: u32) {
+        if self.ssaa != n {
+            self.ssaa = n;
+            self.invalidate_render();
         }
     }
 
@@ -237,15 +298,15 @@ impl Editor {
     }
 
     /// Applies an edit; an error goes to the status bar and leaves the scene unchanged.
-    pub fn apply(&mut self, edit: Edit, ui: &mut UiState) -> Option<PartId> {
+    pub fn apply(&mut self, edit: Edit) -> Option<PartId> {
         match self.doc.apply(edit, &mut self.assets) {
             Ok(id) => {
                 self.after_edit();
-                ui.error = None;
+                self.status.clear_error();
                 id
             }
             Err(e) => {
-                ui.error = Some(e.to_string());
+                self.status.set_error(e.to_string());
                 None
             }
         }
@@ -254,7 +315,7 @@ impl Editor {
     fn after_edit(&mut self) {
         self.revision += 1;
         self.edited_at = Instant::now();
-        self.changed();
+        self.invalidate_render();
         if let Some(id) = self.selected
             && self.doc.scene().part(id).is_none()
         {
@@ -280,27 +341,18 @@ impl Editor {
 
     /// Starts placing a new part: straight to the origin in an empty scene, otherwise
     /// showing its phantoms.
-    pub fn add_part(
-        &mut self,
-        source: PartSource,
-        degrees: Vec3,
-        scale: Vec3,
-        color: Color,
-        ui: &mut UiState,
-    ) {
-        if let Err(e) = self.try_add_part(source, degrees, scale, color, ui) {
-            ui.error = Some(format!("{e:#}"));
+    pub fn add_part(&mut self, source: PartSource, next: &NextPart) {
+        if let Err(e) = self.try_add_part(source, next) {
+            self.status.set_error(format!("{e:#}"));
         }
     }
 
-    fn try_add_part(
-        &mut self,
-        source: PartSource,
-        degrees: Vec3,
-        scale: Vec3,
-        color: Color,
-        ui: &mut UiState,
-    ) -> Result<()> {
+    fn try_add_part(&mut self, source: PartSource, next: &NextPart) -> Result<()> {
+        let NextPart {
+            rotation: degrees,
+            scale,
+            color,
+        } = *next;
         anyhow::ensure!(
             scale.is_finite() && scale.cmpgt(Vec3::ZERO).all(),
             "the scale must be positive"
@@ -317,7 +369,7 @@ impl Editor {
             ..Material::default()
         };
         if self.doc.scene().parts.is_empty() {
-            let id = self.apply(Edit::place(&new, None, material), ui);
+            let id = self.apply(Edit::place(&new, None, material));
             self.selected = id;
             self.placing = None;
             return Ok(());
@@ -330,12 +382,12 @@ impl Editor {
             snapper.phantoms(&mut self.assets, &new)?
         };
         if phantoms.is_empty() {
-            ui.error = Some("there is no free place for this part to attach".into());
+            self.status
+                .set_error("there is no free place for this part to attach");
             self.placing = None;
             return Ok(());
         }
-        ui.error = None;
-        ui.message = Some(format!(
+        self.status.set_status(format!(
             "{} places to attach: click one, Esc cancels",
             phantoms.len()
         ));
@@ -346,28 +398,27 @@ impl Editor {
             phantoms,
             hovered: None,
         });
-        self.changed();
+        self.invalidate_render();
         Ok(())
     }
 
     /// Starts placing a part loaded from an OBJ file (the Load field, or a dropped file).
-    pub fn load_part(&mut self, path: &Path, ui: &mut UiState) {
+    pub fn load_part(&mut self, path: &Path, next: &NextPart) {
         let source = PartSource::File(std::path::absolute(path).unwrap_or_else(|_| path.into()));
-        let (deg, scale, color) = (ui.new_rotation, ui.new_scale, ui.new_color);
-        self.add_part(source, deg, scale, color, ui);
+        self.add_part(source, next);
     }
 
     /// Leaves placement mode.
     pub fn cancel_placement(&mut self) {
         if self.placing.take().is_some() {
-            self.changed();
+            self.invalidate_render();
         }
     }
 
     /// Deletes the selected part.
-    pub fn delete_selected(&mut self, ui: &mut UiState) {
+    pub fn delete_selected(&mut self) {
         if let Some(id) = self.selected {
-            self.apply(Edit::Delete(id), ui);
+            self.apply(Edit::Delete(id));
             self.selected = None;
         }
     }
@@ -379,7 +430,7 @@ impl Editor {
 
     /// A left click at view pixel `(x, y)`: places the highlighted phantom, or selects
     /// the part under the cursor.
-    pub fn click(&mut self, x: f32, y: f32, ui: &mut UiState) {
+    pub fn click(&mut self, x: f32, y: f32) {
         let frame = self.raster.frame();
         let (px, py) = (x as u32, y as u32);
         let inside = px < frame.width() && py < frame.height();
@@ -392,30 +443,35 @@ impl Editor {
             if let Some(k) = hit {
                 let phantom = placing.phantoms[k].clone();
                 let (new, material) = (placing.new.clone(), placing.material.clone());
-                let id = self.apply(Edit::place(&new, Some(&phantom), material), ui);
+                let id = self.apply(Edit::place(&new, Some(&phantom), material));
                 if id.is_some() {
                     self.selected = id;
                     self.placing = None;
-                    ui.message = Some("placed".into());
+                    self.status.set_message("placed");
                 }
             }
             return;
         }
         self.selected = if inside { frame.part_at(px, py) } else { None };
-        self.changed();
+        self.invalidate_render();
     }
 
-    /// Saves to the scene's file, or asks for one.
-    pub fn save(&mut self, ui: &mut UiState) {
+    /// Saves to the scene's file. Returns false, saving nothing, when the scene has no
+    /// file yet: the caller asks for one and calls [`Editor::save_as`].
+    #[must_use]
+    pub fn save(&mut self) -> bool {
         match self.path.clone() {
-            Some(path) => self.save_as(&path, ui),
-            None => ui.save_dialog = Some("scene.json".into()),
+            Some(path) => {
+                self.save_as(&path);
+                true
+            }
+            None => false,
         }
     }
 
     /// Saves to `path` (atomically) and makes it the scene's file. The scene takes the
     /// file's name; the edit history is kept.
-    pub fn save_as(&mut self, path: &Path, ui: &mut UiState) {
+    pub fn save_as(&mut self, path: &Path) {
         let mut scene = self.doc.scene().clone();
         if let Some(stem) = path.file_stem() {
             scene.name = stem.to_string_lossy().into_owned();
@@ -424,58 +480,72 @@ impl Editor {
             Ok(()) => {
                 self.path = Some(path.into());
                 self.saved_revision = self.revision;
-                ui.error = None;
-                ui.message = Some(format!("saved {}", path.display()));
+                self.status.set_status(format!("saved {}", path.display()));
                 // The last session's work, while still offered, is not this one's to
                 // remove.
-                if ui.offer_recovery.is_none() {
+                if self.offer.is_none() {
                     self.clear_recovery();
                 }
             }
-            Err(e) => ui.error = Some(e.to_string()),
+            Err(e) => self.status.set_error(e.to_string()),
         }
     }
 
     /// Opens a scene file; on error the current scene stays as it is.
-    pub fn open_file(&mut self, path: &Path, ui: &mut UiState) {
+    pub fn open_file(&mut self, path: &Path) {
         let result = crate::scene_cmds::open(path).map(|(scene, assets)| {
             self.assets = assets;
             scene
         });
         match result {
-            Ok(scene) => self.replace_scene(scene, Some(path.into()), ui),
-            Err(e) => ui.error = Some(format!("{e:#}")),
+            Ok(scene) => self.replace_scene(scene, Some(path.into())),
+            Err(e) => self.status.set_error(format!("{e:#}")),
         }
     }
 
-    fn replace_scene(&mut self, scene: Scene, path: Option<PathBuf>, ui: &mut UiState) {
+    fn replace_scene(&mut self, scene: Scene, path: Option<PathBuf>) {
         self.doc = Document::new(scene);
         self.path = path;
         self.revision += 1;
         self.saved_revision = self.revision;
         self.selected = None;
         self.placing = None;
-        self.changed();
-        ui.error = None;
-        ui.message = Some(format!("opened {}", self.scene().name));
+        self.invalidate_render();
+        self.status
+            .set_status(format!("opened {}", self.doc.scene().name));
     }
 
-    /// Brings back the scene from the recovery file; work on a named scene file
-    /// (`source`) saves back to it.
-    pub fn recover(&mut self, path: &Path, source: Option<PathBuf>, ui: &mut UiState) {
-        match Scene::load(path) {
+    /// The last session's unsaved work, while it is offered (until
+    /// [`Editor::recover`] or [`Editor::discard_recovery`]).
+    pub fn recovery_offer(&self) -> Option<&RecoveryOffer> {
+        self.offer.as_ref()
+    }
+
+    /// Answers the offer by bringing back the scene from the recovery file; work on a
+    /// named scene file saves back to it.
+    pub fn recover(&mut self) {
+        let Some(offer) = self.offer.take() else {
+            return;
+        };
+        match Scene::load(&offer.file) {
             Ok(scene) => {
-                self.replace_scene(scene, source, ui);
+                self.replace_scene(scene, offer.source);
                 // Recovered work is unsaved until the user saves it.
                 self.saved_revision = self.revision.wrapping_sub(1);
-                ui.message = Some("recovered unsaved work".into());
+                self.status.set_message("recovered unsaved work");
             }
-            Err(e) => ui.error = Some(e.to_string()),
+            Err(e) => self.status.set_error(e.to_string()),
         }
     }
 
+    /// Answers the offer by removing the recovery file; the scene stays as it is.
+    pub fn discard_recovery(&mut self) {
+        self.clear_recovery();
+        self.offer = None;
+    }
+
     /// Writes the current view as a PNG (what is shown, at the view's size).
-    pub fn export_png(&mut self, path: &Path, ui: &mut UiState) {
+    pub fn export_png(&mut self, path: &Path) {
         let (w, h) = self.view_size;
         let result = if w == 0 || h == 0 {
             Err(anyhow::anyhow!("the view is empty"))
@@ -483,8 +553,8 @@ impl Editor {
             crate::output::write_png(path, w, h, &self.pixels)
         };
         match result {
-            Ok(()) => ui.message = Some(format!("exported {}", path.display())),
-            Err(e) => ui.error = Some(format!("{e:#}")),
+            Ok(()) => self.status.set_message(format!("exported {}", path.display())),
+            Err(e) => self.status.set_error(format!("{e:#}")),
         }
     }
 
@@ -492,24 +562,24 @@ impl Editor {
     pub fn set_mode(&mut self, mode: Mode) {
         if self.mode != mode {
             self.mode = mode;
-            self.changed();
+            self.invalidate_render();
         }
     }
 
-    /// Draws the 3D view at `w × h` and returns its RGBA8 pixels.
-    pub fn draw(&mut self, w: u32, h: u32, ui: &UiState) -> &[u8] {
+    /// Draws the 3D view at `w × h` with `preview` (an edit not yet applied) shown,
+    /// and returns its RGBA8 pixels.
+    pub fn draw(&mut self, w: u32, h: u32, preview: Option<&Edit>) -> &[u8] {
         self.view_size = (w, h);
-        if let Err(e) = self.draw_inner(w, h, ui) {
+        if let Err(e) = self.draw_inner(w, h, preview) {
             // A broken file under the scene (deleted texture, say): show the message.
             self.pixels.clear();
             self.pixels.resize(w as usize * h as usize * 4, 40);
-            self.last_error = Some(format!("{e:#}"));
+            self.status.set_error(format!("{e:#}"));
         }
         &self.pixels
     }
 
-    fn draw_inner(&mut self, w: u32, h: u32, ui: &UiState) -> Result<()> {
-        let preview = ui.preview.clone();
+    fn draw_inner(&mut self, w: u32, h: u32, preview: Option<&Edit>) -> Result<()> {
         let revision = self.revision;
         let tracing = self.mode == Mode::Render && self.placing.is_none() && preview.is_none();
         if tracing {
@@ -525,7 +595,7 @@ impl Editor {
                 return Ok(());
             }
         }
-        self.draw_design(w, h, preview.as_ref())
+        self.draw_design(w, h, preview)
     }
 
     fn draw_design(&mut self, w: u32, h: u32, preview: Option<&Edit>) -> Result<()> {
@@ -605,9 +675,9 @@ impl Editor {
     }
 
     /// Periodic work between frames: the recovery file.
-    pub fn tick(&mut self, ui: &mut UiState) {
+    pub fn tick(&mut self) {
         // The recovery file of the last session is not overwritten while it is offered.
-        if ui.offer_recovery.is_some() {
+        if self.offer.is_some() {
             return;
         }
         let pending = self.is_dirty() && self.recovered_revision != Some(self.revision);
@@ -639,15 +709,17 @@ impl Editor {
     }
 
     /// Removes this editor's recovery file (after a save, a clean quit, or Discard).
-    pub fn clear_recovery(&self) {
+    fn clear_recovery(&self) {
         if let Some(slot) = &self.recovery {
             slot.clear();
         }
     }
 
-    /// Stops background work before the process exits; a clean exit leaves no recovery
-    /// file behind.
-    pub fn shutdown(mut self, keep_recovery: bool) {
+    /// Stops background work before the process exits. A clean exit leaves no recovery
+    /// file behind; a crash (`crashed`) or an offer not yet answered keeps it for the
+    /// next start.
+    pub fn shutdown(mut self, crashed: bool) {
+        let keep_recovery = crashed || self.offer.is_some();
         if let Some(t) = self.trace.take()
             && let Some(job) = t.job
         {
@@ -660,13 +732,13 @@ impl Editor {
     }
 
     /// Adds a white light above and in front of the model.
-    pub fn add_light(&mut self, ui: &mut UiState) {
+    pub fn add_light(&mut self) {
         let b = self.render_scene().map(|r| r.bounds()).ok();
         let pos = match b {
             Some(b) if !b.is_empty() => b.center() + Vec3::new(2.0, 4.0, 3.0) + b.size(),
             _ => Vec3::new(3.0, 6.0, 4.0),
         };
-        self.apply(Edit::AddLight(Light::white(pos)), ui);
+        self.apply(Edit::AddLight(Light::white(pos)));
     }
 
     /// For each phantom, a view pixel where it is drawn (and picked): the middle one of
@@ -696,11 +768,6 @@ impl Editor {
         self.trace
             .as_ref()
             .is_some_and(|t| t.job.is_none() && t.tiles_done == t.tiles_total)
-    }
-
-    /// The last drawing error, if any (shown in the status bar).
-    pub fn take_error(&mut self) -> Option<String> {
-        self.last_error.take()
     }
 }
 
@@ -743,5 +810,131 @@ fn preview_edit(scene: &mut RenderScene, edit: &Edit) {
         }
         Edit::SetAmbient(a) => scene.ambient = *a,
         _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_mesh::StandardPart;
+
+    fn cube() -> PartSource {
+        PartSource::Standard(StandardPart::Cube)
+    }
+
+    fn editor(recovery: Option<RecoverySlot>) -> Editor {
+        let assets = Assets::new(crate::parts::parts_dir().expect("the standard parts"));
+        Editor::new(Scene::default(), assets, None, recovery)
+    }
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!(
+            "konstrukt-editor-{name}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        dir
+    }
+
+    #[test]
+    fn a_failed_command_shows_its_error_until_a_command_succeeds() {
+        let dir = temp_dir("status");
+        let mut ed = editor(None);
+        assert_eq!(ed.status(), &Status::default());
+
+        let flat = NextPart {
+            scale: Vec3::new(1.0, 0.0, 1.0),
+            ..NextPart::default()
+        };
+        ed.add_part(cube(), &flat);
+        assert_eq!(ed.status().error(), Some("the scale must be positive"));
+        assert!(ed.scene().parts.is_empty(), "a failed command changes nothing");
+
+        // The first part goes straight to the origin: a success clears the error.
+        ed.add_part(cube(), &NextPart::default());
+        assert_eq!(ed.scene().parts.len(), 1);
+        assert_eq!(ed.status().error(), None);
+
+        // The second part shows its phantoms, and the status line says how many.
+        ed.add_part(cube(), &NextPart::default());
+        let places = ed.placing().expect("placing the second cube");
+        let expected = format!("{places} places to attach: click one, Esc cancels");
+        assert_eq!(ed.status().message(), Some(expected.as_str()));
+        ed.cancel_placement();
+
+        // Nothing drawn yet: the export fails, naming why, and the message stays.
+        ed.export_png(&dir.join("view.png"));
+        assert_eq!(ed.status().error(), Some("the view is empty"));
+        assert_eq!(ed.status().message(), Some(expected.as_str()));
+
+        let missing = dir.join("missing.json");
+        ed.open_file(&missing);
+        let error = ed.status().error().expect("an error").to_owned();
+        assert!(error.contains("missing.json"), "{error}");
+        assert_eq!(ed.scene().parts.len(), 1, "the open scene stays");
+
+        let file = dir.join("castle.json");
+        ed.save_as(&file);
+        let saved = format!("saved {}", file.display());
+        assert_eq!(ed.status().error(), None);
+        assert_eq!(ed.status().message(), Some(saved.as_str()));
+        assert!(!ed.is_dirty());
+        assert_eq!(ed.title(), "konstrukt — castle");
+        std::fs::remove_dir_all(&dir).expect("clean up");
+    }
+
+    #[test]
+    fn the_last_sessions_work_is_offered_and_kept_until_it_is_answered() {
+        let dir = temp_dir("recovery");
+        let base = dir.join("state/recovery.json");
+        let castle = dir.join("castle.json");
+        // A killed session left one cube, opened from castle.json.
+        {
+            let slot = RecoverySlot::claim(&base).expect("slot");
+            let mut killed = editor(None);
+            killed.add_part(cube(), &NextPart::default());
+            slot.save(killed.scene(), Some(&castle)).expect("recovery file");
+        }
+        let left = std::fs::read(&base).expect("the recovery file");
+
+        let mut ed = editor(RecoverySlot::claim(&base));
+        let offer = ed.recovery_offer().expect("an offer").clone();
+        assert_eq!(offer.file, base);
+        assert_eq!(offer.source.as_deref(), Some(castle.as_path()));
+        // While it is offered, this session's own work neither overwrites nor removes it.
+        ed.add_light();
+        assert!(ed.is_dirty());
+        std::thread::sleep(RECOVERY_DELAY);
+        ed.tick();
+        ed.save_as(&dir.join("other.json"));
+        assert_eq!(std::fs::read(&base).expect("kept"), left);
+
+        ed.recover();
+        assert!(ed.recovery_offer().is_none());
+        assert_eq!(ed.scene().parts.len(), 1);
+        assert!(ed.is_dirty(), "recovered work is unsaved");
+        assert_eq!(ed.title(), "konstrukt — castle *");
+        assert_eq!(ed.status().message(), Some("recovered unsaved work"));
+        // A clean exit after that removes the file.
+        ed.shutdown(false);
+        assert!(!base.exists());
+
+        // Discard removes the file and keeps the scene; a crash keeps a file.
+        {
+            let slot = RecoverySlot::claim(&base).expect("slot");
+            slot.save(&Scene::default(), None).expect("recovery file");
+        }
+        let mut ed = editor(RecoverySlot::claim(&base));
+        assert_eq!(ed.recovery_offer().map(|o| o.source.clone()), Some(None));
+        ed.discard_recovery();
+        assert!(ed.recovery_offer().is_none() && !base.exists());
+        ed.add_light();
+        std::thread::sleep(RECOVERY_DELAY);
+        ed.tick();
+        assert!(base.exists(), "unanswered no more, unsaved work is kept again");
+        ed.shutdown(true);
+        assert!(base.exists());
+        std::fs::remove_dir_all(&dir).expect("clean up");
     }
 }

@@ -2,12 +2,17 @@
 //! surface. The 3D view is drawn by konstrukt-raster (design mode) or konstrukt-trace
 //! (render mode) into the buffer first; the egui panels are then drawn over it in
 //! software by egui_software_backend, so the whole frame is one CPU buffer.
+//!
+//! The modules import one way: `app` (window and input) drives `panels` and `editor`,
+//! `panels` reads the editor and calls its commands, and `editor` (the model, which
+//! owns the status line) knows neither. The plain data they share is in `state`.
 
 mod app;
 mod camera_keys;
 mod editor;
 mod panels;
 mod recovery;
+mod state;
 
 use anyhow::Result;
 use std::path::PathBuf;
@@ -34,8 +39,7 @@ pub fn run(startup: Startup) -> Result<ExitCode> {
     };
     // The scene is opened first, so that a broken file is reported as such (exit 1)
     // with or without a display.
-    let mut ui = panels::UiState::default();
-    let editor = editor::Editor::open(&startup, &mut ui)?;
+    let editor = editor::Editor::open(&startup)?;
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         return no_display();
     }
@@ -43,7 +47,7 @@ pub fn run(startup: Startup) -> Result<ExitCode> {
         Ok(el) => el,
         Err(_) => return no_display(),
     };
-    let mut app = app::App::new(&event_loop, editor, ui)?;
+    let mut app = app::App::new(&event_loop, editor)?;
     if event_loop.run_app(&mut app).is_err() {
         return no_display();
     }

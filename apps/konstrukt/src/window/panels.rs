@@ -4,9 +4,13 @@
 //! Widgets never change the scene directly. A slider or colour picker being dragged
 //! sets a *preview* edit that the view shows at once; the edit is applied (and so
 //! becomes one undo step) when the mouse button is released.
+//!
+//! The panels read the editor (its scene, status line and recovery offer) and call its
+//! commands; what they keep themselves is only what a person is in the middle of
+//! typing or choosing, in [`UiState`].
 
-use super::app::ViewRect;
-use super::editor::{Editor, Mode};
+use super::editor::Editor;
+use super::state::{Mode, NextPart, ViewRect};
 use konstrukt_math::Color;
 use konstrukt_math::glam::Vec3;
 use konstrukt_mesh::StandardPart;
@@ -29,22 +33,10 @@ pub struct UiState {
     pub confirm_quit: bool,
     /// Set when the user confirmed quitting.
     pub quit_now: bool,
-    /// A recovery file found at start, offered until answered.
-    pub offer_recovery: Option<PathBuf>,
-    /// The scene file the offered work was opened from, if it had one.
-    pub offer_source: Option<PathBuf>,
-    /// The last error, shown in the status bar.
-    pub error: Option<String>,
-    /// The last message that is not an error.
-    pub message: Option<String>,
     /// The standard part the Add button adds.
     pub catalog: StandardPart,
-    /// Rotation of the next part, degrees about X, Y, Z.
-    pub new_rotation: Vec3,
-    /// Scale of the next part.
-    pub new_scale: Vec3,
-    /// Colour of the next part.
-    pub new_color: Color,
+    /// Rotation, scale and colour of the next part.
+    pub next_part: NextPart,
     /// The Load part path field.
     pub load_path: String,
     /// The texture path field of the selected part.
@@ -64,14 +56,8 @@ impl Default for UiState {
             export_dialog: None,
             confirm_quit: false,
             quit_now: false,
-            offer_recovery: None,
-            offer_source: None,
-            error: None,
-            message: None,
             catalog: StandardPart::Cube,
-            new_rotation: Vec3::ZERO,
-            new_scale: Vec3::ONE,
-            new_color: Color::rgb(0.85, 0.25, 0.2),
+            next_part: NextPart::default(),
             load_path: String::new(),
             texture_path: String::new(),
             preview: None,
@@ -86,13 +72,17 @@ impl UiState {
     }
 }
 
+/// Saves to the scene's file, or opens the Save dialog when it has none.
+pub fn save(editor: &mut Editor, state: &mut UiState) {
+    if !editor.save() {
+        state.save_dialog = Some("scene.json".into());
+    }
+}
+
 /// Lays out every panel and returns the rectangle left for the 3D view, in points.
 pub fn show(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) -> egui::Rect {
     state.layout.clear();
-    if let Some(e) = editor.take_error() {
-        state.error = Some(e);
-    }
-    status_bar(ui, editor, state);
+    status_bar(ui, editor);
     egui::Panel::left("catalog")
         .default_size(230.0)
         .show_inside(ui, |ui| {
@@ -111,15 +101,15 @@ pub fn show(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) -> egui
     // A preview becomes an edit once no button is held (drag released, value typed).
     let released = !ui.ctx().input(|i| i.pointer.any_down());
     if released && let Some(edit) = state.preview.take() {
-        editor.apply(edit, state);
+        editor.apply(edit);
     }
     rect
 }
 
-fn status_bar(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
+fn status_bar(ui: &mut egui::Ui, editor: &mut Editor) {
     egui::Panel::bottom("status").show_inside(ui, |ui| {
         ui.horizontal(|ui| {
-            let mode = match editor.mode {
+            let mode = match editor.mode() {
                 Mode::Design => "Design",
                 Mode::Render => "Render",
             };
@@ -138,9 +128,10 @@ fn status_bar(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
                 );
             }
             ui.separator();
-            if let Some(e) = &state.error {
+            let status = editor.status();
+            if let Some(e) = status.error() {
                 ui.colored_label(egui::Color32::from_rgb(255, 120, 110), e);
-            } else if let Some(m) = &state.message {
+            } else if let Some(m) = status.message() {
                 ui.label(m);
             }
         });
@@ -161,7 +152,7 @@ fn left_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
         let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
         if (load.clicked() || enter) && !state.load_path.trim().is_empty() {
             let path = PathBuf::from(state.load_path.trim());
-            editor.load_part(&path, state);
+            editor.load_part(&path, &state.next_part);
         }
     });
     ui.label("…or drop an .obj file on the window.");
@@ -175,25 +166,19 @@ fn left_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
     let add = ui.button("Add");
     state.record("add", &add);
     if add.clicked() {
-        let (deg, scale, color) = (state.new_rotation, state.new_scale, state.new_color);
-        editor.add_part(
-            PartSource::Standard(state.catalog),
-            deg,
-            scale,
-            color,
-            state,
-        );
+        editor.add_part(PartSource::Standard(state.catalog), &state.next_part);
     }
     if editor.placing().is_some() && ui.button("Cancel placing (Esc)").clicked() {
         editor.cancel_placement();
     }
     ui.label("New part:");
-    vec3_row(ui, "Rotation°", &mut state.new_rotation, 1.0);
-    vec3_row(ui, "Scale", &mut state.new_scale, 0.05);
-    state.new_scale = state.new_scale.max(Vec3::splat(0.01));
+    let next = &mut state.next_part;
+    vec3_row(ui, "Rotation°", &mut next.rotation, 1.0);
+    vec3_row(ui, "Scale", &mut next.scale, 0.05);
+    next.scale = next.scale.max(Vec3::splat(0.01));
     ui.horizontal(|ui| {
         ui.label("Colour");
-        color_edit(ui, &mut state.new_color);
+        color_edit(ui, &mut next.color);
     });
     ui.separator();
 
@@ -218,7 +203,7 @@ fn left_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
         });
         vec3_row(ui, "at", &mut l.position, 0.1);
         if remove {
-            editor.apply(Edit::RemoveLight(k), state);
+            editor.apply(Edit::RemoveLight(k));
             return;
         }
         if l != before {
@@ -228,7 +213,7 @@ fn left_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
     let add_light = ui.button("Add light");
     state.record("add_light", &add_light);
     if add_light.clicked() {
-        editor.add_light(state);
+        editor.add_light();
     }
     ui.separator();
 
@@ -243,7 +228,7 @@ fn left_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
     ui.separator();
 
     ui.heading("View");
-    let mut render = editor.mode == Mode::Render;
+    let mut render = editor.mode() == Mode::Render;
     let toggle = ui.toggle_value(&mut render, "Render");
     state.record("render", &toggle);
     if toggle.changed() {
@@ -251,21 +236,17 @@ fn left_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
     }
     ui.label("Anti-aliasing:");
     ui.horizontal(|ui| {
-        let before = editor.ssaa;
-        ui.radio_value(&mut editor.ssaa, 1, "1×");
-        ui.radio_value(&mut editor.ssaa, 2, "2×2");
-        ui.radio_value(&mut editor.ssaa, 4, "4×4");
-        if editor.ssaa != before {
-            editor.camera_moved();
-        }
+        let mut ssaa = editor.ssaa();
+        ui.radio_value(&mut ssaa, 1, "1×");
+        ui.radio_value(&mut ssaa, 2, "2×2");
+        ui.radio_value(&mut ssaa, 4, "4×4");
+        editor.set_ssaa(ssaa);
     });
     ui.horizontal(|ui| {
-        let before = editor.shading;
-        ui.radio_value(&mut editor.shading, Shading::Gouraud, "Gouraud");
-        ui.radio_value(&mut editor.shading, Shading::Flat, "Flat");
-        if editor.shading != before {
-            editor.camera_moved();
-        }
+        let mut shading = editor.shading();
+        ui.radio_value(&mut shading, Shading::Gouraud, "Gouraud");
+        ui.radio_value(&mut shading, Shading::Flat, "Flat");
+        editor.set_shading(shading);
     });
 }
 
@@ -283,22 +264,21 @@ fn right_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
         .show(ui, |ui| {
             for (id, name) in &parts {
                 if ui
-                    .selectable_label(editor.selected == Some(*id), name)
+                    .selectable_label(editor.selected() == Some(*id), name)
                     .clicked()
                 {
-                    editor.selected = Some(*id);
-                    editor.camera_moved();
+                    editor.select(Some(*id));
                 }
             }
         });
-    let delete = ui.add_enabled(editor.selected.is_some(), egui::Button::new("Delete"));
+    let delete = ui.add_enabled(editor.selected().is_some(), egui::Button::new("Delete"));
     state.record("delete", &delete);
     if delete.clicked() {
-        editor.delete_selected(state);
+        editor.delete_selected();
     }
     ui.separator();
 
-    let Some(id) = editor.selected else {
+    let Some(id) = editor.selected() else {
         ui.label("Select a part to edit it.");
         return;
     };
@@ -348,7 +328,7 @@ fn right_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
             let p = std::path::absolute(&p).unwrap_or(p);
             match konstrukt_mesh::Texture::load(&p) {
                 Ok(_) => m.texture = Some(p),
-                Err(e) => state.error = Some(e.to_string()),
+                Err(e) => editor.set_error(e.to_string()),
             }
         }
         if ui.button("Remove").clicked() {
@@ -384,27 +364,27 @@ fn right_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
 
 fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
     if let Some(path) = path_dialog(ctx, "Open scene", "Open", &mut state.open_dialog) {
-        editor.open_file(&path, state);
+        editor.open_file(&path);
     }
     if let Some(path) = path_dialog(ctx, "Save scene as", "Save", &mut state.save_dialog) {
-        editor.save_as(&path, state);
+        editor.save_as(&path);
     }
     if let Some(path) = path_dialog(ctx, "Export PNG", "Export", &mut state.export_dialog) {
-        editor.export_png(&path, state);
+        editor.export_png(&path);
     }
-    if let Some(path) = state.offer_recovery.clone() {
+    if let Some(offer) = editor.recovery_offer().cloned() {
         egui::Window::new("Recover unsaved work?")
             .collapsible(false)
             .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
             .show(ctx, |ui| {
                 ui.label("konstrukt did not exit cleanly last time.");
-                match &state.offer_source {
+                let path = offer.file.display();
+                match &offer.source {
                     Some(scene) => ui.label(format!(
-                        "Unsaved changes to {} were kept in {}.",
-                        scene.display(),
-                        path.display()
+                        "Unsaved changes to {} were kept in {path}.",
+                        scene.display()
                     )),
-                    None => ui.label(format!("Unsaved work was kept in {}.", path.display())),
+                    None => ui.label(format!("Unsaved work was kept in {path}.")),
                 };
                 ui.horizontal(|ui| {
                     let recover = ui.button("Recover");
@@ -412,14 +392,10 @@ fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
                     state.record("recover", &recover);
                     state.record("discard", &discard);
                     if recover.clicked() {
-                        let source = state.offer_source.take();
-                        editor.recover(&path, source, state);
-                        state.offer_recovery = None;
+                        editor.recover();
                     }
                     if discard.clicked() {
-                        editor.clear_recovery();
-                        state.offer_recovery = None;
-                        state.offer_source = None;
+                        editor.discard_recovery();
                     }
                 });
             });
@@ -432,7 +408,7 @@ fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
                 ui.label("The scene has unsaved changes.");
                 ui.horizontal(|ui| {
                     if ui.button("Save").clicked() {
-                        editor.save(state);
+                        save(editor, state);
                         state.confirm_quit = false;
                         state.quit_now = !editor.is_dirty();
                     }
