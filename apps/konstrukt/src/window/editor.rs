@@ -553,7 +553,9 @@ impl Editor {
             crate::output::write_png(path, w, h, &self.pixels)
         };
         match result {
-            Ok(()) => self.status.set_message(format!("exported {}", path.display())),
+            Ok(()) => self
+                .status
+                .set_message(format!("exported {}", path.display())),
             Err(e) => self.status.set_error(format!("{e:#}")),
         }
     }
@@ -828,10 +830,8 @@ mod tests {
     }
 
     fn temp_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!(
-            "konstrukt-editor-{name}-{}",
-            std::process::id()
-        ));
+        let dir =
+            std::env::temp_dir().join(format!("konstrukt-editor-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("temp dir");
         dir
@@ -849,7 +849,10 @@ mod tests {
         };
         ed.add_part(cube(), &flat);
         assert_eq!(ed.status().error(), Some("the scale must be positive"));
-        assert!(ed.scene().parts.is_empty(), "a failed command changes nothing");
+        assert!(
+            ed.scene().parts.is_empty(),
+            "a failed command changes nothing"
+        );
 
         // The first part goes straight to the origin: a success clears the error.
         ed.add_part(cube(), &NextPart::default());
@@ -894,7 +897,8 @@ mod tests {
             let slot = RecoverySlot::claim(&base).expect("slot");
             let mut killed = editor(None);
             killed.add_part(cube(), &NextPart::default());
-            slot.save(killed.scene(), Some(&castle)).expect("recovery file");
+            slot.save(killed.scene(), Some(&castle))
+                .expect("recovery file");
         }
         let left = std::fs::read(&base).expect("the recovery file");
 
@@ -932,7 +936,10 @@ mod tests {
         ed.add_light();
         std::thread::sleep(RECOVERY_DELAY);
         ed.tick();
-        assert!(base.exists(), "unanswered no more, unsaved work is kept again");
+        assert!(
+            base.exists(),
+            "unanswered no more, unsaved work is kept again"
+        );
         ed.shutdown(true);
         assert!(base.exists());
         std::fs::remove_dir_all(&dir).expect("clean up");

@@ -141,7 +141,11 @@ mod tests {
         s.set_error("b.json: not found");
         assert_eq!(s.error(), Some("b.json: not found"));
         s.set_message("exported c.png");
-        assert_eq!(s.error(), Some("b.json: not found"), "a message leaves the error");
+        assert_eq!(
+            s.error(),
+            Some("b.json: not found"),
+            "a message leaves the error"
+        );
         assert_eq!(s.message(), Some("exported c.png"));
         s.clear_error();
         assert_eq!((s.error(), s.message()), (None, Some("exported c.png")));
@@ -154,11 +158,22 @@ mod tests {
     fn a_point_is_local_only_inside_the_view() {
         let r = egui::Rect::from_min_max(egui::pos2(10.0, 5.0), egui::pos2(60.0, 45.0));
         let v = ViewRect::from_points(r, 2.0, 100, 80);
-        assert_eq!(v, ViewRect { x: 20, y: 10, w: 80, h: 70 });
+        assert_eq!(
+            v,
+            ViewRect {
+                x: 20,
+                y: 10,
+                w: 80,
+                h: 70
+            }
+        );
         assert_eq!(v.local(20.0, 10.0), Some((0.0, 0.0)));
         assert_eq!(v.local(99.5, 79.5), Some((79.5, 69.5)));
         assert_eq!(v.local(100.0, 50.0), None);
         assert_eq!(v.local(19.0, 50.0), None);
-        assert_eq!(ViewRect::from_points(egui::Rect::NOTHING, 1.0, 100, 80), ViewRect::default());
+        assert_eq!(
+            ViewRect::from_points(egui::Rect::NOTHING, 1.0, 100, 80),
+            ViewRect::default()
+        );
     }
 }
