@@ -7,8 +7,8 @@ use konstrukt_math::glam::Vec3;
 use konstrukt_math::{Color, Transform};
 use konstrukt_mesh::StandardPart;
 use konstrukt_scene::{
-    Assets, Document, Edit, Material, NewPart, PartSource, Phantom, RenderScene, Scene, Snapper,
-    check_writable,
+    Assets, Document, Edit, Material, NewPart, PartFormat, PartSource, Phantom, RenderScene, Scene,
+    Snapper, check_writable,
 };
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -67,13 +67,11 @@ fn new_part(args: &NewPartArgs) -> Result<NewPart> {
         Some(p) => PartSource::Standard(p),
         None => {
             let path = PathBuf::from(&args.part);
-            let is_obj = path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
             ensure!(
-                is_obj || path.exists(),
-                "--part `{}`: not a standard part (cube, cylinder, pyramid, cone, sphere) nor an OBJ file",
-                args.part
+                PartFormat::from_path(&path).is_some() || path.exists(),
+                "--part `{}`: not a standard part (cube, cylinder, pyramid, cone, sphere) nor a part file ({})",
+                args.part,
+                PartFormat::supported()
             );
             PartSource::File(std::path::absolute(&path).unwrap_or(path))
         }

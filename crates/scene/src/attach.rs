@@ -8,6 +8,7 @@
 //! a negligible part of its surface ([`MIN_FLAT_FRACTION`]), gets the six faces of its
 //! bounding box instead, as virtual faces.
 
+use crate::geometry::{convex_hull, weld};
 use konstrukt_math::Transform;
 use konstrukt_math::glam::{Vec2, Vec3};
 use konstrukt_mesh::Mesh;
@@ -182,8 +183,8 @@ fn any_perpendicular(n: Vec3) -> Vec3 {
 /// hull, or the six faces of its bounding box when it has none. Faces come in a fixed
 /// order for a given mesh, so their numbers can be stored in scene files.
 pub fn attach_faces(mesh: &Mesh) -> Vec<AttachFace> {
-    let hull = crate::collide::hull_of(&mesh.positions);
-    let points = hull.as_ref().map_or(&mesh.positions[..], |(v, _)| &v[..]);
+    let hull = convex_hull(&mesh.positions);
+    let points = hull.as_ref().map_or(&mesh.positions[..], |h| &h.vertices[..]);
     attach_faces_with_hull(mesh, points)
 }
 
@@ -274,19 +275,8 @@ impl Regions {
 
 fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace> {
     let eps = PLANE_EPS * diag;
-    // Weld positions: vertices split for UV or normal seams are one corner here.
-    let quantum = diag * 1e-6;
-    let mut weld: HashMap<[i64; 3], u32> = HashMap::with_capacity(mesh.positions.len());
-    let corner: Vec<u32> = mesh
-        .positions
-        .iter()
-        .map(|p| {
-            let k = (*p / quantum).round();
-            let key = [k.x as i64, k.y as i64, k.z as i64];
-            let n = weld.len() as u32;
-            *weld.entry(key).or_insert(n)
-        })
-        .collect();
+    // Vertices split for UV or normal seams are one corner here.
+    let corner = weld(&mesh.positions, diag);
 
     // Unit normals and plane offsets; degenerate triangles take part in nothing.
     let tri_count = mesh.indices.len();
@@ -574,7 +564,7 @@ mod tests {
     }
 
     #[test]
-    fn standard_parts_have_the_faces_the_issue_names() {
+    fn standard_parts_have_their_faces() {
         assert_eq!(count(StandardPart::Cube), (6, false));
         assert_eq!(count(StandardPart::Cylinder), (2, false));
         assert_eq!(count(StandardPart::Cone), (1, false));

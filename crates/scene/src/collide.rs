@@ -1,32 +1,32 @@
-//! Exact overlap tests between posed parts, on parry3d. parry speaks glam 0.33 (through
-//! glamx) and the workspace glam 0.34: vectors cross here, component by component, and
-//! no parry type leaves this module.
+//! Collision shapes and the exact overlap test between posed parts, and the one contact
+//! tolerance that says when parts touch.
 //!
 //! **Overlap** means the parts' solids interpenetrate by more than a tolerance relative
-//! to the smaller part ([`REL_TOL`] of its bounding-box diagonal); parts that only touch
-//! (flush faces, an edge on a face) do not overlap. The test per pair:
+//! to the smaller part ([`contact_tolerance`]: [`REL_TOL`] of its bounding-box
+//! diagonal); parts that only touch (flush faces, an edge on a face) do not overlap. The
+//! test per pair:
 //!
-//! - both convex (every standard part): parry's convex–convex `contact`, whose depth is
-//!   the true penetration depth (GJK, then EPA);
-//! - otherwise: parry's `contact` of the shapes with the non-convex ones as `TriMesh`es,
-//!   which through parry's BVH finds the deepest penetration of any triangle into the
-//!   other shape (a convex shape is solid, so a triangle inside it counts), plus point
-//!   containment for a part wholly inside a non-convex one: sample points deep inside
-//!   each part are tested against the other's solid.
+//! - both convex (every standard part): convex–convex contact, whose depth is the true
+//!   penetration depth (GJK, then EPA);
+//! - otherwise: contact of the shapes with the non-convex ones as triangle meshes,
+//!   which through the meshes' BVH finds the deepest penetration of any triangle into
+//!   the other shape (a convex shape is solid, so a triangle inside it counts), plus
+//!   point containment for a part wholly inside a non-convex one: sample points deep
+//!   inside each part are tested against the other's solid.
+//!
+//! The queries themselves are parry3d's, reached through the `geometry` module.
 
 use crate::attach::{AttachFace, attach_faces_with_hull};
+use crate::geometry::{
+    self, ConvexShape, Hull, MeshShape, Pose, Solid, convex_hull, is_closed, signed_volume,
+};
 use konstrukt_math::glam::{Quat, Vec3};
 use konstrukt_math::{Aabb, Transform};
 use konstrukt_mesh::Mesh;
-use parry3d::math::{Pose, Vector as PVec};
-use parry3d::query::PointQuery;
-use parry3d::shape::{ConvexPolyhedron, Shape, TriMesh, TriMeshFlags};
-use std::collections::HashMap;
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 
 /// Penetration allowed between touching parts, as a fraction of the smaller part's
-/// bounding-box diagonal.
+/// bounding-box diagonal ([`PartShape::size`]).
 pub const REL_TOL: f32 = 1e-3;
 
 /// How far inside its own part a containment sample lies, in units of [`REL_TOL`] ×
@@ -36,46 +36,17 @@ const SAMPLE_DEPTH: f32 = 4.0;
 /// Containment samples per non-convex part.
 const SAMPLES: usize = 24;
 
-fn pv(v: Vec3) -> PVec {
-    PVec::new(v.x, v.y, v.z)
+/// The contact tolerance between two parts whose sizes (bounding-box diagonals, as
+/// [`PartShape::size`] gives them) are `a` and `b`: parts that interpenetrate by no
+/// more than this do not overlap, and faces this close are flush. Every test of
+/// touching derives its tolerance here.
+pub(crate) fn contact_tolerance(a: f32, b: f32) -> f32 {
+    REL_TOL * a.min(b)
 }
 
-fn gv(v: PVec) -> Vec3 {
-    Vec3::new(v.x, v.y, v.z)
-}
-
-fn pose(rotation: Quat, translation: Vec3) -> Pose {
-    let r = parry3d::math::Rotation::from_xyzw(rotation.x, rotation.y, rotation.z, rotation.w);
-    Pose::from_parts(pv(translation), r)
-}
-
-/// Runs a parry constructor, turning a panic inside it (on input parry did not expect)
-/// into `None`, so that no mesh can crash the program.
-fn guarded<T>(f: impl FnOnce() -> Option<T>) -> Option<T> {
-    catch_unwind(AssertUnwindSafe(f)).ok().flatten()
-}
-
-/// The convex hull of `points` as parry computes it: vertices and outward triangles, or
-/// `None` for degenerate input (fewer than four points off one plane).
-pub(crate) fn hull_of(points: &[Vec3]) -> Option<(Vec<Vec3>, Vec<[u32; 3]>)> {
-    if points.len() < 4 || !points.iter().all(|p| p.is_finite()) {
-        return None;
-    }
-    let pts: Vec<PVec> = points.iter().map(|&p| pv(p)).collect();
-    let (v, i) = guarded(|| parry3d::transformation::try_convex_hull(&pts).ok())?;
-    if i.len() < 4 {
-        return None;
-    }
-    Some((v.into_iter().map(gv).collect(), i))
-}
-
-fn signed_volume(points: &[Vec3], tris: &[[u32; 3]]) -> f64 {
-    tris.iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| points[i as usize].as_dvec3());
-            a.dot(b.cross(c)) / 6.0
-        })
-        .sum()
+/// The box `bounds` under `scale` (a mirrored axis keeps min below max).
+fn scaled_bounds(bounds: &Aabb, scale: Vec3) -> Aabb {
+    Aabb::from_points([bounds.min * scale, bounds.max * scale])
 }
 
 /// What the snapping graph knows of one distinct mesh, computed once: its attach faces,
@@ -90,7 +61,7 @@ pub struct PartShape {
     /// Whether the mesh is its own convex hull (within a relative 1e-4 of its volume),
     /// which lets overlap tests use convex–convex contact.
     pub convex: bool,
-    hull: Option<(Vec<Vec3>, Vec<[u32; 3]>)>,
+    hull: Option<Hull>,
     /// Whether every edge joins exactly two triangles, turning opposite ways.
     closed: bool,
 }
@@ -98,15 +69,15 @@ pub struct PartShape {
 impl PartShape {
     /// Computes the hull, the attach faces and convexity of `mesh`.
     pub fn new(mesh: Arc<Mesh>) -> Self {
-        let hull = hull_of(&mesh.positions);
+        let hull = convex_hull(&mesh.positions);
         let faces = match &hull {
-            Some((v, _)) => attach_faces_with_hull(&mesh, v),
+            Some(h) => attach_faces_with_hull(&mesh, &h.vertices),
             None => attach_faces_with_hull(&mesh, &mesh.positions),
         };
         let closed = is_closed(&mesh);
         let convex = match &hull {
-            Some((hv, hi)) => {
-                let hull_volume = signed_volume(hv, hi).abs();
+            Some(h) => {
+                let hull_volume = signed_volume(&h.vertices, &h.triangles).abs();
                 let volume = signed_volume(&mesh.positions, &mesh.indices).abs();
                 closed && hull_volume > 0.0 && (hull_volume - volume).abs() <= 1e-4 * hull_volume
             }
@@ -121,31 +92,29 @@ impl PartShape {
         }
     }
 
+    /// The size of a part made of this mesh under `scale`, which its contact tolerance
+    /// ([`REL_TOL`] of the smaller part's size) is relative to: the diagonal of the
+    /// mesh's scaled bounding box.
+    pub fn size(&self, scale: Vec3) -> f32 {
+        scaled_bounds(&self.mesh.bounds(), scale).diagonal()
+    }
+
     /// The collision shape of this mesh under `scale` (built here; [`crate::Assets`]
     /// keeps one per distinct mesh and scale).
     pub(crate) fn collider(&self, scale: Vec3) -> Collider {
         let mirrored = scale.x * scale.y * scale.z < 0.0;
         let fix = |t: &[u32; 3]| if mirrored { [t[0], t[2], t[1]] } else { *t };
-        let local_aabb = self.mesh.bounds();
-        let local_aabb = Aabb::from_points([local_aabb.min * scale, local_aabb.max * scale]);
+        let local_aabb = scaled_bounds(&self.mesh.bounds(), scale);
         let size = local_aabb.diagonal();
         if self.convex
-            && let Some((hv, hi)) = &self.hull
+            && let Some(hull) = &self.hull
         {
-            let pts: Vec<PVec> = hv.iter().map(|&p| pv(p * scale)).collect();
-            let tris: Vec<[u32; 3]> = hi.iter().map(fix).collect();
-            if let Some(poly) = guarded(|| ConvexPolyhedron::from_convex_mesh(pts, &tris)) {
-                let planes: Vec<(Vec3, f32)> = poly
-                    .faces()
-                    .iter()
-                    .map(|f| {
-                        let n = gv(f.normal);
-                        let vid = poly.vertices_adj_to_face()[f.first_vertex_or_edge as usize];
-                        (n, n.dot(gv(poly.points()[vid as usize])))
-                    })
-                    .collect();
-                let centre = poly.points().iter().map(|&p| gv(p)).sum::<Vec3>()
-                    / poly.points().len().max(1) as f32;
+            let pts: Vec<Vec3> = hull.vertices.iter().map(|&p| p * scale).collect();
+            let tris: Vec<[u32; 3]> = hull.triangles.iter().map(fix).collect();
+            if let Some(poly) = ConvexShape::new(&pts, &tris) {
+                let planes = poly.planes();
+                let count = poly.vertices().count();
+                let centre = poly.vertices().sum::<Vec3>() / count.max(1) as f32;
                 let depth = planes
                     .iter()
                     .map(|&(n, d)| d - n.dot(centre))
@@ -158,21 +127,15 @@ impl PartShape {
                 };
             }
         }
-        let verts: Vec<PVec> = self.mesh.positions.iter().map(|&p| pv(p * scale)).collect();
+        let positions: Vec<Vec3> = self.mesh.positions.iter().map(|&p| p * scale).collect();
         let mut tris: Vec<[u32; 3]> = self.mesh.indices.iter().map(fix).collect();
         // A closed mesh wound inside out is turned the right way for pseudo-normals.
-        let positions: Vec<Vec3> = verts.iter().map(|&p| gv(p)).collect();
         if self.closed && signed_volume(&positions, &tris) < 0.0 {
             tris.iter_mut().for_each(|t| t.swap(1, 2));
         }
-        let flags = if self.closed {
-            TriMeshFlags::MERGE_DUPLICATE_VERTICES | TriMeshFlags::ORIENTED
-        } else {
-            TriMeshFlags::MERGE_DUPLICATE_VERTICES
-        };
         let oriented = self.closed;
         let soup = tris.clone();
-        let Some(mesh) = guarded(|| TriMesh::with_flags(verts, tris, flags).ok()) else {
+        let Some(mesh) = MeshShape::new(&positions, tris, oriented) else {
             return Collider {
                 kind: Kind::Empty,
                 local_aabb,
@@ -196,44 +159,6 @@ impl PartShape {
     }
 }
 
-/// Whether every edge (between positions welded to a millionth of the part's size) has
-/// exactly two triangles, running along it in opposite directions.
-fn is_closed(mesh: &Mesh) -> bool {
-    let quantum = mesh.bounds().diagonal() * 1e-6;
-    if quantum.is_nan() || quantum <= 0.0 {
-        return false;
-    }
-    let mut id: HashMap<[i64; 3], u32> = HashMap::new();
-    let corner: Vec<u32> = mesh
-        .positions
-        .iter()
-        .map(|&p| {
-            let k = (p / quantum).round();
-            let n = id.len() as u32;
-            *id.entry([k.x as i64, k.y as i64, k.z as i64]).or_insert(n)
-        })
-        .collect();
-    // Per undirected edge: how many triangles use it, and forward minus backward uses.
-    let mut edges: HashMap<(u32, u32), (u32, i32)> = HashMap::new();
-    for t in &mesh.indices {
-        for k in 0..3 {
-            let a = corner[t[k] as usize];
-            let b = corner[t[(k + 1) % 3] as usize];
-            if a == b {
-                return false;
-            }
-            let (key, dir) = if a < b { ((a, b), 1) } else { ((b, a), -1) };
-            let e = edges.entry(key).or_insert((0, 0));
-            e.0 += 1;
-            e.1 += dir;
-        }
-    }
-    !edges.is_empty()
-        && edges
-            .values()
-            .all(|&(uses, balance)| uses == 2 && balance == 0)
-}
-
 /// One collision shape: a mesh at one scale, in the part's scaled local frame (the pose
 /// adds rotation and translation only).
 #[derive(Debug)]
@@ -250,29 +175,29 @@ pub(crate) struct Collider {
 #[derive(Debug)]
 enum Kind {
     Convex {
-        poly: ConvexPolyhedron,
+        poly: ConvexShape,
         /// Face planes `(n, d)`: inside where `n·p < d`.
         planes: Vec<(Vec3, f32)>,
     },
     Mesh {
-        mesh: TriMesh,
-        /// Whether parry's pseudo-normals decide inside (closed meshes); otherwise the
-        /// generalised winding number does.
+        mesh: MeshShape,
+        /// Whether the mesh's pseudo-normals decide inside (closed meshes); otherwise
+        /// the generalised winding number does.
         oriented: bool,
-        /// The triangles as loaded (parry merges duplicate vertices in its copy), for
-        /// the winding number.
+        /// The triangles as loaded (the mesh shape merges duplicate vertices in its
+        /// copy), for the winding number.
         positions: Vec<Vec3>,
         tris: Vec<[u32; 3]>,
     },
-    /// Nothing parry can build a shape from (all triangles degenerate).
+    /// Nothing a shape can be built from (all triangles degenerate).
     Empty,
 }
 
 impl Collider {
-    fn shape(&self) -> Option<&dyn Shape> {
+    fn solid(&self) -> Option<Solid<'_>> {
         match &self.kind {
-            Kind::Convex { poly, .. } => Some(poly),
-            Kind::Mesh { mesh, .. } => Some(mesh),
+            Kind::Convex { poly, .. } => Some(Solid::Convex(poly)),
+            Kind::Mesh { mesh, .. } => Some(Solid::Mesh(mesh)),
             Kind::Empty => None,
         }
     }
@@ -296,17 +221,15 @@ impl Collider {
                 positions,
                 tris,
             } => {
-                let q = pv(p);
                 let inside = if *oriented {
-                    mesh.contains_local_point(q)
+                    mesh.contains(p)
                 } else {
                     winding_number(positions, tris, p).abs() > 0.5
                 };
                 if !inside {
                     return None;
                 }
-                let proj = mesh.project_local_point(q, false);
-                Some((gv(proj.point) - p).length())
+                Some((mesh.nearest(p) - p).length())
             }
             Kind::Empty => None,
         }
@@ -380,7 +303,7 @@ impl Posed {
         });
         let aabb = Aabb::from_points(corners);
         Self {
-            pose: pose(t.rotation, t.translation),
+            pose: Pose::new(t.rotation, t.translation),
             rotation: t.rotation,
             translation: t.translation,
             collider,
@@ -417,9 +340,9 @@ pub(crate) fn boxes_overlap(a: &Aabb, b: &Aabb, tol: f32) -> bool {
     (hi - lo).cmpgt(Vec3::splat(tol)).all()
 }
 
-/// The tolerance for a pair of parts.
+/// The contact tolerance for a pair of posed parts.
 pub(crate) fn tolerance(a: &Posed, b: &Posed) -> f32 {
-    REL_TOL * a.collider.size.min(b.collider.size)
+    contact_tolerance(a.collider.size, b.collider.size)
 }
 
 /// Whether the two posed parts overlap (interpenetrate by more than [`tolerance`]).
@@ -428,7 +351,7 @@ pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
     if !boxes_overlap(&a.aabb, &b.aabb, tol) {
         return false;
     }
-    let (Some(sa), Some(sb)) = (a.collider.shape(), b.collider.shape()) else {
+    let (Some(sa), Some(sb)) = (a.collider.solid(), b.collider.solid()) else {
         return false;
     };
     // A sample deep in both settles it cheaply (a ball of radius `tol` lies in both).
@@ -438,15 +361,14 @@ pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
     // Penetration depth, asked both ways round: parry's EPA can miss a deep overlap
     // in one order and find it in the other (two cones standing side by side on one
     // plane, found by the soak test), so a pair is apart only if both orders agree.
-    let deep =
-        |p: &Pose, s: &dyn parry3d::shape::Shape, q: &Pose, t: &dyn parry3d::shape::Shape| {
-            match parry3d::query::contact(p, s, q, t, 0.0) {
-                Ok(Some(c)) => c.dist < -tol,
-                Ok(None) => false,
-                // No pair of our shape kinds is unsupported; if one were, assume the worst.
-                Err(_) => true,
-            }
-        };
+    let deep = |p: &Pose, s: Solid<'_>, q: &Pose, t: Solid<'_>| {
+        match geometry::contact(p, s, q, t) {
+            Ok(Some(dist)) => dist < -tol,
+            Ok(None) => false,
+            // No pair of our shape kinds is unsupported; if one were, assume the worst.
+            Err(geometry::Unsupported) => true,
+        }
+    };
     if deep(&a.pose, sa, &b.pose, sb) || deep(&b.pose, sb, &a.pose, sa) {
         return true;
     }
@@ -471,7 +393,7 @@ mod tests {
 
     #[test]
     fn cones_side_by_side_on_one_plane_overlap_whichever_is_asked_first() {
-        // Found by the soak test: parry's contact() gave 0 depth for (a, b) and -0.45
+        // Found by the soak test: parry's contact gave 0 depth for (a, b) and -0.45
         // for (b, a); the phantom for b was offered though it cut deep into a.
         let a = posed(
             StandardPart::Cone,

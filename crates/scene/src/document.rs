@@ -1,371 +1,789 @@
-//! The scene document: parts, materials, lights, ambient light and camera.
+//! The editor's model: a scene with its edit history, every edit undoable.
+//!
+//! Every edit is validated and turned into a [`Change`] that records both the state
+//! before and the state after (including connections dropped along the way), so undo and
+//! redo are plain data moves: they need no meshes and cannot fail, and undoing every
+//! edit gives the original scene back exactly.
 
+use crate::assets::Assets;
+use crate::collide::contact_tolerance;
+use crate::file::{absolute, normalize};
+use crate::loader::PartFileError;
+use crate::scene::{
+    Connection, Light, Material, Part, PartId, PartSource, Scene, transform_problem,
+};
+use crate::snap::{Attachment, NewPart, Phantom, faces_touch};
 use konstrukt_math::glam::Vec3;
-use konstrukt_math::{Camera, Color, Transform};
-use konstrukt_mesh::StandardPart;
-use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
+use konstrukt_math::{Camera, Transform};
 
-/// A part's stable identifier: never reused within a scene, kept across save and load.
-pub type PartId = u32;
-
-/// Where a part's mesh comes from.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PartSource {
-    /// One of the kit's standard parts, by its lower-case name.
-    Standard(#[serde(with = "standard_name")] StandardPart),
-    /// A user's OBJ file; relative paths are relative to the scene file's folder.
-    File(PathBuf),
-}
-
-impl PartSource {
-    /// The name a part of this source is shown under, before its number: `Cube`, or the
-    /// OBJ file's stem.
-    pub fn display_name(&self) -> String {
-        match self {
-            Self::Standard(p) => p.display_name().to_string(),
-            Self::File(path) => path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "Part".into()),
-        }
-    }
-}
-
-mod standard_name {
-    use konstrukt_mesh::StandardPart;
-    use serde::{Deserialize, Deserializer, Serializer, de::Error};
-
-    pub fn serialize<S: Serializer>(p: &StandardPart, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(p.name())
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<StandardPart, D::Error> {
-        let name = String::deserialize(d)?;
-        StandardPart::from_name(&name).ok_or_else(|| {
-            D::Error::custom(format!(
-                "unknown standard part `{name}` (expected cube, cylinder, pyramid, cone or sphere)"
-            ))
-        })
-    }
-}
-
-/// How a part's surface looks. The defaults give a matte, opaque light-grey part.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Material {
-    /// Base (diffuse) colour.
-    pub color: Color,
-    /// An image multiplied with the colour, through the mesh's UVs; relative paths are
-    /// relative to the scene file's folder.
-    pub texture: Option<PathBuf>,
-    /// Phong specular strength k_s, `0..=1`.
-    pub specular: f32,
-    /// Phong exponent N.
-    pub shininess: f32,
-    /// Mirror reflection k_r, `0..=1`.
-    pub reflectivity: f32,
-    /// Transmission k_t, `0..=1`.
-    pub transparency: f32,
-    /// Index of refraction of the part's inside.
-    pub ior: f32,
-}
-
-impl Default for Material {
-    fn default() -> Self {
-        Self {
-            color: Color::grey(0.8),
-            texture: None,
-            specular: 0.0,
-            shininess: 32.0,
-            reflectivity: 0.0,
-            transparency: 0.0,
-            ior: 1.5,
-        }
-    }
-}
-
-impl Material {
-    /// What is wrong with the material, if anything: the first number that is not
-    /// finite or not within its range.
-    pub fn problem(&self) -> Option<String> {
-        let unit = |name: &str, v: f32| {
-            (!(0.0..=1.0).contains(&v)).then(|| format!("{name} {v} is not within 0..=1"))
-        };
-        if !self.color.is_finite() || self.color.0.cmplt(Vec3::ZERO).any() {
-            return Some(format!(
-                "colour {:?} is not three finite numbers >= 0",
-                self.color.0.to_array()
-            ));
-        }
-        unit("specular", self.specular)
-            .or_else(|| {
-                (!(self.shininess.is_finite() && self.shininess >= 0.0))
-                    .then(|| format!("shininess {} is not a finite number >= 0", self.shininess))
-            })
-            .or_else(|| unit("reflectivity", self.reflectivity))
-            .or_else(|| unit("transparency", self.transparency))
-            .or_else(|| {
-                (!(self.ior.is_finite() && self.ior >= 1.0))
-                    .then(|| format!("ior {} is not a finite number >= 1", self.ior))
-            })
-    }
-
-    /// Whether every number is finite and within its range.
-    pub fn is_valid(&self) -> bool {
-        let unit = |v: f32| (0.0..=1.0).contains(&v);
-        self.color.is_finite()
-            && self.color.0.cmpge(Vec3::ZERO).all()
-            && unit(self.specular)
-            && self.shininess.is_finite()
-            && self.shininess >= 0.0
-            && unit(self.reflectivity)
-            && unit(self.transparency)
-            && self.ior.is_finite()
-            && self.ior >= 1.0
-    }
-}
-
-/// One placed part.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Part {
-    /// Stable identifier.
-    pub id: PartId,
-    /// Display name, numbered like the coursework's object list: "Cube 0", "Cone 3".
-    pub name: String,
-    /// The mesh it is made of.
-    pub source: PartSource,
-    /// Where it is.
-    pub transform: Transform,
-    /// How it looks.
-    #[serde(default)]
-    pub material: Material,
-}
-
-/// A point light.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Light {
-    /// Where it is.
-    pub position: Vec3,
-    /// Its colour.
-    #[serde(default = "white")]
-    pub color: Color,
-    /// Its strength (multiplies the colour).
-    #[serde(default = "one")]
-    pub intensity: f32,
-}
-
-fn white() -> Color {
-    Color::WHITE
-}
-
-fn one() -> f32 {
-    1.0
-}
-
-impl Light {
-    /// A white light of intensity 1 at `position`.
-    pub fn white(position: Vec3) -> Self {
-        Self {
-            position,
-            color: Color::WHITE,
-            intensity: 1.0,
-        }
-    }
-
-    /// Colour times intensity.
-    pub fn radiance(&self) -> Color {
-        self.color * self.intensity
-    }
-
-    /// What is wrong with the light, if anything.
-    pub fn problem(&self) -> Option<String> {
-        if !self.position.is_finite() {
-            Some(format!(
-                "position {:?} is not finite",
-                self.position.to_array()
-            ))
-        } else if !self.color.is_finite() || self.color.0.cmplt(Vec3::ZERO).any() {
-            Some(format!(
-                "colour {:?} is not three finite numbers >= 0",
-                self.color.0.to_array()
-            ))
-        } else if !(self.intensity.is_finite() && self.intensity >= 0.0) {
-            Some(format!(
-                "intensity {} is not a finite number >= 0",
-                self.intensity
-            ))
-        } else {
-            None
-        }
-    }
-}
-
-/// The scene document: everything a scene file holds except the connection graph's
-/// derived data.
+/// One change to a scene, as the editor asks for it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Scene {
-    /// The scene's name (shown in the window title).
-    pub name: String,
-    /// Placed parts, in the order they were placed.
-    pub parts: Vec<Part>,
-    /// Point lights.
-    pub lights: Vec<Light>,
-    /// Ambient intensity k_a·I_a, `0..=1`.
-    pub ambient: f32,
-    /// The view.
-    pub camera: Camera,
-    /// The next part id to hand out.
-    pub next_id: PartId,
-    /// The connection graph's edges: which face of which part each part was attached
-    /// to, in the order they were made.
-    pub connections: Vec<Connection>,
+pub enum Edit {
+    /// Add a part. Into an empty scene it goes with no attachments (and, by
+    /// [`Edit::place`], at the origin); otherwise it must attach to placed parts.
+    Place {
+        /// Its mesh.
+        source: PartSource,
+        /// Where it goes.
+        transform: Transform,
+        /// How it looks.
+        material: Material,
+        /// The faces it attaches with (from its phantom).
+        attachments: Vec<Attachment>,
+    },
+    /// Remove a part and its connections; the parts attached to it stay where they are.
+    Delete(PartId),
+    /// Move, turn or scale a part; connections whose faces no longer touch are dropped.
+    SetTransform(PartId, Transform),
+    /// Change a part's material.
+    SetMaterial(PartId, Material),
+    /// Add a point light.
+    AddLight(Light),
+    /// Remove the light at an index.
+    RemoveLight(usize),
+    /// Replace the light at an index.
+    SetLight(usize, Light),
+    /// Set the ambient intensity.
+    SetAmbient(f32),
 }
 
-/// One edge of the connection graph: the child part was attached with its face
-/// `child_face` flush against face `parent_face` of the parent part. Face numbers index
-/// [`crate::attach_faces`] of each part's mesh.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Connection {
-    /// The part that was there first.
-    pub parent: PartId,
-    /// Its attach face.
-    pub parent_face: u32,
-    /// The part attached to it.
-    pub child: PartId,
-    /// The child's attach face.
-    pub child_face: u32,
-}
-
-impl Connection {
-    /// Whether the edge touches `id`.
-    pub fn involves(&self, id: PartId) -> bool {
-        self.parent == id || self.child == id
-    }
-
-    /// The face of `id` this edge uses, if `id` is one of its ends.
-    pub fn face_of(&self, id: PartId) -> Option<u32> {
-        if self.parent == id {
-            Some(self.parent_face)
-        } else if self.child == id {
-            Some(self.child_face)
-        } else {
-            None
+impl Edit {
+    /// Placing `new` through `phantom`, or at the origin when there is none (the first
+    /// part of a scene).
+    pub fn place(new: &NewPart, phantom: Option<&Phantom>, material: Material) -> Self {
+        match phantom {
+            Some(p) => Self::Place {
+                source: new.source.clone(),
+                transform: p.transform,
+                material,
+                attachments: p.attachments.clone(),
+            },
+            None => Self::Place {
+                source: new.source.clone(),
+                transform: new.transform_at(Vec3::ZERO),
+                material,
+                attachments: Vec::new(),
+            },
         }
     }
 }
 
-impl Default for Scene {
-    /// An empty scene: the default camera, one white light above and in front, ambient 0.2.
-    fn default() -> Self {
+/// Why an edit was refused. The scene is unchanged.
+#[derive(Debug, thiserror::Error)]
+pub enum EditError {
+    /// No part has this id.
+    #[error("there is no part with id {0}")]
+    NoPart(PartId),
+    /// No light has this index.
+    #[error("there is no light {index} (the scene has {count})")]
+    NoLight {
+        /// The index asked for.
+        index: usize,
+        /// How many lights there are.
+        count: usize,
+    },
+    /// A number is out of range or not finite.
+    #[error("{0}")]
+    Invalid(String),
+    /// A part placed into a non-empty scene must attach to something.
+    #[error("a part can only be placed by attaching it to a placed part (use a phantom)")]
+    NotAttached,
+    /// The first part of a scene attaches to nothing.
+    #[error("the first part of a scene attaches to nothing; place it with no phantom")]
+    FirstAttached,
+    /// An attachment names a face that does not exist.
+    #[error("attachment to part {part}: it has no attach face {face} (it has {count})")]
+    NoFace {
+        /// The part.
+        part: PartId,
+        /// The face asked for.
+        face: u32,
+        /// How many faces it has.
+        count: usize,
+    },
+    /// A part file could not be loaded.
+    #[error("{0}")]
+    PartFile(#[from] PartFileError),
+}
+
+/// What an applied edit did: enough to do it again and to undo it.
+#[derive(Clone, Debug, PartialEq)]
+enum Change {
+    Place {
+        part: Part,
+        connections: Vec<Connection>,
+        next_id_before: PartId,
+    },
+    Delete {
+        index: usize,
+        part: Part,
+        /// Removed connections with their former positions, ascending.
+        removed: Vec<(usize, Connection)>,
+    },
+    SetTransform {
+        id: PartId,
+        before: Transform,
+        after: Transform,
+        removed: Vec<(usize, Connection)>,
+    },
+    SetMaterial {
+        id: PartId,
+        before: Material,
+        after: Material,
+    },
+    AddLight(Light),
+    RemoveLight {
+        index: usize,
+        light: Light,
+    },
+    SetLight {
+        index: usize,
+        before: Light,
+        after: Light,
+    },
+    SetAmbient {
+        before: f32,
+        after: f32,
+    },
+}
+
+fn remove_connections(scene: &mut Scene, removed: &[(usize, Connection)]) {
+    for &(i, _) in removed.iter().rev() {
+        scene.connections.remove(i);
+    }
+}
+
+fn restore_connections(scene: &mut Scene, removed: &[(usize, Connection)]) {
+    for &(i, c) in removed {
+        scene.connections.insert(i.min(scene.connections.len()), c);
+    }
+}
+
+fn set_transform(scene: &mut Scene, id: PartId, t: Transform) {
+    if let Some(p) = scene.part_mut(id) {
+        p.transform = t;
+    }
+}
+
+fn set_material(scene: &mut Scene, id: PartId, m: &Material) {
+    if let Some(p) = scene.part_mut(id) {
+        p.material = m.clone();
+    }
+}
+
+impl Change {
+    fn redo(&self, scene: &mut Scene) {
+        match self {
+            Self::Place {
+                part, connections, ..
+            } => {
+                scene.next_id = scene.next_id.max(part.id + 1);
+                scene.parts.push(part.clone());
+                scene.connections.extend_from_slice(connections);
+            }
+            Self::Delete { index, removed, .. } => {
+                scene.parts.remove(*index);
+                remove_connections(scene, removed);
+            }
+            Self::SetTransform {
+                id, after, removed, ..
+            } => {
+                set_transform(scene, *id, *after);
+                remove_connections(scene, removed);
+            }
+            Self::SetMaterial { id, after, .. } => set_material(scene, *id, after),
+            Self::AddLight(l) => scene.lights.push(l.clone()),
+            Self::RemoveLight { index, .. } => {
+                scene.lights.remove(*index);
+            }
+            Self::SetLight { index, after, .. } => scene.lights[*index] = after.clone(),
+            Self::SetAmbient { after, .. } => scene.ambient = *after,
+        }
+    }
+
+    fn undo(&self, scene: &mut Scene) {
+        match self {
+            Self::Place {
+                connections,
+                next_id_before,
+                ..
+            } => {
+                scene.parts.pop();
+                let keep = scene.connections.len() - connections.len();
+                scene.connections.truncate(keep);
+                scene.next_id = *next_id_before;
+            }
+            Self::Delete {
+                index,
+                part,
+                removed,
+            } => {
+                scene.parts.insert(*index, part.clone());
+                restore_connections(scene, removed);
+            }
+            Self::SetTransform {
+                id,
+                before,
+                removed,
+                ..
+            } => {
+                set_transform(scene, *id, *before);
+                restore_connections(scene, removed);
+            }
+            Self::SetMaterial { id, before, .. } => set_material(scene, *id, before),
+            Self::AddLight(_) => {
+                scene.lights.pop();
+            }
+            Self::RemoveLight { index, light } => scene.lights.insert(*index, light.clone()),
+            Self::SetLight { index, before, .. } => scene.lights[*index] = before.clone(),
+            Self::SetAmbient { before, .. } => scene.ambient = *before,
+        }
+    }
+}
+
+/// A scene with its edit history: the editor's model. All changes except camera moves
+/// go through [`Document::apply`], so [`Document::undo`] and [`Document::redo`] can
+/// step through them.
+#[derive(Clone, Debug, Default)]
+pub struct Document {
+    scene: Scene,
+    done: Vec<Change>,
+    undone: Vec<Change>,
+}
+
+impl Document {
+    /// A document with no history.
+    pub fn new(scene: Scene) -> Self {
         Self {
-            name: "Untitled".into(),
-            parts: Vec::new(),
-            lights: vec![Light::white(Vec3::new(5.0, 10.0, 7.0))],
-            ambient: 0.2,
-            camera: Camera::default(),
-            next_id: 0,
-            connections: Vec::new(),
+            scene,
+            done: Vec::new(),
+            undone: Vec::new(),
         }
     }
-}
 
-impl Scene {
-    /// The part with id `id`.
-    pub fn part(&self, id: PartId) -> Option<&Part> {
-        self.parts.iter().find(|p| p.id == id)
+    /// The scene as it is now.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
     }
 
-    /// The part with id `id`, mutably.
-    pub fn part_mut(&mut self, id: PartId) -> Option<&mut Part> {
-        self.parts.iter_mut().find(|p| p.id == id)
+    /// The scene, giving up the history.
+    pub fn into_scene(self) -> Scene {
+        self.scene
     }
 
-    /// Where the part with id `id` is in [`Self::parts`].
-    pub fn part_index(&self, id: PartId) -> Option<usize> {
-        self.parts.iter().position(|p| p.id == id)
+    /// The camera, to move freely: views are not edits, so this is not recorded.
+    pub fn camera_mut(&mut self) -> &mut Camera {
+        &mut self.scene.camera
     }
 
-    /// The display name a new part from `source` gets when it receives id `id`:
-    /// "Cube 0", "Cylinder 3", like the coursework's object list.
-    pub fn part_name(source: &PartSource, id: PartId) -> String {
-        format!("{} {id}", source.display_name())
+    /// Whether there is an edit to undo.
+    pub fn can_undo(&self) -> bool {
+        !self.done.is_empty()
     }
 
-    /// Checks everything a scene file could get wrong that serde does not: unique ids
-    /// below `next_id`, finite transforms with no zero scale, materials and lights in
-    /// range, a usable camera, and connections between existing parts. The message
-    /// says which item is wrong and how.
-    pub fn problem(&self) -> Option<String> {
-        let mut seen = std::collections::HashSet::new();
-        for (i, part) in self.parts.iter().enumerate() {
-            let what = format!("part {i} (id {}, `{}`)", part.id, part.name);
-            if !seen.insert(part.id) {
-                return Some(format!("{what}: id {} is used twice", part.id));
+    /// Whether there is an undone edit to redo.
+    pub fn can_redo(&self) -> bool {
+        !self.undone.is_empty()
+    }
+
+    /// Validates `edit`, applies it and records it; a new edit forgets what was undone.
+    /// Returns the id of the part a [`Edit::Place`] added. Needs `assets` to check a new
+    /// part's mesh and faces and to re-check the connections of a moved part.
+    pub fn apply(&mut self, edit: Edit, assets: &mut Assets) -> Result<Option<PartId>, EditError> {
+        let change = self.prepare(edit, assets)?;
+        let placed = match &change {
+            Change::Place { part, .. } => Some(part.id),
+            _ => None,
+        };
+        change.redo(&mut self.scene);
+        self.done.push(change);
+        self.undone.clear();
+        Ok(placed)
+    }
+
+    /// Places `new` through `phantom` (or at the origin into an empty scene).
+    pub fn place(
+        &mut self,
+        assets: &mut Assets,
+        new: &NewPart,
+        phantom: Option<&Phantom>,
+        material: Material,
+    ) -> Result<PartId, EditError> {
+        let id = self.apply(Edit::place(new, phantom, material), assets)?;
+        id.ok_or(EditError::NotAttached)
+    }
+
+    /// Undoes the last edit; `false` when there is none.
+    pub fn undo(&mut self) -> bool {
+        match self.done.pop() {
+            Some(c) => {
+                c.undo(&mut self.scene);
+                self.undone.push(c);
+                true
             }
-            if part.id >= self.next_id {
-                return Some(format!(
-                    "{what}: id {} is not below next_id {}",
-                    part.id, self.next_id
-                ));
-            }
-            if let Some(p) = transform_problem(&part.transform) {
-                return Some(format!("{what}: transform: {p}"));
-            }
-            if let Some(p) = part.material.problem() {
-                return Some(format!("{what}: material: {p}"));
-            }
+            None => false,
         }
-        for (i, light) in self.lights.iter().enumerate() {
-            if let Some(p) = light.problem() {
-                return Some(format!("light {i}: {p}"));
+    }
+
+    /// Redoes the last undone edit; `false` when there is none.
+    pub fn redo(&mut self) -> bool {
+        match self.undone.pop() {
+            Some(c) => {
+                c.redo(&mut self.scene);
+                self.done.push(c);
+                true
             }
+            None => false,
         }
-        if !(self.ambient.is_finite() && (0.0..=1.0).contains(&self.ambient)) {
-            return Some(format!("ambient {} is not within 0..=1", self.ambient));
-        }
-        if !self.camera.is_valid() {
-            return Some("camera: non-finite numbers, or near/far planes out of order".into());
-        }
-        for (i, c) in self.connections.iter().enumerate() {
-            for end in [c.parent, c.child] {
-                if !seen.contains(&end) {
-                    return Some(format!("connection {i}: there is no part with id {end}"));
+    }
+
+    fn prepare(&self, edit: Edit, assets: &mut Assets) -> Result<Change, EditError> {
+        let scene = &self.scene;
+        let part = |id: PartId| scene.part(id).ok_or(EditError::NoPart(id));
+        let light = |index: usize| {
+            scene.lights.get(index).ok_or(EditError::NoLight {
+                index,
+                count: scene.lights.len(),
+            })
+        };
+        let check_transform = |t: &Transform| match transform_problem(t) {
+            Some(p) => Err(EditError::Invalid(format!("transform: {p}"))),
+            None => Ok(()),
+        };
+        let check_material = |m: &Material| match m.problem() {
+            Some(p) => Err(EditError::Invalid(format!("material: {p}"))),
+            None => Ok(()),
+        };
+        let check_light = |l: &Light| match l.problem() {
+            Some(p) => Err(EditError::Invalid(format!("light: {p}"))),
+            None => Ok(()),
+        };
+        Ok(match edit {
+            Edit::Place {
+                source,
+                transform,
+                material,
+                attachments,
+            } => {
+                check_transform(&transform)?;
+                check_material(&material)?;
+                let source = match source {
+                    PartSource::File(p) => PartSource::File(settled(&p, assets)),
+                    standard => standard,
+                };
+                let material = settle_texture(material, assets);
+                let faces = assets.shape(&source)?.faces.len();
+                if scene.parts.is_empty() && !attachments.is_empty() {
+                    return Err(EditError::FirstAttached);
+                }
+                if !scene.parts.is_empty() && attachments.is_empty() {
+                    return Err(EditError::NotAttached);
+                }
+                let id = scene.next_id;
+                let mut connections = Vec::with_capacity(attachments.len());
+                for a in &attachments {
+                    let parent = part(a.parent)?;
+                    let count = assets.shape(&parent.source)?.faces.len();
+                    if a.parent_face as usize >= count {
+                        return Err(EditError::NoFace {
+                            part: a.parent,
+                            face: a.parent_face,
+                            count,
+                        });
+                    }
+                    if a.child_face as usize >= faces {
+                        return Err(EditError::Invalid(format!(
+                            "the new part has no attach face {} (it has {faces})",
+                            a.child_face
+                        )));
+                    }
+                    connections.push(Connection {
+                        parent: a.parent,
+                        parent_face: a.parent_face,
+                        child: id,
+                        child_face: a.child_face,
+                    });
+                }
+                Change::Place {
+                    part: Part {
+                        id,
+                        name: Scene::part_name(&source, id),
+                        source,
+                        transform,
+                        material,
+                    },
+                    connections,
+                    next_id_before: scene.next_id,
                 }
             }
-            if c.parent == c.child {
-                return Some(format!(
-                    "connection {i}: part {} is connected to itself",
-                    c.parent
-                ));
+            Edit::Delete(id) => {
+                let index = scene.part_index(id).ok_or(EditError::NoPart(id))?;
+                let removed = scene
+                    .connections
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|(_, c)| c.involves(id))
+                    .collect();
+                Change::Delete {
+                    index,
+                    part: scene.parts[index].clone(),
+                    removed,
+                }
+            }
+            Edit::SetTransform(id, after) => {
+                check_transform(&after)?;
+                let before = part(id)?.transform;
+                let removed = self.broken_connections(id, &after, assets)?;
+                Change::SetTransform {
+                    id,
+                    before,
+                    after,
+                    removed,
+                }
+            }
+            Edit::SetMaterial(id, after) => {
+                check_material(&after)?;
+                let after = settle_texture(after, assets);
+                Change::SetMaterial {
+                    id,
+                    before: part(id)?.material.clone(),
+                    after,
+                }
+            }
+            Edit::AddLight(l) => {
+                check_light(&l)?;
+                Change::AddLight(l)
+            }
+            Edit::RemoveLight(index) => Change::RemoveLight {
+                index,
+                light: light(index)?.clone(),
+            },
+            Edit::SetLight(index, after) => {
+                check_light(&after)?;
+                Change::SetLight {
+                    index,
+                    before: light(index)?.clone(),
+                    after,
+                }
+            }
+            Edit::SetAmbient(after) => {
+                if !(after.is_finite() && (0.0..=1.0).contains(&after)) {
+                    return Err(EditError::Invalid(format!(
+                        "ambient {after} is not within 0..=1"
+                    )));
+                }
+                Change::SetAmbient {
+                    before: scene.ambient,
+                    after,
+                }
+            }
+        })
+    }
+
+    /// The connections of `id` whose faces no longer touch once it has transform `t`.
+    fn broken_connections(
+        &self,
+        id: PartId,
+        t: &Transform,
+        assets: &mut Assets,
+    ) -> Result<Vec<(usize, Connection)>, EditError> {
+        let scene = &self.scene;
+        let mut out = Vec::new();
+        for (i, c) in scene.connections.iter().enumerate() {
+            if !c.involves(id) {
+                continue;
+            }
+            let other_id = if c.parent == id { c.child } else { c.parent };
+            let (Some(me), Some(other)) = (scene.part(id), scene.part(other_id)) else {
+                out.push((i, *c));
+                continue;
+            };
+            let my_shape = assets.shape(&me.source)?;
+            let other_shape = assets.shape(&other.source)?;
+            let my_face = c.face_of(id).and_then(|f| my_shape.faces.get(f as usize));
+            let other_face = c
+                .face_of(other_id)
+                .and_then(|f| other_shape.faces.get(f as usize));
+            let touching = match (my_face, other_face) {
+                (Some(a), Some(b)) => {
+                    let a = a.transformed(t);
+                    let b = b.transformed(&other.transform);
+                    let tol = contact_tolerance(
+                        my_shape.size(t.scale),
+                        other_shape.size(other.transform.scale),
+                    );
+                    faces_touch(&a, &b, tol)
+                }
+                _ => false,
+            };
+            if !touching {
+                out.push((i, *c));
             }
         }
-        None
+        Ok(out)
     }
 }
 
-/// What is wrong with a part's transform, if anything.
-pub fn transform_problem(t: &Transform) -> Option<String> {
-    if !t.translation.is_finite() {
-        Some(format!(
-            "translation {:?} is not finite",
-            t.translation.to_array()
-        ))
-    } else if !t.rotation.is_finite() || (t.rotation.length() - 1.0).abs() >= 1e-3 {
-        Some(format!(
-            "rotation {:?} is not a unit quaternion",
-            t.rotation.to_array()
-        ))
-    } else if !t.scale.is_finite() || t.scale.cmpeq(Vec3::ZERO).any() {
-        Some(format!(
-            "scale {:?} is not finite or has a zero",
-            t.scale.to_array()
-        ))
-    } else {
-        None
+/// A file path as the scene keeps it in memory: absolute (against the assets' base
+/// folder) and without `.` or `..`, which is also how a saved file loads back, so that
+/// a scene round-trips through its file unchanged.
+fn settled(path: &std::path::Path, assets: &Assets) -> std::path::PathBuf {
+    normalize(&absolute(&assets.resolve(path)))
+}
+
+fn settle_texture(mut m: Material, assets: &Assets) -> Material {
+    if let Some(t) = &m.texture {
+        m.texture = Some(settled(t, assets));
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::snap::Snapper;
+    use konstrukt_math::Color;
+    use konstrukt_math::glam::Quat;
+    use konstrukt_mesh::StandardPart;
+    use proptest::prelude::*;
+
+    fn assets() -> Assets {
+        Assets::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/parts"))
+    }
+
+    fn new(p: StandardPart) -> NewPart {
+        NewPart::new(PartSource::Standard(p))
+    }
+
+    /// A tower: a cube at the origin and `n` cubes stacked on its top.
+    fn tower(a: &mut Assets, n: usize) -> Document {
+        let mut doc = Document::new(Scene::default());
+        doc.place(a, &new(StandardPart::Cube), None, Material::default())
+            .expect("first");
+        for _ in 0..n {
+            let ph = doc
+                .scene()
+                .phantoms(a, &new(StandardPart::Cube))
+                .expect("ph");
+            let top = ph
+                .iter()
+                .max_by(|x, y| {
+                    x.transform
+                        .translation
+                        .y
+                        .total_cmp(&y.transform.translation.y)
+                })
+                .expect("a phantom on top");
+            doc.place(a, &new(StandardPart::Cube), Some(top), Material::default())
+                .expect("place");
+        }
+        doc
+    }
+
+    #[test]
+    fn first_part_goes_to_the_origin_and_later_ones_attach() {
+        let mut a = assets();
+        let doc = tower(&mut a, 3);
+        let s = doc.scene();
+        assert_eq!(s.parts.len(), 4);
+        assert_eq!(s.parts[0].transform.translation, Vec3::ZERO);
+        assert_eq!(s.parts[3].transform.translation, Vec3::new(0.0, 3.0, 0.0));
+        assert_eq!(s.parts[2].name, "Cube 2");
+        assert_eq!(s.connections.len(), 3);
+        let mut doc2 = Document::new(Scene::default());
+        let err = doc2
+            .apply(
+                Edit::Place {
+                    source: PartSource::Standard(StandardPart::Cube),
+                    transform: Transform::IDENTITY,
+                    material: Material::default(),
+                    attachments: vec![Attachment {
+                        parent: 0,
+                        parent_face: 0,
+                        child_face: 0,
+                    }],
+                },
+                &mut a,
+            )
+            .expect_err("first part attaches to nothing");
+        assert!(matches!(err, EditError::FirstAttached));
+        let mut doc3 = tower(&mut a, 0);
+        let err = doc3
+            .place(&mut a, &new(StandardPart::Cube), None, Material::default())
+            .expect_err("second part must attach");
+        assert!(matches!(err, EditError::NotAttached));
+    }
+
+    #[test]
+    fn deleting_a_middle_part_leaves_the_top_floating_until_undo() {
+        let mut a = assets();
+        let mut doc = tower(&mut a, 4);
+        let floating =
+            |doc: &Document, a: &mut Assets| Snapper::new(doc.scene(), a).expect("snap").floating();
+        assert!(floating(&doc, &mut a).is_empty());
+        doc.apply(Edit::Delete(2), &mut a).expect("delete");
+        assert_eq!(floating(&doc, &mut a), vec![3, 4]);
+        // The parts above stay where they were.
+        assert_eq!(doc.scene().part(4).expect("4").transform.translation.y, 4.0);
+        assert!(doc.undo());
+        assert!(floating(&doc, &mut a).is_empty());
+        assert!(doc.redo());
+        assert_eq!(floating(&doc, &mut a), vec![3, 4]);
+    }
+
+    #[test]
+    fn moving_a_part_drops_only_the_connections_that_no_longer_touch() {
+        let mut a = assets();
+        let mut doc = tower(&mut a, 2);
+        // Sliding the middle cube by a quarter keeps both faces touching.
+        let mut t = doc.scene().part(1).expect("1").transform;
+        t.translation.x += 0.25;
+        doc.apply(Edit::SetTransform(1, t), &mut a).expect("slide");
+        assert_eq!(doc.scene().connections.len(), 2);
+        // Lifting it breaks both.
+        t.translation.y += 0.5;
+        doc.apply(Edit::SetTransform(1, t), &mut a).expect("lift");
+        assert!(doc.scene().connections.is_empty());
+        let snap = Snapper::new(doc.scene(), &mut a).expect("snap");
+        assert_eq!(snap.floating(), vec![1, 2]);
+        assert_eq!(snap.overlaps(), vec![(1, 2)]);
+        assert!(doc.undo());
+        assert_eq!(doc.scene().connections.len(), 2);
+    }
+
+    #[test]
+    fn bad_edits_are_refused_and_change_nothing() {
+        let mut a = assets();
+        let mut doc = tower(&mut a, 1);
+        let before = doc.scene().clone();
+        let mut t = Transform::IDENTITY;
+        t.translation.x = f32::NAN;
+        assert!(doc.apply(Edit::SetTransform(0, t), &mut a).is_err());
+        assert!(
+            doc.apply(Edit::SetTransform(9, Transform::IDENTITY), &mut a)
+                .is_err()
+        );
+        let m = Material {
+            transparency: 2.0,
+            ..Material::default()
+        };
+        let err = doc.apply(Edit::SetMaterial(0, m), &mut a).expect_err("bad");
+        assert!(err.to_string().contains("transparency"), "{err}");
+        assert!(doc.apply(Edit::RemoveLight(5), &mut a).is_err());
+        assert!(doc.apply(Edit::SetAmbient(f32::INFINITY), &mut a).is_err());
+        assert_eq!(doc.scene(), &before);
+        assert!(doc.can_undo());
+    }
+
+    #[derive(Clone, Debug)]
+    enum Op {
+        Place(usize, usize, u8),
+        Delete(usize),
+        Move(usize, i8, i8, i8),
+        Paint(usize, u8),
+        AddLight(i8),
+        RemoveLight(usize),
+        EditLight(usize, u8),
+        Ambient(u8),
+        Undo,
+    }
+
+    fn op() -> impl Strategy<Value = Op> {
+        prop_oneof![
+            3 => (0..5usize, 0..64usize, 0..4u8).prop_map(|(p, k, r)| Op::Place(p, k, r)),
+            1 => (0..16usize).prop_map(Op::Delete),
+            2 => (0..16usize, -2..3i8, -2..3i8, -2..3i8).prop_map(|(i, x, y, z)| Op::Move(i, x, y, z)),
+            1 => (0..16usize, 0..255u8).prop_map(|(i, c)| Op::Paint(i, c)),
+            1 => (-5..5i8).prop_map(Op::AddLight),
+            1 => (0..3usize).prop_map(Op::RemoveLight),
+            1 => (0..3usize, 0..255u8).prop_map(|(i, c)| Op::EditLight(i, c)),
+            1 => (0..=10u8).prop_map(Op::Ambient),
+            1 => Just(Op::Undo),
+        ]
+    }
+
+    fn edit_for(op: &Op, doc: &Document, a: &mut Assets) -> Option<Edit> {
+        let s = doc.scene();
+        let id_at = |i: usize| s.parts.get(i % s.parts.len().max(1)).map(|p| p.id);
+        Some(match *op {
+            Op::Place(p, k, r) => {
+                let mut n = new(StandardPart::ALL[p]);
+                n.rotation = Quat::from_rotation_x(f32::from(r) * std::f32::consts::FRAC_PI_2);
+                let ph = s.phantoms(a, &n).ok()?;
+                if s.parts.is_empty() {
+                    Edit::place(&n, None, Material::default())
+                } else {
+                    Edit::place(&n, Some(ph.get(k % ph.len().max(1))?), Material::default())
+                }
+            }
+            Op::Delete(i) => Edit::Delete(id_at(i)?),
+            Op::Move(i, x, y, z) => {
+                let id = id_at(i)?;
+                let mut t = s.part(id)?.transform;
+                t.translation += Vec3::new(f32::from(x), f32::from(y), f32::from(z)) * 0.5;
+                Edit::SetTransform(id, t)
+            }
+            Op::Paint(i, c) => {
+                let id = id_at(i)?;
+                Edit::SetMaterial(
+                    id,
+                    Material {
+                        color: Color::from_rgb8([c, 255 - c, c / 2]),
+                        reflectivity: f32::from(c) / 255.0,
+                        ..Material::default()
+                    },
+                )
+            }
+            Op::AddLight(x) => Edit::AddLight(Light::white(Vec3::new(f32::from(x), 5.0, 1.0))),
+            Op::RemoveLight(i) => Edit::RemoveLight(i),
+            Op::EditLight(i, c) => Edit::SetLight(
+                i,
+                Light {
+                    position: Vec3::splat(f32::from(c)),
+                    color: Color::grey(f32::from(c) / 255.0),
+                    intensity: 0.5,
+                },
+            ),
+            Op::Ambient(v) => Edit::SetAmbient(f32::from(v) / 10.0),
+            Op::Undo => return None,
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+        #[test]
+        fn undo_all_restores_and_redo_all_replays(ops in proptest::collection::vec(op(), 1..24)) {
+            let mut a = assets();
+            let original = tower(&mut a, 2).into_scene();
+            let mut doc = Document::new(original.clone());
+            for op in &ops {
+                if matches!(op, Op::Undo) {
+                    doc.undo();
+                    continue;
+                }
+                if let Some(edit) = edit_for(op, &doc, &mut a) {
+                    // Refused edits (a light index out of range) change nothing.
+                    let before = doc.scene().clone();
+                    if doc.apply(edit, &mut a).is_err() {
+                        prop_assert_eq!(doc.scene(), &before);
+                    }
+                }
+            }
+            // Drop whatever was undone along the way so the end state is the top.
+            while doc.redo() {}
+            let end = doc.scene().clone();
+            let mut steps = 0;
+            while doc.undo() {
+                steps += 1;
+            }
+            prop_assert_eq!(doc.scene(), &original);
+            for _ in 0..steps {
+                prop_assert!(doc.redo());
+            }
+            prop_assert!(!doc.redo());
+            prop_assert_eq!(doc.scene(), &end);
+        }
     }
 }

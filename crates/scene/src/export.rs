@@ -3,14 +3,16 @@
 
 use crate::atomic::{WriteError, check_writable, write_atomic};
 use crate::file::{folder_of, normalize};
-use crate::{Assets, Material, PartId, Scene};
+use crate::assets::Assets;
+use crate::loader::PartFileError;
+use crate::scene::{Material, PartId, Scene};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Why the model could not be exported.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
-    /// A part's mesh could not be loaded.
+    /// A part's file could not be loaded.
     #[error("part {id} (`{name}`): {error}")]
     Part {
         /// The part.
@@ -18,7 +20,7 @@ pub enum ExportError {
         /// Its display name.
         name: String,
         /// What went wrong (it names the file).
-        error: konstrukt_mesh::MeshError,
+        error: PartFileError,
     },
     /// The output path has no file name to put the MTL beside.
     #[error("{}: not a file name", path.display())]
@@ -205,7 +207,7 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Part, PartSource};
+    use crate::scene::{Part, PartSource};
     use konstrukt_math::glam::{Quat, Vec3};
     use konstrukt_math::{Color, Transform};
     use konstrukt_mesh::StandardPart;

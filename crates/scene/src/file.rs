@@ -1,12 +1,12 @@
 //! The scene file: versioned JSON through serde, saved atomically.
 //!
-//! In memory a scene's file paths (OBJ parts, textures) are absolute; in the file they
+//! In memory a scene's file paths (part files, textures) are absolute; in the file they
 //! are stored relative to the scene file's folder where that is short (the file lies in
 //! the folder, below it, or up to two folders above), so a folder of scene and parts can
 //! be moved as a whole. Loading makes them absolute again, so `load(save(s)) == s`.
 
 use crate::atomic::{WriteError, write_atomic};
-use crate::{Connection, Light, Part, PartId, PartSource, Scene};
+use crate::scene::{Connection, Light, Part, PartId, PartSource, Scene};
 use konstrukt_math::Camera;
 use konstrukt_mesh::one_line;
 use serde::{Deserialize, Serialize};
@@ -301,7 +301,7 @@ fn relative_if_near(path: &Path, dir: &Path) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Material;
+    use crate::scene::Material;
     use konstrukt_math::Color;
     use konstrukt_math::Transform;
     use konstrukt_math::glam::{Quat, Vec3};

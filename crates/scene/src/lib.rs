@@ -1,10 +1,28 @@
 //! The konstrukt scene document, its snapping graph, and what renderers read of it.
 //!
-//! A [`Scene`] is plain data: parts (each a mesh source, a transform and a material),
+//! A [`Scene`] is plain data: parts (each a part source, a transform and a material),
 //! point lights, the ambient level, the camera, and the connection graph's edges.
 //! Meshes are not stored in it; they are resolved through an [`Assets`] cache, so a
 //! mesh is loaded once and shared by every part made from it, and a [`RenderScene`] is
 //! the renderer-facing snapshot with every mesh and texture resolved.
+//!
+//! # Modules
+//!
+//! Each file is named for what it holds:
+//!
+//! - `scene.rs` — [`Scene`] and its parts: [`Part`], [`PartSource`], [`Material`],
+//!   [`Light`], [`Connection`];
+//! - `file.rs` — the scene file (versioned JSON, paths relative to the file);
+//!   `atomic.rs` — [`write_atomic`]; `export.rs` — the OBJ+MTL export;
+//! - `loader.rs` — one way in for a part's geometry: [`PartLoader`] picks the loader by
+//!   the file's extension ([`PartFormat`]);
+//! - `assets.rs` — the [`Assets`] cache; `render_scene.rs` — [`RenderScene`];
+//! - `geometry.rs` — the convex hull, vertex welding and the boundary to parry3d (the
+//!   only file that names it: its types stay behind glam wrappers);
+//! - `attach.rs` — [`AttachFace`] and [`attach_faces`]; `collide.rs` — [`PartShape`],
+//!   the collision shapes, the overlap test and the contact tolerance ([`REL_TOL`]);
+//! - `snap.rs` — the snapping graph, [`Snapper`]; `document.rs` — [`Document`] and
+//!   [`Edit`], the undo history.
 //!
 //! # Why the snapping graph is built this way
 //!
@@ -14,8 +32,8 @@
 //! - **Attach faces come from geometry** ([`attach_faces`]): the maximal connected
 //!   coplanar regions of a mesh that lie on its convex hull and are wide enough for its
 //!   size. That gives a cube 6, a cylinder its 2 caps, a pyramid 5 and a cone 1 without
-//!   a line of per-shape code, and works the same for a user's OBJ. A part with none (a
-//!   sphere) falls back to its bounding box's 6 faces.
+//!   a line of per-shape code, and works the same for any part file. A part with none
+//!   (a sphere) falls back to its bounding box's 6 faces.
 //! - **Phantoms only translate** the new part: its rotation and scale are the user's.
 //!   Each free face of each placed part, paired with each opposite face of the new
 //!   part, gives a flush placement, centred, or on a grid of the new part's footprint
@@ -60,24 +78,27 @@
 //! ```
 #![deny(missing_docs)]
 
+mod assets;
 mod atomic;
 mod attach;
 mod collide;
 mod document;
 mod export;
 mod file;
-mod history;
-mod render;
+mod geometry;
+mod loader;
+mod render_scene;
+mod scene;
 mod snap;
 
 pub use atomic::{WriteError, check_writable, write_atomic};
 pub use attach::{AttachFace, MIN_FACE_FRACTION, MIN_FLAT_FRACTION, attach_faces, bounds_faces};
 pub use collide::{PartShape, REL_TOL};
-pub use document::{
-    Connection, Light, Material, Part, PartId, PartSource, Scene, transform_problem,
-};
+pub use assets::{AssetError, Assets};
+pub use document::{Document, Edit, EditError};
 pub use export::{ExportError, ExportStats, export_strings};
 pub use file::{SCENE_VERSION, SceneFileError};
-pub use history::{Document, Edit, EditError};
-pub use render::{AssetError, Assets, Instance, RenderScene};
+pub use loader::{PartFileError, PartFormat, PartLoader};
+pub use render_scene::{Instance, RenderScene};
+pub use scene::{Connection, Light, Material, Part, PartId, PartSource, Scene, transform_problem};
 pub use snap::{Attachment, MAX_GRID_STEPS, NewPart, Phantom, SnapError, Snapper, faces_touch};

@@ -2,13 +2,14 @@
 //! without overlap, the connection graph's occupancy and the overlap and floating
 //! queries. It is a pure function of the scene (and the meshes its parts name).
 
+use crate::assets::Assets;
 use crate::attach::AttachFace;
-use crate::collide::{self, Posed, REL_TOL};
-use crate::{Assets, Connection, PartId, PartShape, PartSource, Scene};
+use crate::collide::{self, PartShape, Posed, REL_TOL, contact_tolerance};
+use crate::geometry::BoxTree;
+use crate::loader::PartFileError;
+use crate::scene::{Connection, PartId, PartSource, Scene};
+use konstrukt_math::Transform;
 use konstrukt_math::glam::{Quat, Vec2, Vec3};
-use konstrukt_math::{Aabb, Transform};
-use konstrukt_mesh::MeshError;
-use parry3d::partitioning::{Bvh, BvhBuildStrategy};
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::sync::Arc;
 
@@ -18,7 +19,7 @@ const OPPOSITE_EPS: f32 = 1e-6;
 /// gets this many rows and columns around the face's centre.
 pub const MAX_GRID_STEPS: usize = 32;
 
-/// Why the snapping graph could not be built: a mesh could not be loaded.
+/// Why the snapping graph could not be built: a part file could not be loaded.
 #[derive(Debug, thiserror::Error)]
 pub enum SnapError {
     /// A placed part's mesh.
@@ -29,11 +30,11 @@ pub enum SnapError {
         /// Its display name.
         name: String,
         /// What went wrong (it names the file).
-        error: MeshError,
+        error: PartFileError,
     },
     /// The mesh of the part about to be placed.
     #[error("{0}")]
-    NewPart(MeshError),
+    NewPart(PartFileError),
 }
 
 /// The part about to be placed: its mesh and the rotation and scale chosen for it.
@@ -109,7 +110,7 @@ struct Placed {
 pub struct Snapper {
     placed: Vec<Placed>,
     index: HashMap<PartId, usize>,
-    bvh: Bvh,
+    tree: BoxTree,
     connections: Vec<Connection>,
 }
 
@@ -122,19 +123,12 @@ impl std::fmt::Debug for Snapper {
     }
 }
 
-fn to_parry_aabb(b: &Aabb) -> parry3d::bounding_volume::Aabb {
-    parry3d::bounding_volume::Aabb::new(
-        parry3d::math::Vector::new(b.min.x, b.min.y, b.min.z),
-        parry3d::math::Vector::new(b.max.x, b.max.y, b.max.z),
-    )
-}
-
 /// The world faces and collision shape of `source` under `t`.
 fn resolve(
     assets: &mut Assets,
     source: &PartSource,
     t: &Transform,
-) -> Result<(Arc<PartShape>, Posed, Vec<AttachFace>), MeshError> {
+) -> Result<(Arc<PartShape>, Posed, Vec<AttachFace>), PartFileError> {
     let shape = assets.shape(source)?;
     let collider = assets.collider(source, t.scale)?;
     let faces = shape.faces.iter().map(|f| f.transformed(t)).collect();
@@ -165,15 +159,11 @@ impl Snapper {
                 faces,
             });
         }
-        let leaves: Vec<_> = placed
-            .iter()
-            .map(|p| to_parry_aabb(&p.posed.aabb))
-            .collect();
-        let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves);
+        let tree = BoxTree::new(placed.iter().map(|p| p.posed.aabb));
         let mut snapper = Self {
             placed,
             index,
-            bvh,
+            tree,
             connections: scene.connections.clone(),
         };
         snapper.mark_occupied();
@@ -257,7 +247,7 @@ impl Snapper {
                     if face.normal.dot(target.normal) > -(1.0 - OPPOSITE_EPS) {
                         continue;
                     }
-                    let tol = REL_TOL * size.min(p.posed.collider.size);
+                    let tol = contact_tolerance(size, p.posed.collider.size);
                     for t in placements(target, face, tol) {
                         let a = Attachment {
                             parent: p.id,
@@ -296,10 +286,9 @@ impl Snapper {
 
     /// Whether `posed` overlaps any placed part other than `skip`.
     fn overlaps_any(&self, posed: &Posed, skip: Option<usize>) -> bool {
-        let query = to_parry_aabb(&posed.aabb);
-        self.bvh.intersect_aabb(&query).any(|i| {
-            Some(i as usize) != skip && collide::overlap(posed, &self.placed[i as usize].posed)
-        })
+        self.tree
+            .intersecting(&posed.aabb)
+            .any(|i| Some(i) != skip && collide::overlap(posed, &self.placed[i].posed))
     }
 
     /// Whether a part made from `source` and placed by `transform` would overlap any
@@ -323,11 +312,9 @@ impl Snapper {
     pub fn overlaps(&self) -> Vec<(PartId, PartId)> {
         let mut out = Vec::new();
         for (i, a) in self.placed.iter().enumerate() {
-            let query = to_parry_aabb(&a.posed.aabb);
             let mut hits: Vec<usize> = self
-                .bvh
-                .intersect_aabb(&query)
-                .map(|j| j as usize)
+                .tree
+                .intersecting(&a.posed.aabb)
                 .filter(|&j| j > i)
                 .filter(|&j| collide::overlap(&a.posed, &self.placed[j].posed))
                 .collect();
@@ -485,7 +472,7 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Material, Part};
+    use crate::scene::{Material, Part};
     use konstrukt_mesh::StandardPart;
 
     pub(crate) fn assets() -> Assets {

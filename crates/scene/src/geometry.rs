@@ -1,0 +1,349 @@
+//! Geometry that attach faces, collision shapes and the snapping graph share — the
+//! convex hull, vertex welding, closedness and volume — and the boundary to parry3d.
+//!
+//! This is the only file of the crate that names parry3d. parry speaks glam 0.33
+//! (through glamx) and the workspace glam 0.34: vectors cross here, component by
+//! component, and every parry type stays behind a wrapper of this module ([`Hull`],
+//! [`ConvexShape`], [`MeshShape`], [`Pose`], [`BoxTree`]). A parry constructor that
+//! panics on input it did not expect gives `None` instead, so no mesh can crash the
+//! program.
+
+use konstrukt_math::Aabb;
+use konstrukt_math::glam::{Quat, Vec3};
+use konstrukt_mesh::Mesh;
+use parry3d::bounding_volume::Aabb as PAabb;
+use parry3d::math::{Pose as PPose, Rotation as PRotation, Vector as PVec};
+use parry3d::partitioning::{Bvh, BvhBuildStrategy, BvhNode};
+use parry3d::query::PointQuery;
+use parry3d::shape::{ConvexPolyhedron, Shape, TriMesh, TriMeshFlags};
+use std::collections::HashMap;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+/// Positions closer than this fraction of a part's bounding-box diagonal are one
+/// corner when welded.
+const WELD_FRACTION: f32 = 1e-6;
+
+fn pv(v: Vec3) -> PVec {
+    PVec::new(v.x, v.y, v.z)
+}
+
+fn gv(v: PVec) -> Vec3 {
+    Vec3::new(v.x, v.y, v.z)
+}
+
+fn paabb(b: &Aabb) -> PAabb {
+    PAabb::new(pv(b.min), pv(b.max))
+}
+
+/// Runs a parry constructor, turning a panic inside it (on input parry did not expect)
+/// into `None`, so that no mesh can crash the program.
+fn guarded<T>(f: impl FnOnce() -> Option<T>) -> Option<T> {
+    catch_unwind(AssertUnwindSafe(f)).ok().flatten()
+}
+
+/// A convex hull: its vertices and outward triangles over them.
+#[derive(Clone, Debug)]
+pub(crate) struct Hull {
+    /// The hull's vertices (a subset of the points it was built from).
+    pub(crate) vertices: Vec<Vec3>,
+    /// Its triangles, wound outward, indexing `vertices`.
+    pub(crate) triangles: Vec<[u32; 3]>,
+}
+
+/// The convex hull of `points` as parry computes it, or `None` for degenerate input
+/// (fewer than four points off one plane, or points that are not finite).
+pub(crate) fn convex_hull(points: &[Vec3]) -> Option<Hull> {
+    if points.len() < 4 || !points.iter().all(|p| p.is_finite()) {
+        return None;
+    }
+    let pts: Vec<PVec> = points.iter().map(|&p| pv(p)).collect();
+    let (v, i) = guarded(|| parry3d::transformation::try_convex_hull(&pts).ok())?;
+    if i.len() < 4 {
+        return None;
+    }
+    Some(Hull {
+        vertices: v.into_iter().map(gv).collect(),
+        triangles: i,
+    })
+}
+
+/// Welds `positions` of a part whose bounding-box diagonal is `size`: positions within
+/// a millionth of `size` of each other (vertices split for UV or normal seams) get one
+/// corner number, numbered in order of first appearance.
+pub(crate) fn weld(positions: &[Vec3], size: f32) -> Vec<u32> {
+    let quantum = size * WELD_FRACTION;
+    let mut id: HashMap<[i64; 3], u32> = HashMap::with_capacity(positions.len());
+    positions
+        .iter()
+        .map(|&p| {
+            let k = (p / quantum).round();
+            let n = id.len() as u32;
+            *id.entry([k.x as i64, k.y as i64, k.z as i64]).or_insert(n)
+        })
+        .collect()
+}
+
+/// Whether every edge of `mesh` (between welded positions) has exactly two triangles,
+/// running along it in opposite directions.
+pub(crate) fn is_closed(mesh: &Mesh) -> bool {
+    let size = mesh.bounds().diagonal();
+    let quantum = size * WELD_FRACTION;
+    if quantum.is_nan() || quantum <= 0.0 {
+        return false;
+    }
+    let corner = weld(&mesh.positions, size);
+    // Per undirected edge: how many triangles use it, and forward minus backward uses.
+    let mut edges: HashMap<(u32, u32), (u32, i32)> = HashMap::new();
+    for t in &mesh.indices {
+        for k in 0..3 {
+            let a = corner[t[k] as usize];
+            let b = corner[t[(k + 1) % 3] as usize];
+            if a == b {
+                return false;
+            }
+            let (key, dir) = if a < b { ((a, b), 1) } else { ((b, a), -1) };
+            let e = edges.entry(key).or_insert((0, 0));
+            e.0 += 1;
+            e.1 += dir;
+        }
+    }
+    !edges.is_empty()
+        && edges
+            .values()
+            .all(|&(uses, balance)| uses == 2 && balance == 0)
+}
+
+/// The signed volume enclosed by the triangles `tris` over `points` (positive when
+/// they are wound outward).
+pub(crate) fn signed_volume(points: &[Vec3], tris: &[[u32; 3]]) -> f64 {
+    tris.iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| points[i as usize].as_dvec3());
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum()
+}
+
+/// A rotation and translation, as parry's queries take them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Pose(PPose);
+
+impl Pose {
+    /// `rotation`, then `translation`.
+    pub(crate) fn new(rotation: Quat, translation: Vec3) -> Self {
+        let r = PRotation::from_xyzw(rotation.x, rotation.y, rotation.z, rotation.w);
+        Self(PPose::from_parts(pv(translation), r))
+    }
+}
+
+/// A convex polyhedron for exact convex–convex contact.
+#[derive(Debug)]
+pub(crate) struct ConvexShape(ConvexPolyhedron);
+
+impl ConvexShape {
+    /// The polyhedron of a convex hull's vertices and outward triangles, or `None` when
+    /// parry cannot build one from them.
+    pub(crate) fn new(points: &[Vec3], triangles: &[[u32; 3]]) -> Option<Self> {
+        let pts: Vec<PVec> = points.iter().map(|&p| pv(p)).collect();
+        guarded(|| ConvexPolyhedron::from_convex_mesh(pts, triangles)).map(Self)
+    }
+
+    /// Its face planes `(n, d)`: inside where `n·p < d`.
+    pub(crate) fn planes(&self) -> Vec<(Vec3, f32)> {
+        let poly = &self.0;
+        poly.faces()
+            .iter()
+            .map(|f| {
+                let n = gv(f.normal);
+                let vid = poly.vertices_adj_to_face()[f.first_vertex_or_edge as usize];
+                (n, n.dot(gv(poly.points()[vid as usize])))
+            })
+            .collect()
+    }
+
+    /// Its vertices.
+    pub(crate) fn vertices(&self) -> impl Iterator<Item = Vec3> + '_ {
+        self.0.points().iter().map(|&p| gv(p))
+    }
+}
+
+/// A triangle mesh with parry's BVH, for contact with non-convex parts and for point
+/// queries.
+#[derive(Debug)]
+pub(crate) struct MeshShape(TriMesh);
+
+impl MeshShape {
+    /// The mesh of `vertices` and `triangles` (duplicate vertices merged); `oriented`
+    /// (for a closed mesh wound outward) lets [`Self::contains`] decide by
+    /// pseudo-normals. `None` when parry cannot build a mesh from them (every triangle
+    /// degenerate).
+    pub(crate) fn new(vertices: &[Vec3], triangles: Vec<[u32; 3]>, oriented: bool) -> Option<Self> {
+        let verts: Vec<PVec> = vertices.iter().map(|&p| pv(p)).collect();
+        let flags = if oriented {
+            TriMeshFlags::MERGE_DUPLICATE_VERTICES | TriMeshFlags::ORIENTED
+        } else {
+            TriMeshFlags::MERGE_DUPLICATE_VERTICES
+        };
+        guarded(|| TriMesh::with_flags(verts, triangles, flags).ok()).map(Self)
+    }
+
+    /// Whether `p` lies inside the (oriented) mesh.
+    pub(crate) fn contains(&self, p: Vec3) -> bool {
+        self.0.contains_local_point(pv(p))
+    }
+
+    /// The point of the mesh's surface nearest `p`.
+    pub(crate) fn nearest(&self, p: Vec3) -> Vec3 {
+        gv(self.0.project_local_point(pv(p), false).point)
+    }
+}
+
+/// A shape contact is asked of.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Solid<'a> {
+    /// A convex polyhedron.
+    Convex(&'a ConvexShape),
+    /// A triangle mesh (a convex shape it touches counts as solid).
+    Mesh(&'a MeshShape),
+}
+
+impl Solid<'_> {
+    fn shape(&self) -> &dyn Shape {
+        match self {
+            Solid::Convex(c) => &c.0,
+            Solid::Mesh(m) => &m.0,
+        }
+    }
+}
+
+/// parry has no contact algorithm for a pair of shapes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Unsupported;
+
+/// The signed distance where `a` (posed by `pa`) and `b` (by `pb`) touch, negative
+/// when they interpenetrate (minus the penetration depth), or `None` when they are
+/// apart.
+pub(crate) fn contact(
+    pa: &Pose,
+    a: Solid<'_>,
+    pb: &Pose,
+    b: Solid<'_>,
+) -> Result<Option<f32>, Unsupported> {
+    match parry3d::query::contact(&pa.0, a.shape(), &pb.0, b.shape(), 0.0) {
+        Ok(c) => Ok(c.map(|c| c.dist)),
+        Err(_) => Err(Unsupported),
+    }
+}
+
+/// A bounding-volume hierarchy over boxes, for the broad phase.
+pub(crate) struct BoxTree(Bvh);
+
+impl BoxTree {
+    /// The tree over `boxes`; queries answer their indices.
+    pub(crate) fn new(boxes: impl IntoIterator<Item = Aabb>) -> Self {
+        let leaves: Vec<PAabb> = boxes.into_iter().map(|b| paabb(&b)).collect();
+        Self(Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves))
+    }
+
+    /// The indices of the boxes that share a point with `query`.
+    pub(crate) fn intersecting(&self, query: &Aabb) -> impl Iterator<Item = usize> + '_ {
+        // What `Bvh::intersect_aabb` does, with the query owned by the iterator.
+        let query = BvhNode::leaf(paabb(query), 0);
+        self.0
+            .leaves(move |node: &BvhNode| node.intersects(&query))
+            .map(|i| i as usize)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_mesh::StandardPart;
+
+    #[test]
+    fn hull_of_a_cube_has_its_eight_corners() {
+        let cube = StandardPart::Cube.generate();
+        let hull = convex_hull(&cube.positions).expect("hull");
+        assert_eq!(hull.vertices.len(), 8);
+        assert_eq!(hull.triangles.len(), 12);
+        let v = signed_volume(&hull.vertices, &hull.triangles);
+        assert!((v - 1.0).abs() < 1e-6, "outward, unit volume: {v}");
+        assert!(convex_hull(&cube.positions[..3]).is_none());
+        let flat = [Vec3::ZERO, Vec3::X, Vec3::Z, Vec3::ONE.with_y(0.0)];
+        assert!(convex_hull(&flat).is_none(), "all on one plane");
+        let bad = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::splat(f32::NAN)];
+        assert!(convex_hull(&bad).is_none());
+    }
+
+    #[test]
+    fn weld_joins_seam_copies_in_order_of_first_appearance() {
+        let p = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::new(1e-9, 0.0, 0.0),
+            Vec3::Y,
+            Vec3::X,
+        ];
+        assert_eq!(weld(&p, 1.0), vec![0, 1, 0, 2, 1]);
+    }
+
+    #[test]
+    fn closed_means_every_edge_twice_in_opposite_directions() {
+        assert!(is_closed(&StandardPart::Cube.generate()));
+        let mut open = StandardPart::Cube.generate();
+        open.indices.pop();
+        assert!(!is_closed(&open));
+        assert!(!is_closed(&Mesh::default()));
+    }
+
+    #[test]
+    fn box_tree_finds_the_boxes_a_query_touches() {
+        let boxes: Vec<Aabb> = (0..10)
+            .map(|i| {
+                let min = Vec3::new(i as f32 * 2.0, 0.0, 0.0);
+                Aabb::from_points([min, min + Vec3::ONE])
+            })
+            .collect();
+        let tree = BoxTree::new(boxes.iter().copied());
+        for query in [
+            Aabb::from_points([Vec3::new(3.5, 0.5, 0.5), Vec3::new(8.0, 0.6, 0.6)]),
+            Aabb::from_points([Vec3::new(1.0, 1.0, 1.0), Vec3::new(2.0, 2.0, 2.0)]),
+            Aabb::from_points([Vec3::new(0.0, 5.0, 0.0), Vec3::new(30.0, 6.0, 1.0)]),
+        ] {
+            let mut hits: Vec<usize> = tree.intersecting(&query).collect();
+            hits.sort_unstable();
+            let brute: Vec<usize> = (0..boxes.len())
+                .filter(|&i| boxes[i].intersects(&query))
+                .collect();
+            assert_eq!(hits, brute, "{query:?}");
+        }
+    }
+
+    #[test]
+    fn convex_and_mesh_shapes_answer_in_glam_terms() {
+        let cube = StandardPart::Cube.generate();
+        let hull = convex_hull(&cube.positions).expect("hull");
+        let convex = ConvexShape::new(&hull.vertices, &hull.triangles).expect("convex");
+        assert_eq!(convex.planes().len(), 6);
+        assert!(convex.planes().iter().all(|&(n, d)| (d - 0.5).abs() < 1e-6
+            && (n.length() - 1.0).abs() < 1e-6));
+        assert_eq!(convex.vertices().count(), 8);
+        let mesh = MeshShape::new(&cube.positions, cube.indices.clone(), true).expect("mesh");
+        assert!(mesh.contains(Vec3::splat(0.25)));
+        assert!(!mesh.contains(Vec3::splat(0.75)));
+        assert!((mesh.nearest(Vec3::new(0.0, 0.4, 0.0)) - Vec3::new(0.0, 0.5, 0.0)).length() < 1e-5);
+        let at = |x: f32| Pose::new(Quat::IDENTITY, Vec3::new(x, 0.0, 0.0));
+        let depth = |b: Solid<'_>| {
+            contact(&at(0.0), Solid::Convex(&convex), &at(0.9), b)
+                .expect("supported")
+                .expect("touching")
+        };
+        let sunk = depth(Solid::Convex(&convex));
+        assert!((sunk + 0.1).abs() < 1e-4, "{sunk}");
+        let sunk = depth(Solid::Mesh(&mesh));
+        assert!(sunk < -0.05, "a triangle 0.1 inside: {sunk}");
+        let apart = contact(&at(0.0), Solid::Convex(&convex), &at(3.0), Solid::Convex(&convex))
+            .expect("supported");
+        assert!(apart.is_none());
+    }
+}

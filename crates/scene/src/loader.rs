@@ -1,0 +1,195 @@
+//! One way in for a part's geometry: a part file's loader is picked by its extension.
+//!
+//! A scene names a part file by its path ([`crate::PartSource::File`]); the file's
+//! extension says its format ([`PartFormat`]) and [`PartLoader::load`] hands it to that
+//! format's loader. Adding a format is a variant of [`PartFormat`] with its extensions,
+//! one match arm in [`PartLoader::load`] and the function it calls; what a loader needs
+//! beyond the path (limits today, a parts library for a format that has one) is kept in
+//! [`PartLoader`].
+
+use konstrukt_mesh::{LoadOptions, Mesh, MeshError};
+use std::path::{Path, PathBuf};
+
+/// A file format konstrukt reads parts from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum PartFormat {
+    /// Wavefront OBJ (`.obj`), through [`konstrukt_mesh::load_obj_with`].
+    Obj,
+}
+
+impl PartFormat {
+    /// Every format, in the order error messages list them.
+    pub const ALL: [PartFormat; 1] = [PartFormat::Obj];
+
+    /// The format's name as people know it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Obj => "OBJ",
+        }
+    }
+
+    /// The file extensions (lower case, without the dot) that name this format.
+    pub fn extensions(self) -> &'static [&'static str] {
+        match self {
+            Self::Obj => &["obj"],
+        }
+    }
+
+    /// The format whose extension `ext` is (in any letter case).
+    pub fn from_extension(ext: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| {
+            f.extensions()
+                .iter()
+                .any(|e| e.eq_ignore_ascii_case(ext))
+        })
+    }
+
+    /// The format `path`'s extension names, if konstrukt reads it.
+    pub fn from_path(path: &Path) -> Option<Self> {
+        Self::from_extension(path.extension()?.to_str()?)
+    }
+
+    /// Every extension konstrukt reads parts from, as a list for messages: `.obj`.
+    pub fn supported() -> String {
+        let all: Vec<String> = Self::ALL
+            .iter()
+            .flat_map(|f| f.extensions())
+            .map(|e| format!(".{e}"))
+            .collect();
+        all.join(", ")
+    }
+}
+
+/// Why a part file could not be loaded. Each message is one line naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum PartFileError {
+    /// The file's extension names no format konstrukt reads.
+    #[error(
+        "cannot read part file {}: `.{extension}` is not a part format konstrukt reads (it reads {})",
+        path.display(),
+        PartFormat::supported()
+    )]
+    UnknownFormat {
+        /// The file.
+        path: PathBuf,
+        /// Its extension, as written.
+        extension: String,
+    },
+    /// The file has no extension to say its format.
+    #[error(
+        "cannot read part file {}: it has no extension to say its format (konstrukt reads {})",
+        path.display(),
+        PartFormat::supported()
+    )]
+    NoExtension {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The OBJ loader refused the file; its message names the file and, where known,
+    /// the line.
+    #[error(transparent)]
+    Obj(#[from] MeshError),
+}
+
+/// Loads part files of every supported format, with what the loaders need besides the
+/// path: the mesh limits.
+#[derive(Clone, Debug, Default)]
+pub struct PartLoader {
+    options: LoadOptions,
+}
+
+impl PartLoader {
+    /// A loader that applies `options` to every mesh it loads.
+    pub fn new(options: LoadOptions) -> Self {
+        Self { options }
+    }
+
+    /// The limits applied to every mesh.
+    pub fn options(&self) -> &LoadOptions {
+        &self.options
+    }
+
+    /// The part file at `path`, read by the loader its extension names.
+    pub fn load(&self, path: &Path) -> Result<Mesh, PartFileError> {
+        match format_of(path)? {
+            PartFormat::Obj => load_obj(path, &self.options),
+        }
+    }
+}
+
+/// The format of the part file at `path`, or why it has none konstrukt reads.
+fn format_of(path: &Path) -> Result<PartFormat, PartFileError> {
+    let Some(ext) = path.extension() else {
+        return Err(PartFileError::NoExtension { path: path.into() });
+    };
+    PartFormat::from_path(path).ok_or_else(|| PartFileError::UnknownFormat {
+        path: path.into(),
+        extension: ext.to_string_lossy().into_owned(),
+    })
+}
+
+fn load_obj(path: &Path, options: &LoadOptions) -> Result<Mesh, PartFileError> {
+    Ok(konstrukt_mesh::load_obj_with(path, options)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parts_dir() -> PathBuf {
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/parts"))
+    }
+
+    #[test]
+    fn extension_picks_the_format_in_any_case() {
+        assert_eq!(
+            PartFormat::from_path(Path::new("a/b.obj")),
+            Some(PartFormat::Obj)
+        );
+        assert_eq!(
+            PartFormat::from_path(Path::new("B.OBJ")),
+            Some(PartFormat::Obj)
+        );
+        assert_eq!(PartFormat::from_path(Path::new("b.stl")), None);
+        assert_eq!(PartFormat::from_path(Path::new("obj")), None);
+        assert_eq!(PartFormat::supported(), ".obj");
+    }
+
+    #[test]
+    fn obj_files_load_through_the_obj_loader() {
+        let path = parts_dir().join("cube.obj");
+        let mesh = PartLoader::default().load(&path).expect("cube");
+        let direct = konstrukt_mesh::load_obj(&path).expect("cube");
+        assert_eq!(mesh.positions, direct.positions);
+        assert_eq!(mesh.indices, direct.indices);
+    }
+
+    #[test]
+    fn unknown_and_missing_extensions_are_errors_naming_the_file() {
+        let err = PartLoader::default()
+            .load(Path::new("parts/wheel.stl"))
+            .expect_err("stl");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("parts/wheel.stl") && msg.contains("`.stl`") && msg.contains(".obj"),
+            "{msg}"
+        );
+        let err = PartLoader::default()
+            .load(Path::new("parts/wheel"))
+            .expect_err("no extension");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("parts/wheel") && msg.contains("no extension"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn the_obj_loader_keeps_its_own_message() {
+        let err = PartLoader::default()
+            .load(Path::new("/nonexistent/gone.obj"))
+            .expect_err("missing");
+        assert!(matches!(err, PartFileError::Obj(_)));
+        assert!(err.to_string().contains("no such file"), "{err}");
+    }
+}

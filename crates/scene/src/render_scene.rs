@@ -1,0 +1,149 @@
+//! What a renderer reads: the scene with every mesh and texture resolved, each
+//! distinct one once.
+
+use crate::assets::{AssetError, Assets};
+use crate::scene::{Light, Material, PartId, Scene};
+use konstrukt_math::{Aabb, Camera, Transform};
+use konstrukt_mesh::{Mesh, Texture};
+use std::sync::Arc;
+
+/// One part as a renderer sees it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Instance {
+    /// The part it draws (for picking).
+    pub part: PartId,
+    /// Index into [`RenderScene::meshes`].
+    pub mesh: usize,
+    /// Object to world.
+    pub transform: Transform,
+    /// Its material (the texture path is resolved into `texture`).
+    pub material: Material,
+    /// Index into [`RenderScene::textures`].
+    pub texture: Option<usize>,
+}
+
+/// A snapshot of a scene for rendering: distinct meshes and textures, each once, and
+/// the instances that use them. Two instances of one mesh share its index, which lets
+/// the ray tracer build one BVH per distinct mesh.
+#[derive(Clone, Debug, Default)]
+pub struct RenderScene {
+    /// Distinct meshes.
+    pub meshes: Vec<Arc<Mesh>>,
+    /// Distinct textures.
+    pub textures: Vec<Arc<Texture>>,
+    /// The parts.
+    pub instances: Vec<Instance>,
+    /// Point lights.
+    pub lights: Vec<Light>,
+    /// Ambient intensity.
+    pub ambient: f32,
+    /// The view.
+    pub camera: Camera,
+}
+
+impl RenderScene {
+    /// An empty snapshot with the given lights, ambient level and camera.
+    pub fn new(lights: Vec<Light>, ambient: f32, camera: Camera) -> Self {
+        Self {
+            lights,
+            ambient,
+            camera,
+            ..Default::default()
+        }
+    }
+
+    /// Resolves every part of `scene` through `assets`.
+    pub fn from_scene(scene: &Scene, assets: &mut Assets) -> Result<Self, AssetError> {
+        let mut out = Self::new(scene.lights.clone(), scene.ambient, scene.camera);
+        for part in &scene.parts {
+            let mesh = assets.mesh(&part.source)?;
+            let texture = match &part.material.texture {
+                Some(path) => Some(assets.texture(path)?),
+                None => None,
+            };
+            out.push(
+                part.id,
+                mesh,
+                part.transform,
+                part.material.clone(),
+                texture,
+            );
+        }
+        Ok(out)
+    }
+
+    /// Adds an instance, sharing the mesh and texture slots with earlier instances of
+    /// the same `Arc`.
+    pub fn push(
+        &mut self,
+        part: PartId,
+        mesh: Arc<Mesh>,
+        transform: Transform,
+        material: Material,
+        texture: Option<Arc<Texture>>,
+    ) -> usize {
+        let mesh = slot(&mut self.meshes, mesh);
+        let texture = texture.map(|t| slot(&mut self.textures, t));
+        self.instances.push(Instance {
+            part,
+            mesh,
+            transform,
+            material,
+            texture,
+        });
+        self.instances.len() - 1
+    }
+
+    /// Triangles over all instances.
+    pub fn triangle_count(&self) -> usize {
+        self.instances
+            .iter()
+            .map(|i| self.meshes[i.mesh].triangle_count())
+            .sum()
+    }
+
+    /// The box around every instance, in world space.
+    pub fn bounds(&self) -> Aabb {
+        self.instances
+            .iter()
+            .map(|i| {
+                self.meshes[i.mesh]
+                    .bounds()
+                    .transformed(&i.transform.matrix())
+            })
+            .fold(Aabb::EMPTY, Aabb::union)
+    }
+}
+
+fn slot<T>(items: &mut Vec<Arc<T>>, item: Arc<T>) -> usize {
+    if let Some(i) = items.iter().position(|x| Arc::ptr_eq(x, &item)) {
+        i
+    } else {
+        items.push(item);
+        items.len() - 1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_math::glam::Vec3;
+    use konstrukt_mesh::StandardPart;
+
+    #[test]
+    fn instances_share_meshes() {
+        let cube = Arc::new(StandardPart::Cube.generate());
+        let cone = Arc::new(StandardPart::Cone.generate());
+        let mut rs = RenderScene::new(vec![], 0.2, Camera::default());
+        let t = Transform::IDENTITY;
+        rs.push(0, cube.clone(), t, Material::default(), None);
+        rs.push(1, cone, t, Material::default(), None);
+        let mut moved = t;
+        moved.translation = Vec3::new(0.0, 1.0, 0.0);
+        rs.push(2, cube, moved, Material::default(), None);
+        assert_eq!(rs.meshes.len(), 2);
+        assert_eq!(rs.instances[2].mesh, 0);
+        assert_eq!(rs.triangle_count(), 12 + 64 + 12);
+        assert_eq!(rs.bounds().max.y, 1.5);
+    }
+}

@@ -1,0 +1,374 @@
+//! The scene: parts (each a part source, a transform and a material), lights, ambient
+//! light, camera and the connection graph's edges, as plain data.
+
+use konstrukt_math::glam::Vec3;
+use konstrukt_math::{Camera, Color, Transform};
+use konstrukt_mesh::StandardPart;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// A part's stable identifier: never reused within a scene, kept across save and load.
+pub type PartId = u32;
+
+/// Where a part's mesh comes from. In a scene file: `{"standard": "cube"}` or
+/// `{"file": "parts/wheel.obj"}`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PartSource {
+    /// One of the kit's standard parts, by its lower-case name.
+    Standard(#[serde(with = "standard_name")] StandardPart),
+    /// A part file of any format konstrukt reads, picked by its extension (see
+    /// [`crate::PartFormat`]); relative paths are relative to the scene file's folder.
+    File(PathBuf),
+}
+
+impl PartSource {
+    /// The name a part of this source is shown under, before its number: `Cube`, or the
+    /// part file's stem.
+    pub fn display_name(&self) -> String {
+        match self {
+            Self::Standard(p) => p.display_name().to_string(),
+            Self::File(path) => path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "Part".into()),
+        }
+    }
+}
+
+mod standard_name {
+    use konstrukt_mesh::StandardPart;
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn serialize<S: Serializer>(p: &StandardPart, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(p.name())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<StandardPart, D::Error> {
+        let name = String::deserialize(d)?;
+        StandardPart::from_name(&name).ok_or_else(|| {
+            D::Error::custom(format!(
+                "unknown standard part `{name}` (expected cube, cylinder, pyramid, cone or sphere)"
+            ))
+        })
+    }
+}
+
+/// How a part's surface looks. The defaults give a matte, opaque light-grey part.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Material {
+    /// Base (diffuse) colour.
+    pub color: Color,
+    /// An image multiplied with the colour, through the mesh's UVs; relative paths are
+    /// relative to the scene file's folder.
+    pub texture: Option<PathBuf>,
+    /// Phong specular strength k_s, `0..=1`.
+    pub specular: f32,
+    /// Phong exponent N.
+    pub shininess: f32,
+    /// Mirror reflection k_r, `0..=1`.
+    pub reflectivity: f32,
+    /// Transmission k_t, `0..=1`.
+    pub transparency: f32,
+    /// Index of refraction of the part's inside.
+    pub ior: f32,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self {
+            color: Color::grey(0.8),
+            texture: None,
+            specular: 0.0,
+            shininess: 32.0,
+            reflectivity: 0.0,
+            transparency: 0.0,
+            ior: 1.5,
+        }
+    }
+}
+
+impl Material {
+    /// What is wrong with the material, if anything: the first number that is not
+    /// finite or not within its range.
+    pub fn problem(&self) -> Option<String> {
+        let unit = |name: &str, v: f32| {
+            (!(0.0..=1.0).contains(&v)).then(|| format!("{name} {v} is not within 0..=1"))
+        };
+        if !self.color.is_finite() || self.color.0.cmplt(Vec3::ZERO).any() {
+            return Some(format!(
+                "colour {:?} is not three finite numbers >= 0",
+                self.color.0.to_array()
+            ));
+        }
+        unit("specular", self.specular)
+            .or_else(|| {
+                (!(self.shininess.is_finite() && self.shininess >= 0.0))
+                    .then(|| format!("shininess {} is not a finite number >= 0", self.shininess))
+            })
+            .or_else(|| unit("reflectivity", self.reflectivity))
+            .or_else(|| unit("transparency", self.transparency))
+            .or_else(|| {
+                (!(self.ior.is_finite() && self.ior >= 1.0))
+                    .then(|| format!("ior {} is not a finite number >= 1", self.ior))
+            })
+    }
+
+    /// Whether every number is finite and within its range.
+    pub fn is_valid(&self) -> bool {
+        let unit = |v: f32| (0.0..=1.0).contains(&v);
+        self.color.is_finite()
+            && self.color.0.cmpge(Vec3::ZERO).all()
+            && unit(self.specular)
+            && self.shininess.is_finite()
+            && self.shininess >= 0.0
+            && unit(self.reflectivity)
+            && unit(self.transparency)
+            && self.ior.is_finite()
+            && self.ior >= 1.0
+    }
+}
+
+/// One placed part.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Part {
+    /// Stable identifier.
+    pub id: PartId,
+    /// Display name: the source's name and the part's id, "Cube 0", "Cone 3".
+    pub name: String,
+    /// The mesh it is made of.
+    pub source: PartSource,
+    /// Where it is.
+    pub transform: Transform,
+    /// How it looks.
+    #[serde(default)]
+    pub material: Material,
+}
+
+/// A point light.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Light {
+    /// Where it is.
+    pub position: Vec3,
+    /// Its colour.
+    #[serde(default = "white")]
+    pub color: Color,
+    /// Its strength (multiplies the colour).
+    #[serde(default = "one")]
+    pub intensity: f32,
+}
+
+fn white() -> Color {
+    Color::WHITE
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+impl Light {
+    /// A white light of intensity 1 at `position`.
+    pub fn white(position: Vec3) -> Self {
+        Self {
+            position,
+            color: Color::WHITE,
+            intensity: 1.0,
+        }
+    }
+
+    /// Colour times intensity.
+    pub fn radiance(&self) -> Color {
+        self.color * self.intensity
+    }
+
+    /// What is wrong with the light, if anything.
+    pub fn problem(&self) -> Option<String> {
+        if !self.position.is_finite() {
+            Some(format!(
+                "position {:?} is not finite",
+                self.position.to_array()
+            ))
+        } else if !self.color.is_finite() || self.color.0.cmplt(Vec3::ZERO).any() {
+            Some(format!(
+                "colour {:?} is not three finite numbers >= 0",
+                self.color.0.to_array()
+            ))
+        } else if !(self.intensity.is_finite() && self.intensity >= 0.0) {
+            Some(format!(
+                "intensity {} is not a finite number >= 0",
+                self.intensity
+            ))
+        } else {
+            None
+        }
+    }
+}
+
+/// The scene document: everything a scene file holds except the connection graph's
+/// derived data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// The scene's name (shown in the window title).
+    pub name: String,
+    /// Placed parts, in the order they were placed.
+    pub parts: Vec<Part>,
+    /// Point lights.
+    pub lights: Vec<Light>,
+    /// Ambient intensity k_a·I_a, `0..=1`.
+    pub ambient: f32,
+    /// The view.
+    pub camera: Camera,
+    /// The next part id to hand out.
+    pub next_id: PartId,
+    /// The connection graph's edges: which face of which part each part was attached
+    /// to, in the order they were made.
+    pub connections: Vec<Connection>,
+}
+
+/// One edge of the connection graph: the child part was attached with its face
+/// `child_face` flush against face `parent_face` of the parent part. Face numbers index
+/// [`crate::attach_faces`] of each part's mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Connection {
+    /// The part that was there first.
+    pub parent: PartId,
+    /// Its attach face.
+    pub parent_face: u32,
+    /// The part attached to it.
+    pub child: PartId,
+    /// The child's attach face.
+    pub child_face: u32,
+}
+
+impl Connection {
+    /// Whether the edge touches `id`.
+    pub fn involves(&self, id: PartId) -> bool {
+        self.parent == id || self.child == id
+    }
+
+    /// The face of `id` this edge uses, if `id` is one of its ends.
+    pub fn face_of(&self, id: PartId) -> Option<u32> {
+        if self.parent == id {
+            Some(self.parent_face)
+        } else if self.child == id {
+            Some(self.child_face)
+        } else {
+            None
+        }
+    }
+}
+
+impl Default for Scene {
+    /// An empty scene: the default camera, one white light above and in front, ambient 0.2.
+    fn default() -> Self {
+        Self {
+            name: "Untitled".into(),
+            parts: Vec::new(),
+            lights: vec![Light::white(Vec3::new(5.0, 10.0, 7.0))],
+            ambient: 0.2,
+            camera: Camera::default(),
+            next_id: 0,
+            connections: Vec::new(),
+        }
+    }
+}
+
+impl Scene {
+    /// The part with id `id`.
+    pub fn part(&self, id: PartId) -> Option<&Part> {
+        self.parts.iter().find(|p| p.id == id)
+    }
+
+    /// The part with id `id`, mutably.
+    pub fn part_mut(&mut self, id: PartId) -> Option<&mut Part> {
+        self.parts.iter_mut().find(|p| p.id == id)
+    }
+
+    /// Where the part with id `id` is in [`Self::parts`].
+    pub fn part_index(&self, id: PartId) -> Option<usize> {
+        self.parts.iter().position(|p| p.id == id)
+    }
+
+    /// The display name a new part from `source` gets when it receives id `id`:
+    /// "Cube 0", "Cylinder 3".
+    pub fn part_name(source: &PartSource, id: PartId) -> String {
+        format!("{} {id}", source.display_name())
+    }
+
+    /// Checks everything a scene file could get wrong that serde does not: unique ids
+    /// below `next_id`, finite transforms with no zero scale, materials and lights in
+    /// range, a usable camera, and connections between existing parts. The message
+    /// says which item is wrong and how.
+    pub fn problem(&self) -> Option<String> {
+        let mut seen = std::collections::HashSet::new();
+        for (i, part) in self.parts.iter().enumerate() {
+            let what = format!("part {i} (id {}, `{}`)", part.id, part.name);
+            if !seen.insert(part.id) {
+                return Some(format!("{what}: id {} is used twice", part.id));
+            }
+            if part.id >= self.next_id {
+                return Some(format!(
+                    "{what}: id {} is not below next_id {}",
+                    part.id, self.next_id
+                ));
+            }
+            if let Some(p) = transform_problem(&part.transform) {
+                return Some(format!("{what}: transform: {p}"));
+            }
+            if let Some(p) = part.material.problem() {
+                return Some(format!("{what}: material: {p}"));
+            }
+        }
+        for (i, light) in self.lights.iter().enumerate() {
+            if let Some(p) = light.problem() {
+                return Some(format!("light {i}: {p}"));
+            }
+        }
+        if !(self.ambient.is_finite() && (0.0..=1.0).contains(&self.ambient)) {
+            return Some(format!("ambient {} is not within 0..=1", self.ambient));
+        }
+        if !self.camera.is_valid() {
+            return Some("camera: non-finite numbers, or near/far planes out of order".into());
+        }
+        for (i, c) in self.connections.iter().enumerate() {
+            for end in [c.parent, c.child] {
+                if !seen.contains(&end) {
+                    return Some(format!("connection {i}: there is no part with id {end}"));
+                }
+            }
+            if c.parent == c.child {
+                return Some(format!(
+                    "connection {i}: part {} is connected to itself",
+                    c.parent
+                ));
+            }
+        }
+        None
+    }
+}
+
+/// What is wrong with a part's transform, if anything.
+pub fn transform_problem(t: &Transform) -> Option<String> {
+    if !t.translation.is_finite() {
+        Some(format!(
+            "translation {:?} is not finite",
+            t.translation.to_array()
+        ))
+    } else if !t.rotation.is_finite() || (t.rotation.length() - 1.0).abs() >= 1e-3 {
+        Some(format!(
+            "rotation {:?} is not a unit quaternion",
+            t.rotation.to_array()
+        ))
+    } else if !t.scale.is_finite() || t.scale.cmpeq(Vec3::ZERO).any() {
+        Some(format!(
+            "scale {:?} is not finite or has a zero",
+            t.scale.to_array()
+        ))
+    } else {
+        None
+    }
+}
