@@ -184,7 +184,9 @@ fn any_perpendicular(n: Vec3) -> Vec3 {
 /// order for a given mesh, so their numbers can be stored in scene files.
 pub fn attach_faces(mesh: &Mesh) -> Vec<AttachFace> {
     let hull = convex_hull(&mesh.positions);
-    let points = hull.as_ref().map_or(&mesh.positions[..], |h| &h.vertices[..]);
+    let points = hull
+        .as_ref()
+        .map_or(&mesh.positions[..], |h| &h.vertices[..]);
     attach_faces_with_hull(mesh, points)
 }
 

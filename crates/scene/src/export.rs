@@ -1,9 +1,9 @@
 //! OBJ+MTL export of the whole model in world space: one `o` group per part, one
 //! material per distinct part material.
 
+use crate::assets::Assets;
 use crate::atomic::{WriteError, check_writable, write_atomic};
 use crate::file::{folder_of, normalize};
-use crate::assets::Assets;
 use crate::loader::PartFileError;
 use crate::scene::{Material, PartId, Scene};
 use std::fmt::Write as _;

@@ -91,10 +91,10 @@ mod render_scene;
 mod scene;
 mod snap;
 
+pub use assets::{AssetError, Assets};
 pub use atomic::{WriteError, check_writable, write_atomic};
 pub use attach::{AttachFace, MIN_FACE_FRACTION, MIN_FLAT_FRACTION, attach_faces, bounds_faces};
 pub use collide::{PartShape, REL_TOL};
-pub use assets::{AssetError, Assets};
 pub use document::{Document, Edit, EditError};
 pub use export::{ExportError, ExportStats, export_strings};
 pub use file::{SCENE_VERSION, SceneFileError};

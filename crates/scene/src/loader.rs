@@ -37,11 +37,9 @@ impl PartFormat {
 
     /// The format whose extension `ext` is (in any letter case).
     pub fn from_extension(ext: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|f| {
-            f.extensions()
-                .iter()
-                .any(|e| e.eq_ignore_ascii_case(ext))
-        })
+        Self::ALL
+            .into_iter()
+            .find(|f| f.extensions().iter().any(|e| e.eq_ignore_ascii_case(ext)))
     }
 
     /// The format `path`'s extension names, if konstrukt reads it.
