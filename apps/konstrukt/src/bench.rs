@@ -1,5 +1,5 @@
 //! What `konstrukt bench raster` and `bench trace` share: the protocol's camera file,
-//! its mesh, and the statistics of the one JSON line (`shared/bench/PROTOCOL.md`).
+//! its mesh, and the statistics of the one JSON line (`docs/BENCHMARKS.md`).
 
 use anyhow::{Context, Result};
 use konstrukt_math::Camera;

@@ -1,4 +1,4 @@
-//! The command line, as `DESIGN.md` gives it (a stable surface: tests and scripts rely on it).
+//! The command line, as `README.md` lists it (a stable surface: tests and scripts rely on it).
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -27,7 +27,7 @@ pub struct Cli {
 pub enum Command {
     /// Render a still image of a scene.
     Render(RenderArgs),
-    /// Time a renderer by shared/bench/PROTOCOL.md; prints one JSON line.
+    /// Time a renderer by the benchmark protocol (docs/BENCHMARKS.md); prints one JSON line.
     Bench(BenchArgs),
     /// Describe an OBJ file as one JSON line.
     Inspect {

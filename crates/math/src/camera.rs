@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 /// A perspective camera. It looks down its local −Z axis with +Y up, like OpenGL's.
 ///
 /// The projection follows `gluPerspective` (vertical field of view, depth mapped to
-/// `-1..=1`), and primary rays follow `shared/bench/PROTOCOL.md`, so the rasterizer and
-/// the ray tracer see the same picture.
+/// `-1..=1`), and primary rays follow the benchmark protocol (`docs/BENCHMARKS.md`), so
+/// the rasterizer and the ray tracer see the same picture.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Camera {
@@ -130,7 +130,7 @@ impl Camera {
     }
 
     /// Moves the camera by `delta` given in its own axes (x right, y world up, z forward).
-    /// Up and down follow the world's Y axis, as the coursework's Space and Ctrl keys do.
+    /// Up and down follow the world's Y axis, as the editor's Space and Ctrl keys do.
     pub fn move_local(&mut self, delta: Vec3) {
         let fwd = self.forward();
         self.position += self.right() * delta.x + Vec3::Y * delta.y + fwd * delta.z;

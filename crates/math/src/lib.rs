@@ -5,7 +5,7 @@
 //!
 //! - right-handed world space, +Y up; a camera looks down its local −Z axis;
 //! - a [`Transform`] applies scale, then rotation, then translation
-//!   (`matrix() = T·R·S`, as in the original coursework);
+//!   (`matrix() = T·R·S`, as in konstrukt's Java predecessor);
 //! - colours are linear RGB in `0..=1` per channel, with no gamma curve
 //!   (the benchmark protocol writes `round(c·255)` directly);
 //! - pixel `(0, 0)` is the top-left corner and its centre is at `(0.5, 0.5)`.
