@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{ok, ok_json, root, s, scratch};
+use common::{Scratch, ok, ok_json, root, s};
 use image::{Rgb, RgbImage};
 use std::path::{Path, PathBuf};
 
@@ -205,7 +205,7 @@ fn the_textured_scene_is_built_by_placing_through_phantoms() {
 
 #[test]
 fn every_demo_scene_opens_checks_clean_and_renders() {
-    let dir = scratch("assets-render");
+    let dir = Scratch::new("assets-render");
     let mut scenes: Vec<PathBuf> = std::fs::read_dir(assets("scenes"))
         .expect("assets/scenes")
         .map(|e| e.expect("entry").path())

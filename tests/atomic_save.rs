@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{command, ok, s, scratch};
+use common::{Scratch, command, ok, s};
 use serde_json::{Value, json};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -50,7 +50,7 @@ fn temporary_in(dir: &Path) -> bool {
 
 #[test]
 fn a_save_killed_at_any_moment_leaves_the_old_or_the_new_scene() {
-    let dir = scratch("atomic-save");
+    let dir = Scratch::new("atomic-save");
     let old = large_scene(&dir);
     let file = dir.join("model.json");
     let place = [
@@ -127,5 +127,4 @@ fn a_save_killed_at_any_moment_leaves_the_old_or_the_new_scene() {
     assert_eq!(kept_old + got_new, ROUNDS);
     // The test means something only if many kills hit the save itself.
     assert!(mid_save >= ROUNDS / 4, "only {mid_save} kills hit the save");
-    std::fs::remove_dir_all(&dir).expect("clean up");
 }

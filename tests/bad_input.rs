@@ -11,7 +11,7 @@
 
 mod common;
 
-use common::{data, failed_as_documented, ok, s, scratch, snapshot};
+use common::{Scratch, data, failed_as_documented, ok, s, snapshot};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
@@ -58,7 +58,7 @@ fn file_name(p: &Path) -> String {
 /// The test's folder: a valid scene (a cube, and a textured OBJ part on it), a valid
 /// mesh, camera and texture, and the broken files the cases use.
 struct Fixture {
-    dir: PathBuf,
+    dir: Scratch,
     scene: PathBuf,
     scene_json: Value,
     obj: PathBuf,
@@ -68,7 +68,7 @@ struct Fixture {
 
 impl Fixture {
     fn new(name: &str) -> Self {
-        let dir = scratch(name);
+        let dir = Scratch::new(name);
         let copy = |from: &str, to: &str| {
             std::fs::copy(data(from), dir.join(to)).expect("copy test data");
             dir.join(to)

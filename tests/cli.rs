@@ -92,13 +92,8 @@ fn inspect_gives_one_line_errors_for_every_bad_file() {
     for (file, problem) in files {
         let path = data(&format!("bad/{file}"));
         let out = konstrukt(&["inspect", path.to_str().expect("utf-8")]);
-        assert_eq!(out.status.code(), Some(1), "{file}");
-        assert!(out.stdout.is_empty(), "{file}: no output on error");
-        let stderr = String::from_utf8(out.stderr).expect("utf-8");
-        assert_eq!(stderr.lines().count(), 1, "{file}: {stderr}");
-        assert!(stderr.contains(file), "{file}: {stderr}");
-        assert!(stderr.contains(problem), "{file}: {stderr}");
-        assert!(!stderr.contains("panicked"), "{file}: {stderr}");
+        let line = common::failed_naming(&out, file);
+        assert!(line.contains(problem), "{file}: {line}");
     }
 }
 

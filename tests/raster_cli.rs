@@ -5,18 +5,12 @@
 
 mod common;
 
-use common::{run as konstrukt, s};
+use common::{Scratch, failed_naming, run as konstrukt, s};
+use konstrukt_testkit::golden::{self, Tolerance};
 use std::path::{Path, PathBuf};
-use std::process::Output;
 
 fn repo(rel: &str) -> PathBuf {
     common::root().join(rel)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("konstrukt-raster-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("scratch folder");
-    dir.join(name)
 }
 
 fn bench(threads: &str, out: &Path) -> serde_json::Value {
@@ -48,7 +42,8 @@ fn bench(threads: &str, out: &Path) -> serde_json::Value {
 
 #[test]
 fn bench_raster_prints_the_protocol_line_and_the_last_frame() {
-    let out = scratch("teapot.png");
+    let dir = Scratch::new("raster-cli-line");
+    let out = dir.join("teapot.png");
     let v = bench("1", &out);
     let keys: Vec<&str> = v
         .as_object()
@@ -85,20 +80,12 @@ fn bench_raster_prints_the_protocol_line_and_the_last_frame() {
         "{v}"
     );
 
-    // The picture: the protocol's grey shading, against a golden image (tolerance 2).
+    // The picture: the protocol's grey shading, against a golden image (every channel
+    // within 2 on every pixel).
     let img = image::open(&out).expect("a PNG").into_rgba8();
     assert_eq!(img.dimensions(), (96, 72));
-    let golden = repo("tests/golden/raster/bench_teapot.png");
-    if std::env::var_os("UPDATE_GOLDEN").is_some_and(|v| v == "1") {
-        img.save(&golden).expect("write golden");
-    }
-    let want = image::open(&golden)
-        .unwrap_or_else(|e| panic!("{}: {e}; UPDATE_GOLDEN=1 creates it", golden.display()))
-        .into_rgba8();
-    for (p, q) in img.pixels().zip(want.pixels()) {
-        for c in 0..3 {
-            assert!(p[c].abs_diff(q[c]) <= 2, "{p:?} vs {q:?}");
-        }
+    golden::check("raster/bench_teapot", &img, Tolerance::per_channel(2));
+    for p in img.pixels() {
         // Grey, opaque, and no brighter than 0.8·(ambient + 1).
         assert!(p[0] == p[1] && p[1] == p[2] && p[3] == 255, "{p:?}");
         assert!(p[0] <= 235, "{p:?}");
@@ -112,7 +99,8 @@ fn bench_raster_prints_the_protocol_line_and_the_last_frame() {
 
 #[test]
 fn bench_raster_draws_the_same_bytes_on_one_and_two_threads() {
-    let (a, b) = (scratch("t1.png"), scratch("t2.png"));
+    let dir = Scratch::new("raster-cli-threads");
+    let (a, b) = (dir.join("t1.png"), dir.join("t2.png"));
     let v1 = bench("1", &a);
     let v2 = bench("2", &b);
     assert_eq!(
@@ -132,7 +120,8 @@ fn bench_raster_clips_at_the_near_plane() {
     // so the frame still draws (and nothing panics).
     let obj = repo("tests/data/meshes/teapot.obj");
     let cam = repo("tests/data/raster/near_plane.json");
-    let out = scratch("near.png");
+    let dir = Scratch::new("raster-cli-near");
+    let out = dir.join("near.png");
     let o = konstrukt(&[
         "bench",
         "raster",
@@ -151,16 +140,12 @@ fn bench_raster_clips_at_the_near_plane() {
     assert!(lit > 64 * 48 / 4, "{lit} pixels drawn");
 }
 
-fn assert_fails_cleanly(o: &Output, names: &str) {
-    let err = common::failed_as_documented(names, o);
-    assert!(err.contains(names), "{err} should name {names}");
-}
-
 #[test]
 fn bench_raster_errors_name_the_file_and_leave_no_output() {
     let obj = repo("tests/data/meshes/teapot.obj");
     let cam = repo("tests/data/raster/teapot.json");
-    let out = scratch("never.png");
+    let dir = Scratch::new("raster-cli-errors");
+    let out = dir.join("never.png");
 
     let missing = repo("tests/data/raster/no_such.obj");
     let o = konstrukt(&[
@@ -173,9 +158,9 @@ fn bench_raster_errors_name_the_file_and_leave_no_output() {
         "--out",
         s(&out),
     ]);
-    assert_fails_cleanly(&o, "no_such.obj");
+    failed_naming(&o, "no_such.obj");
 
-    let bad_cam = scratch("bad_camera.json");
+    let bad_cam = dir.join("bad_camera.json");
     std::fs::write(&bad_cam, br#"{"eye":[0,0,1],"target":[0,0,0]}"#).expect("write");
     let o = konstrukt(&[
         "bench",
@@ -187,7 +172,7 @@ fn bench_raster_errors_name_the_file_and_leave_no_output() {
         "--out",
         s(&out),
     ]);
-    assert_fails_cleanly(&o, "bad_camera.json");
+    failed_naming(&o, "bad_camera.json");
 
     let bad_obj = repo("tests/data/bad/nan.obj");
     let o = konstrukt(&[
@@ -200,10 +185,10 @@ fn bench_raster_errors_name_the_file_and_leave_no_output() {
         "--out",
         s(&out),
     ]);
-    assert_fails_cleanly(&o, "nan.obj");
+    failed_naming(&o, "nan.obj");
     assert!(!out.exists(), "no output file after a failure");
 
-    let unwritable = scratch("no_such_folder").join("out.png");
+    let unwritable = dir.join("no_such_folder").join("out.png");
     let o = konstrukt(&[
         "bench",
         "raster",
@@ -214,12 +199,13 @@ fn bench_raster_errors_name_the_file_and_leave_no_output() {
         "--out",
         s(&unwritable),
     ]);
-    assert_fails_cleanly(&o, "out.png");
+    failed_naming(&o, "out.png");
 }
 
 #[test]
 fn render_raster_refuses_sizes_beyond_the_sample_limit() {
-    let out = scratch("huge.png");
+    let dir = Scratch::new("raster-cli-huge");
+    let out = dir.join("huge.png");
     let o = konstrukt(&[
         "render",
         "--demo",
@@ -234,7 +220,7 @@ fn render_raster_refuses_sizes_beyond_the_sample_limit() {
         "-o",
         s(&out),
     ]);
-    assert_fails_cleanly(&o, "ssaa");
+    failed_naming(&o, "ssaa");
     assert!(!out.exists());
 }
 
@@ -251,22 +237,23 @@ fn render(extra: &[&str], out: &Path) -> image::RgbaImage {
 
 #[test]
 fn render_raster_draws_the_demo_in_every_mode() {
-    let gouraud = render(&["--threads", "1"], &scratch("demo_g1.png"));
+    let dir = Scratch::new("raster-cli-demo");
+    let gouraud = render(&["--threads", "1"], &dir.join("demo_g1.png"));
     assert_eq!(gouraud.dimensions(), (64, 48));
     let lit = gouraud
         .pixels()
         .filter(|p| p[0] > 0 || p[1] > 0 || p[2] > 0)
         .count();
     assert!(lit > 64 * 48 / 10, "{lit} pixels show the model");
-    let two = render(&["--threads", "2"], &scratch("demo_g2.png"));
+    let two = render(&["--threads", "2"], &dir.join("demo_g2.png"));
     assert!(
         gouraud.as_raw() == two.as_raw(),
         "thread count changed the picture"
     );
-    let flat = render(&["--shading", "flat"], &scratch("demo_flat.png"));
+    let flat = render(&["--shading", "flat"], &dir.join("demo_flat.png"));
     assert_ne!(gouraud.as_raw(), flat.as_raw());
     for n in ["2", "4"] {
-        let ss = render(&["--ssaa", n], &scratch(&format!("demo_ss{n}.png")));
+        let ss = render(&["--ssaa", n], &dir.join(format!("demo_ss{n}.png")));
         assert_eq!(ss.dimensions(), (64, 48));
         assert_ne!(gouraud.as_raw(), ss.as_raw(), "--ssaa {n} smooths edges");
     }
@@ -278,7 +265,7 @@ fn render_raster_draws_the_demo_in_every_mode() {
         "--ssaa",
         "3",
         "-o",
-        s(&scratch("x.png")),
+        s(&dir.join("x.png")),
     ]);
     assert!(!o.status.success(), "--ssaa 3 is refused");
 }

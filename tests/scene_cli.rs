@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{data, fails, ok_json, run, s, scratch};
+use common::{Scratch, data, fails, ok_json, run, s};
 use serde_json::Value;
 use std::path::Path;
 
@@ -21,7 +21,7 @@ fn phantoms(scene: &Path, part: &str, extra: &[&str]) -> Vec<Value> {
 
 #[test]
 fn build_a_small_model_and_check_it() {
-    let dir = scratch("build");
+    let dir = Scratch::new("build");
     let scene = dir.join("model.json");
     let out = run(&["new", "-o", s(&scene)]);
     assert!(
@@ -157,12 +157,11 @@ fn build_a_small_model_and_check_it() {
     let info = ok_json(&["inspect", s(&obj)]);
     assert_eq!(info["triangles"], stats["triangles"]);
     assert_eq!(info["triangles"], 12 + 12 + 128 + 968);
-    std::fs::remove_dir_all(&dir).expect("clean up");
 }
 
 #[test]
 fn small_cubes_on_a_big_plate() {
-    let dir = scratch("plate");
+    let dir = Scratch::new("plate");
     let scene = dir.join("plate.json");
     assert!(run(&["new", "-o", s(&scene)]).status.success());
     ok_json(&[
@@ -181,12 +180,11 @@ fn small_cubes_on_a_big_plate() {
         .filter(|p| (p["translation"][1].as_f64().unwrap_or(0.0) - 1.0).abs() < 1e-6)
         .collect();
     assert_eq!(top.len(), 16);
-    std::fs::remove_dir_all(&dir).expect("clean up");
 }
 
 #[test]
 fn check_reports_overlaps_and_floating_parts() {
-    let dir = scratch("check");
+    let dir = Scratch::new("check");
     let scene = dir.join("s.json");
     let part = |id: u32, x: f32, y: f32| {
         serde_json::json!({
@@ -203,12 +201,11 @@ fn check_reports_overlaps_and_floating_parts() {
         ok_json(&["check", s(&scene)]),
         serde_json::json!({"parts": 3, "overlaps": [[0, 1]], "floating": [1, 2]})
     );
-    std::fs::remove_dir_all(&dir).expect("clean up");
 }
 
 #[test]
 fn bad_input_fails_with_one_line_and_writes_nothing() {
-    let dir = scratch("bad");
+    let dir = Scratch::new("bad");
     let scene = dir.join("scene.json");
     assert!(run(&["new", "-o", s(&scene)]).status.success());
     ok_json(&["place", s(&scene), "--part", "cube", "-o", s(&scene)]);
@@ -399,14 +396,13 @@ fn bad_input_fails_with_one_line_and_writes_nothing() {
         e.contains("absent.json") && e.contains("no such file"),
         "{e}"
     );
-    std::fs::remove_dir_all(&dir).expect("clean up");
 }
 
 #[test]
 fn render_draws_the_demo_scene_source() {
     // `load_render_scene` is what `konstrukt render --demo` draws; the demo builds
     // through phantoms, so a broken snapping graph shows here as an error.
-    let dir = scratch("demo");
+    let dir = Scratch::new("demo");
     let png = dir.join("demo.png");
     let out = run(&[
         "render",
@@ -426,5 +422,4 @@ fn render_draws_the_demo_scene_source() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(png.is_file());
-    std::fs::remove_dir_all(&dir).expect("clean up");
 }

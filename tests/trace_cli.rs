@@ -3,31 +3,17 @@
 
 mod common;
 
-use common::{run as konstrukt, s};
-use std::path::{Path, PathBuf};
-use std::process::Output;
+use common::{Scratch, failed_naming, run as konstrukt, s};
+use std::path::PathBuf;
 
 fn data(rel: &str) -> PathBuf {
     common::data("trace").join(rel)
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("trace_cli");
-    std::fs::create_dir_all(&dir).expect("scratch folder");
-    let path = dir.join(name);
-    let _ = std::fs::remove_file(&path);
-    path
-}
-
-/// A failed command: exit code 1, one line on stderr that names `what`, no stdout.
-fn assert_fails_naming(out: &Output, what: &str) {
-    let err = common::failed_as_documented(what, out);
-    assert!(err.contains(what), "{err} should name {what}");
-}
-
 #[test]
 fn bench_trace_prints_the_protocol_line_and_the_last_frame() {
-    let png = scratch("suzanne.png");
+    let dir = Scratch::new("trace-cli-line");
+    let png = dir.join("suzanne.png");
     let (obj, cam) = (data("suzanne.obj"), data("suzanne.json"));
     let out = konstrukt(&[
         "bench",
@@ -116,9 +102,10 @@ fn bench_trace_prints_the_protocol_line_and_the_last_frame() {
 #[test]
 fn bench_trace_output_does_not_depend_on_threads() {
     let (obj, cam) = (data("suzanne.obj"), data("suzanne.json"));
+    let dir = Scratch::new("trace-cli-threads");
     let mut images = Vec::new();
     for threads in ["1", "2"] {
-        let png = scratch(&format!("suzanne_{threads}.png"));
+        let png = dir.join(format!("suzanne_{threads}.png"));
         let out = konstrukt(&[
             "bench",
             "trace",
@@ -148,13 +135,14 @@ fn bench_trace_errors_name_the_file() {
     let (obj, cam) = (data("suzanne.obj"), data("suzanne.json"));
     let missing = data("no-such.obj");
     let out = konstrukt(&["bench", "trace", "--obj", s(&missing), "--camera", s(&cam)]);
-    assert_fails_naming(&out, "no-such.obj");
+    failed_naming(&out, "no-such.obj");
     // A mesh given as the camera file is not a camera.
     let out = konstrukt(&["bench", "trace", "--obj", s(&obj), "--camera", s(&obj)]);
-    assert_fails_naming(&out, "suzanne.obj");
+    failed_naming(&out, "suzanne.obj");
     // An output in a folder that does not exist is refused before any work, and
     // nothing is written.
-    let bad = scratch("nowhere").join("x.png");
+    let dir = Scratch::new("trace-cli-errors");
+    let bad = dir.join("nowhere").join("x.png");
     let out = konstrukt(&[
         "bench",
         "trace",
@@ -165,21 +153,23 @@ fn bench_trace_errors_name_the_file() {
         "--out",
         s(&bad),
     ]);
-    assert_fails_naming(&out, "x.png");
+    failed_naming(&out, "x.png");
     assert!(!bad.exists());
 }
 
 #[test]
 fn render_trace_refuses_an_unwritable_output_before_loading() {
-    let bad = scratch("nowhere-either").join("y.png");
+    let dir = Scratch::new("trace-cli-unwritable");
+    let bad = dir.join("nowhere").join("y.png");
     let out = konstrukt(&["render", "--demo", "--mode", "trace", "-o", s(&bad)]);
-    assert_fails_naming(&out, "y.png");
+    failed_naming(&out, "y.png");
     assert!(!bad.exists());
 }
 
 #[test]
 fn render_trace_of_the_demo_model() {
-    let png = scratch("demo.png");
+    let dir = Scratch::new("trace-cli-demo");
+    let png = dir.join("demo.png");
     let out = konstrukt(&[
         "render",
         "--demo",
@@ -197,12 +187,6 @@ fn render_trace_of_the_demo_model() {
         s(&png),
     ]);
     let err = String::from_utf8_lossy(&out.stderr);
-    if err.contains("not built yet") {
-        // The demo scene is the scene crate's issue; until it lands, the tracer's side
-        // of this path is covered in crates/trace/tests/render.rs.
-        eprintln!("skipped: {err}");
-        return;
-    }
     assert!(out.status.success(), "{err}");
     let img = image::open(&png).expect("the PNG").into_rgba8();
     assert_eq!(img.dimensions(), (96, 64));

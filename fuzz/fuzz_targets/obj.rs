@@ -3,11 +3,10 @@
 #![no_main]
 
 use konstrukt_mesh::{LoadOptions, parse_obj};
+use konstrukt_testkit::assert_one_line_naming;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
-#[path = "common.rs"]
-mod common;
 
 /// Small enough that no input can make the fuzzer run out of memory.
 const MAX_TRIANGLES: u64 = 100_000;
@@ -19,7 +18,7 @@ fuzz_target!(|bytes: &[u8]| {
     let mesh = match parse_obj(bytes, Path::new("fuzz.obj"), &options) {
         Ok(mesh) => mesh,
         Err(e) => {
-            common::assert_one_line_naming(&e, "fuzz.obj");
+            assert_one_line_naming(&e, "fuzz.obj");
             return;
         }
     };

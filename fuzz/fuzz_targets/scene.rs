@@ -3,11 +3,10 @@
 #![no_main]
 
 use konstrukt_scene::Scene;
+use konstrukt_testkit::assert_one_line_naming;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
-#[path = "common.rs"]
-mod common;
 
 const PATH: &str = "/fuzz/scene.json";
 
@@ -19,7 +18,7 @@ fuzz_target!(|bytes: &[u8]| {
     let scene = match Scene::from_json(&text, path) {
         Ok(scene) => scene,
         Err(e) => {
-            common::assert_one_line_naming(&e, PATH);
+            assert_one_line_naming(&e, PATH);
             return;
         }
     };

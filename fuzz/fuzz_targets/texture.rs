@@ -4,17 +4,16 @@
 
 use konstrukt_math::glam::{Vec2, Vec3};
 use konstrukt_mesh::Texture;
+use konstrukt_testkit::assert_one_line_naming;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
-#[path = "common.rs"]
-mod common;
 
 fuzz_target!(|bytes: &[u8]| {
     let texture = match Texture::decode(bytes, Path::new("fuzz.png")) {
         Ok(t) => t,
         Err(e) => {
-            common::assert_one_line_naming(&e, "fuzz.png");
+            assert_one_line_naming(&e, "fuzz.png");
             return;
         }
     };

@@ -1,6 +1,7 @@
-//! Helpers shared by the end-to-end tests: running the built binary, scratch folders,
-//! the test data, and the command line's error contract (one line on stderr naming the
-//! file, exit code 1, nothing on stdout).
+//! Helpers shared by the end-to-end tests: running the built binary, the test data, and
+//! the command line's error contract (one line on stderr naming the file, exit code 1,
+//! nothing on stdout). Scratch folders, golden images and the one-line check come from
+//! `konstrukt_testkit`, shared with the library crates' tests.
 
 // Each test file includes this module and uses only some of it.
 #![allow(dead_code)]
@@ -11,23 +12,16 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::SystemTime;
 
+pub use konstrukt_testkit::Scratch;
+
 /// The workspace root.
 pub fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    konstrukt_testkit::workspace_root()
 }
 
 /// A file or folder under `tests/data`.
 pub fn data(rel: &str) -> PathBuf {
     root().join("tests/data").join(rel)
-}
-
-/// A fresh, empty folder for one test, named after it (and the process, so parallel
-/// runs of the suite do not meet).
-pub fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("konstrukt-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch folder");
-    dir
 }
 
 /// A path as a `&str` for a command line.
@@ -75,9 +69,12 @@ pub fn ok_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_str(&stdout).expect("JSON")
 }
 
-/// Checks that `out` failed the documented way, and returns its one stderr line.
+/// Checks that `out` failed the documented way — exit code 1, nothing on stdout, one
+/// printable line on stderr (`konstrukt_testkit::is_one_line`) that starts with the
+/// program's name, no panic — and returns that line.
 pub fn failed_as_documented(what: &str, out: &Output) -> String {
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let stderr = String::from_utf8(out.stderr.clone())
+        .unwrap_or_else(|e| panic!("{what}: stderr is not UTF-8 ({e}): {:?}", out.stderr));
     assert_eq!(
         out.status.code(),
         Some(1),
@@ -88,13 +85,24 @@ pub fn failed_as_documented(what: &str, out: &Output) -> String {
         "{what}: nothing on stdout, got {}",
         String::from_utf8_lossy(&out.stdout)
     );
-    assert_eq!(stderr.lines().count(), 1, "{what}: one line, got: {stderr}");
+    let line = stderr.strip_suffix('\n').unwrap_or(&stderr);
+    assert!(
+        konstrukt_testkit::is_one_line(line) && stderr.ends_with('\n'),
+        "{what}: one printable line, got: {stderr:?}"
+    );
     assert!(
         stderr.starts_with("konstrukt: "),
         "{what}: the line starts with the program's name: {stderr}"
     );
     assert!(!stderr.contains("panicked"), "{what}: {stderr}");
-    stderr
+    line.to_string()
+}
+
+/// [`failed_as_documented`], and the line names `file` (a file name or a path).
+pub fn failed_naming(out: &Output, file: &str) -> String {
+    let line = failed_as_documented(file, out);
+    assert!(line.contains(file), "the line should name {file}: {line}");
+    line
 }
 
 /// Runs a command that must fail the documented way; returns its one stderr line.

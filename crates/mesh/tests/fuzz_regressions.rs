@@ -2,27 +2,13 @@
 //! loader's promise, minimised; each test names the target and the promise.
 
 use konstrukt_mesh::{LoadOptions, Texture, parse_obj};
-use std::fmt::Display;
+use konstrukt_testkit::assert_one_line_naming;
 use std::path::Path;
-
-/// The fuzz targets' check: one printable line that starts with the file.
-fn assert_one_line_naming(e: &impl Display, path: &str) {
-    let message = e.to_string();
-    assert!(
-        !message.chars().any(char::is_control),
-        "not one printable line: {message:?}"
-    );
-    assert!(
-        message.starts_with(path),
-        "does not name {path}: {message:?}"
-    );
-}
 
 fn obj_error(bytes: &[u8]) -> String {
     let e = parse_obj(bytes, Path::new("fuzz.obj"), &LoadOptions::default())
         .expect_err("the input is not a valid mesh");
-    assert_one_line_naming(&e, "fuzz.obj");
-    e.to_string()
+    assert_one_line_naming(&e, "fuzz.obj")
 }
 
 /// obj: a carriage return inside a vertex line was quoted raw in the out-of-range

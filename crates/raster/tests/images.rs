@@ -3,61 +3,25 @@
 //! clipping, picking, a brute-force oracle for the binning, and thread independence.
 //!
 //! Golden images live in `tests/golden/raster/` at the workspace root and are compared
-//! with a tolerance of 2 (8-bit units) per channel. `UPDATE_GOLDEN=1 cargo test`
-//! re-blesses them; a missing golden fails the test.
+//! by `konstrukt_testkit::golden`'s rule with a tolerance of 2 (8-bit units) per channel
+//! on every pixel. `UPDATE_GOLDEN=1 cargo test` re-blesses them; a missing golden fails
+//! the test.
 
 use konstrukt_math::glam::{Quat, Vec2, Vec3};
 use konstrukt_math::{Camera, Color, Transform};
 use konstrukt_mesh::{Mesh, StandardPart, Texture};
 use konstrukt_raster::{Frame, NO_PART, Overlay, Phantom, Rasterizer, RenderSettings, Shading};
 use konstrukt_scene::{Light, Material, RenderScene};
-use std::path::PathBuf;
+use konstrukt_testkit::golden::{self, Tolerance};
 use std::sync::Arc;
 
-const TOLERANCE: u8 = 2;
+/// Every channel within 2 of the golden, on every pixel (`konstrukt_testkit::golden`).
+const TOLERANCE: Tolerance = Tolerance::per_channel(2);
 
-fn golden_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/golden/raster")
-}
-
-/// Compares `frame` with `tests/golden/raster/<name>.png`, or writes it there when
-/// `UPDATE_GOLDEN=1`.
+/// Compares `frame` with `tests/golden/raster/<name>.png`.
 fn check_golden(name: &str, frame: &Frame) {
-    let path = golden_dir().join(format!("{name}.png"));
-    let img = image::RgbaImage::from_raw(frame.width(), frame.height(), frame.rgba().to_vec())
-        .expect("frame size");
-    if std::env::var_os("UPDATE_GOLDEN").is_some_and(|v| v == "1") {
-        std::fs::create_dir_all(golden_dir()).expect("golden folder");
-        img.save(&path).expect("write golden");
-        return;
-    }
-    let want = image::open(&path)
-        .unwrap_or_else(|e| {
-            panic!(
-                "{}: missing or unreadable golden image ({e}); run with UPDATE_GOLDEN=1 to create it",
-                path.display()
-            )
-        })
-        .into_rgba8();
-    assert_eq!(want.dimensions(), img.dimensions(), "{name}: size");
-    let mut worst = (0u8, 0u32, 0u32);
-    for (x, y, p) in img.enumerate_pixels() {
-        let q = want.get_pixel(x, y);
-        for c in 0..3 {
-            let d = p[c].abs_diff(q[c]);
-            if d > worst.0 {
-                worst = (d, x, y);
-            }
-        }
-    }
-    assert!(
-        worst.0 <= TOLERANCE,
-        "{name}: pixel ({}, {}) differs by {} from {} (tolerance {TOLERANCE})",
-        worst.1,
-        worst.2,
-        worst.0,
-        path.display()
-    );
+    let (w, h) = (frame.width(), frame.height());
+    golden::check_rgba(&format!("raster/{name}"), w, h, frame.rgba(), TOLERANCE);
 }
 
 fn part(p: StandardPart) -> Arc<Mesh> {

@@ -2,6 +2,7 @@
 //! reader's promise, minimised; each test names the promise.
 
 use konstrukt_scene::Scene;
+use konstrukt_testkit::assert_one_line_naming;
 use std::path::Path;
 
 const PATH: &str = "/fuzz/scene.json";
@@ -9,16 +10,7 @@ const PATH: &str = "/fuzz/scene.json";
 /// The fuzz target's check: one printable line that starts with the file.
 fn error(text: &str) -> String {
     let e = Scene::from_json(text, Path::new(PATH)).expect_err("not a valid scene");
-    let message = e.to_string();
-    assert!(
-        !message.chars().any(char::is_control),
-        "not one printable line: {message:?}"
-    );
-    assert!(
-        message.starts_with(PATH),
-        "does not name the file: {message:?}"
-    );
-    message
+    assert_one_line_naming(&e, PATH)
 }
 
 /// serde_json quotes an unknown field's name as decoded: a DEL (legal raw in a JSON

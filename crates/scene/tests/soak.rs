@@ -25,6 +25,7 @@ use konstrukt_scene::{
     Assets, Document, Edit, Light, Material, NewPart, PartId, PartSource, REL_TOL, Scene, Snapper,
     faces_touch,
 };
+use konstrukt_testkit::Scratch;
 use std::collections::{BTreeSet, HashSet};
 use std::path::Path;
 
@@ -200,8 +201,7 @@ fn ten_thousand_random_edits_keep_every_invariant() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(STEPS);
-    let dir = std::env::temp_dir().join(format!("konstrukt-soak-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let dir = Scratch::new("soak");
     let mut assets = assets();
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let mut doc = Document::new(Scene::default());
@@ -298,7 +298,6 @@ fn ten_thousand_random_edits_keep_every_invariant() {
     }
     assert_eq!(doc.scene(), &top);
     assert_eq!(top, states[states.len() - 1]);
-    std::fs::remove_dir_all(&dir).expect("clean up");
 
     // The soak must have exercised every kind of step.
     let (p, r, u, d) = (placed, refused, undone, redone);

@@ -6,7 +6,7 @@ use konstrukt_math::{Camera, Color, Transform};
 use konstrukt_mesh::{StandardPart, Texture};
 use konstrukt_scene::{Light, Material, RenderScene};
 use konstrukt_trace::{GeometrySettings, Image, RenderJob, RenderOptions, SceneAccel, render};
-use std::path::{Path, PathBuf};
+use konstrukt_testkit::golden::{self, Tolerance};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -112,50 +112,15 @@ fn model() -> RenderScene {
     rs
 }
 
-fn golden_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/golden/trace")
-        .join(name)
-}
+/// A pixel may be off by 2 in any channel (rounding), and up to 2 in every thousand
+/// pixels by more: where another libm build rounds a grazing shadow, reflection or
+/// refraction ray differently, the pixel flips (`konstrukt_testkit::golden`).
+const TOLERANCE: Tolerance = Tolerance::per_channel(2).with_outliers_per_thousand(2);
 
-/// Compares with `tests/golden/trace/NAME`: a pixel counts as different where any
-/// channel is off by more than 2 (float rounding in other libm builds), and at most
-/// 0.2% of pixels may differ. `UPDATE_GOLDEN=1` writes the golden instead; a missing
-/// golden fails.
+/// Compares with `tests/golden/trace/<name>.png`.
 fn check_golden(name: &str, image: &Image) {
-    let path = golden_path(name);
-    let img = image::RgbaImage::from_raw(image.width, image.height, image.rgba.clone())
-        .expect("buffer matches size");
-    if std::env::var("UPDATE_GOLDEN").is_ok_and(|v| v == "1") {
-        img.save(&path).expect("golden written");
-        return;
-    }
-    let golden = image::open(&path)
-        .unwrap_or_else(|e| {
-            panic!(
-                "{}: {e}; run with UPDATE_GOLDEN=1 to create it",
-                path.display()
-            )
-        })
-        .into_rgba8();
-    let actual = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = img.save(&actual);
-    assert_eq!(
-        golden.dimensions(),
-        (image.width, image.height),
-        "{name}: size"
-    );
-    let off = golden
-        .pixels()
-        .zip(img.pixels())
-        .filter(|(a, b)| a.0.iter().zip(b.0.iter()).any(|(x, y)| x.abs_diff(*y) > 2))
-        .count();
-    let limit = (image.width * image.height) as usize / 500;
-    assert!(
-        off <= limit,
-        "{name}: {off} pixels differ from the golden (limit {limit}); this render is at {}",
-        actual.display()
-    );
+    let name = format!("trace/{name}");
+    golden::check_rgba(&name, image.width, image.height, &image.rgba, TOLERANCE);
 }
 
 fn options(ssaa: u32, adaptive: bool) -> RenderOptions {
@@ -182,7 +147,7 @@ fn on_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
 #[test]
 fn golden_model_with_mirror_and_glass() {
     let accel = SceneAccel::new(&model(), &GeometrySettings::default());
-    check_golden("model.png", &render_all(&accel, &options(2, false)));
+    check_golden("model", &render_all(&accel, &options(2, false)));
 }
 
 #[test]
@@ -193,7 +158,7 @@ fn golden_model_with_analytic_spheres_and_adaptive_supersampling() {
             analytic_spheres: true,
         },
     );
-    check_golden("model_analytic.png", &render_all(&accel, &options(4, true)));
+    check_golden("model_analytic", &render_all(&accel, &options(4, true)));
 }
 
 #[test]
