@@ -128,10 +128,11 @@ fn the_editor_without_a_display_says_so_and_exits_2() {
         .expect("runs");
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    let line = konstrukt_testkit::printed_line(&stderr)
+        .unwrap_or_else(|| panic!("one printable line expected: {stderr:?}"));
     assert!(
-        stderr.contains("no display") && stderr.contains("konstrukt render"),
-        "{stderr}"
+        line.contains("no display") && line.contains("konstrukt render"),
+        "{line}"
     );
     assert!(out.stdout.is_empty());
 }

@@ -7,7 +7,6 @@ use konstrukt_testkit::assert_one_line_naming;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
-
 /// Small enough that no input can make the fuzzer run out of memory.
 const MAX_TRIANGLES: u64 = 100_000;
 

@@ -7,7 +7,6 @@ use konstrukt_testkit::assert_one_line_naming;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
-
 const PATH: &str = "/fuzz/scene.json";
 
 fuzz_target!(|bytes: &[u8]| {

@@ -8,7 +8,6 @@ use konstrukt_testkit::assert_one_line_naming;
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
-
 fuzz_target!(|bytes: &[u8]| {
     let texture = match Texture::decode(bytes, Path::new("fuzz.png")) {
         Ok(t) => t,

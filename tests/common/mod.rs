@@ -70,7 +70,7 @@ pub fn ok_json(args: &[&str]) -> serde_json::Value {
 }
 
 /// Checks that `out` failed the documented way — exit code 1, nothing on stdout, one
-/// printable line on stderr (`konstrukt_testkit::is_one_line`) that starts with the
+/// printable line on stderr (`konstrukt_testkit::printed_line`) that starts with the
 /// program's name, no panic — and returns that line.
 pub fn failed_as_documented(what: &str, out: &Output) -> String {
     let stderr = String::from_utf8(out.stderr.clone())
@@ -85,11 +85,8 @@ pub fn failed_as_documented(what: &str, out: &Output) -> String {
         "{what}: nothing on stdout, got {}",
         String::from_utf8_lossy(&out.stdout)
     );
-    let line = stderr.strip_suffix('\n').unwrap_or(&stderr);
-    assert!(
-        konstrukt_testkit::is_one_line(line) && stderr.ends_with('\n'),
-        "{what}: one printable line, got: {stderr:?}"
-    );
+    let line = konstrukt_testkit::printed_line(&stderr)
+        .unwrap_or_else(|| panic!("{what}: one printable line expected, got: {stderr:?}"));
     assert!(
         stderr.starts_with("konstrukt: "),
         "{what}: the line starts with the program's name: {stderr}"

@@ -89,7 +89,12 @@ pub fn compare(actual: &RgbaImage, golden: &RgbaImage, tolerance: Tolerance) -> 
     let mut mismatched = 0;
     let mut worst = (0, 0, 0);
     for ((x, y, a), b) in actual.enumerate_pixels().zip(golden.pixels()) {
-        let d = a.0.iter().zip(b.0).map(|(p, q)| p.abs_diff(q)).max().unwrap_or(0);
+        let d =
+            a.0.iter()
+                .zip(b.0)
+                .map(|(p, q)| p.abs_diff(q))
+                .max()
+                .unwrap_or(0);
         if d > tolerance.channel {
             mismatched += 1;
         }
@@ -245,7 +250,13 @@ mod tests {
     #[should_panic(expected = "missing or unreadable golden image")]
     fn a_missing_golden_fails() {
         let dir = Scratch::new("testkit-golden-missing");
-        check_at(&dir.join("none.png"), "none", &grey(2, 2, 0), Tolerance::EXACT, false);
+        check_at(
+            &dir.join("none.png"),
+            "none",
+            &grey(2, 2, 0),
+            Tolerance::EXACT,
+            false,
+        );
     }
 
     #[test]
@@ -266,6 +277,12 @@ mod tests {
         check_at(&golden, "testkit-differ", &a, Tolerance::EXACT, true);
         let mut b = a.clone();
         b.put_pixel(3, 3, Rgba([13, 10, 10, 255]));
-        check_at(&golden, "testkit-differ", &b, Tolerance::per_channel(2), false);
+        check_at(
+            &golden,
+            "testkit-differ",
+            &b,
+            Tolerance::per_channel(2),
+            false,
+        );
     }
 }

@@ -4,8 +4,8 @@
 //! - [`golden`]: compare a render with its golden image under `tests/golden/`, by one
 //!   pass rule with a stated [`golden::Tolerance`]; `UPDATE_GOLDEN=1` re-blesses;
 //! - [`Scratch`]: a fresh, empty folder for one test, removed afterwards;
-//! - [`assert_one_line_naming`] and [`is_one_line`]: the form of every konstrukt error
-//!   message, one printable line that names the file.
+//! - [`assert_one_line_naming`], [`is_one_line`] and [`printed_line`]: the form of every
+//!   konstrukt error message, one printable line that names the file.
 //!
 //! It is a dev-dependency only and is never published.
 //!
@@ -26,7 +26,7 @@ pub mod golden;
 mod one_line;
 mod scratch;
 
-pub use one_line::{assert_one_line_naming, is_one_line};
+pub use one_line::{assert_one_line_naming, is_one_line, printed_line};
 pub use scratch::Scratch;
 
 use std::path::{Path, PathBuf};

@@ -11,6 +11,12 @@ pub fn is_one_line(message: &str) -> bool {
     !message.is_empty() && !message.chars().any(char::is_control)
 }
 
+/// The line a program printed, when `output` (its stderr, say) is exactly one printable
+/// line ([`is_one_line`]) ended by one line break; `None` otherwise.
+pub fn printed_line(output: &str) -> Option<&str> {
+    output.strip_suffix('\n').filter(|line| is_one_line(line))
+}
+
 /// Panics unless `error`'s message has the form every konstrukt loader promises: one
 /// printable line ([`is_one_line`]) that starts with the file it is about, as in
 /// `path: line 3: what is wrong`. Returns the message.
@@ -35,8 +41,28 @@ mod tests {
     fn one_printable_line_only() {
         assert!(is_one_line("a.obj: line 2: `x` is not a number"));
         assert!(is_one_line("é ü – fine"));
-        for bad in ["", "a\nb", "a\n", "a\rb", "a\tb", "a\u{1b}[31m", "a\u{7f}", "a\u{85}"] {
+        for bad in [
+            "",
+            "a\nb",
+            "a\n",
+            "a\rb",
+            "a\tb",
+            "a\u{1b}[31m",
+            "a\u{7f}",
+            "a\u{85}",
+        ] {
             assert!(!is_one_line(bad), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn a_printed_line_ends_in_one_line_break() {
+        assert_eq!(
+            printed_line("konstrukt: a.obj: bad\n"),
+            Some("konstrukt: a.obj: bad")
+        );
+        for bad in ["konstrukt: a.obj: bad", "a\n\n", "a\nb\n", "a\r\n", "\n"] {
+            assert_eq!(printed_line(bad), None, "{bad:?}");
         }
     }
 

@@ -20,10 +20,8 @@ impl Scratch {
     pub fn new(name: &str) -> Self {
         static NEXT: AtomicUsize = AtomicUsize::new(0);
         let n = NEXT.fetch_add(1, Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!(
-            "konstrukt-test-{name}-{}-{n}",
-            std::process::id()
-        ));
+        let dir =
+            std::env::temp_dir().join(format!("konstrukt-test-{name}-{}-{n}", std::process::id()));
         // A folder left by an earlier process with the same id (killed before it
         // could clean up) must not leak into this test.
         let _ = std::fs::remove_dir_all(&dir);

@@ -5,8 +5,8 @@ use konstrukt_math::glam::{Quat, Vec3};
 use konstrukt_math::{Camera, Color, Transform};
 use konstrukt_mesh::{StandardPart, Texture};
 use konstrukt_scene::{Light, Material, RenderScene};
-use konstrukt_trace::{GeometrySettings, Image, RenderJob, RenderOptions, SceneAccel, render};
 use konstrukt_testkit::golden::{self, Tolerance};
+use konstrukt_trace::{GeometrySettings, Image, RenderJob, RenderOptions, SceneAccel, render};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
