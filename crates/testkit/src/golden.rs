@@ -123,7 +123,13 @@ pub fn path(name: &str) -> PathBuf {
 /// differs and where the render was saved, when it does not pass.
 pub fn check(name: &str, image: &RgbaImage, tolerance: Tolerance) {
     let update = std::env::var_os("UPDATE_GOLDEN").is_some_and(|v| v == "1");
-    check_at(&path(name), name, image, tolerance, update);
+    let failures = std::env::temp_dir().join("konstrukt-golden-failures");
+    let golden = Golden {
+        path: &path(name),
+        name,
+        failures: &failures,
+    };
+    golden.check(image, tolerance, update);
 }
 
 /// [`check`] for an RGBA8 buffer of `width × height` pixels, rows top to bottom.
@@ -133,62 +139,70 @@ pub fn check_rgba(name: &str, width: u32, height: u32, rgba: &[u8], tolerance: T
     check(name, &image, tolerance);
 }
 
-fn check_at(golden: &Path, name: &str, image: &RgbaImage, tolerance: Tolerance, update: bool) {
-    if update {
-        if let Some(dir) = golden.parent() {
-            std::fs::create_dir_all(dir)
-                .unwrap_or_else(|e| panic!("{}: cannot create the folder: {e}", dir.display()));
-        }
-        image
-            .save(golden)
-            .unwrap_or_else(|e| panic!("{}: cannot write the golden image: {e}", golden.display()));
-        return;
-    }
-    let want = image::open(golden)
-        .unwrap_or_else(|e| {
-            panic!(
-                "{}: missing or unreadable golden image ({e}); run the test with \
-                 UPDATE_GOLDEN=1 to create it",
-                golden.display()
-            )
-        })
-        .into_rgba8();
-    let ((w, h), (gw, gh)) = (image.dimensions(), want.dimensions());
-    if (w, h) != (gw, gh) {
-        panic!(
-            "{name}: the render is {w}×{h}, the golden {} is {gw}×{gh}; this render is at {}",
-            golden.display(),
-            save_failure(name, image)
-        );
-    }
-    let c = compare(image, &want, tolerance);
-    if !c.passes() {
-        let (d, x, y) = c.worst;
-        panic!(
-            "{name}: {} pixels differ from {} by more than {} (at most {} may); the worst, \
-             by {d}, is at ({x}, {y}); this render is at {}",
-            c.mismatched,
-            golden.display(),
-            tolerance.channel,
-            c.allowed,
-            save_failure(name, image)
-        );
-    }
+/// One golden image: where it is, its name in messages, and where a failed render goes.
+struct Golden<'a> {
+    path: &'a Path,
+    name: &'a str,
+    failures: &'a Path,
 }
 
-/// Saves a failed render where a reader can find it; returns where (or why not).
-fn save_failure(name: &str, image: &RgbaImage) -> String {
-    let path = std::env::temp_dir()
-        .join("konstrukt-golden-failures")
-        .join(format!("{name}.png"));
-    let saved = path
-        .parent()
-        .map_or(Ok(()), std::fs::create_dir_all)
-        .map_err(image::ImageError::IoError)
-        .and_then(|()| image.save(&path));
-    match saved {
-        Ok(()) => path.display().to_string(),
-        Err(e) => format!("nowhere ({}: {e})", path.display()),
+impl Golden<'_> {
+    fn check(&self, image: &RgbaImage, tolerance: Tolerance, update: bool) {
+        let (golden, name) = (self.path, self.name);
+        if update {
+            if let Some(dir) = golden.parent() {
+                std::fs::create_dir_all(dir)
+                    .unwrap_or_else(|e| panic!("{}: cannot create the folder: {e}", dir.display()));
+            }
+            image.save(golden).unwrap_or_else(|e| {
+                panic!("{}: cannot write the golden image: {e}", golden.display())
+            });
+            return;
+        }
+        let want = image::open(golden)
+            .unwrap_or_else(|e| {
+                panic!(
+                    "{}: missing or unreadable golden image ({e}); run the test with \
+                     UPDATE_GOLDEN=1 to create it",
+                    golden.display()
+                )
+            })
+            .into_rgba8();
+        let ((w, h), (gw, gh)) = (image.dimensions(), want.dimensions());
+        if (w, h) != (gw, gh) {
+            panic!(
+                "{name}: the render is {w}×{h}, the golden {} is {gw}×{gh}; this render is at {}",
+                golden.display(),
+                self.save_failure(image)
+            );
+        }
+        let c = compare(image, &want, tolerance);
+        if !c.passes() {
+            let (d, x, y) = c.worst;
+            panic!(
+                "{name}: {} pixels differ from {} by more than {} (at most {} may); the \
+                 worst, by {d}, is at ({x}, {y}); this render is at {}",
+                c.mismatched,
+                golden.display(),
+                tolerance.channel,
+                c.allowed,
+                self.save_failure(image)
+            );
+        }
+    }
+
+    /// Saves a failed render where a reader can find it; returns where (or why not).
+    fn save_failure(&self, image: &RgbaImage) -> String {
+        let path = self.failures.join(format!("{}.png", self.name));
+        let saved = path
+            .parent()
+            .map_or(Ok(()), std::fs::create_dir_all)
+            .map_err(image::ImageError::IoError)
+            .and_then(|()| image.save(&path));
+        match saved {
+            Ok(()) => path.display().to_string(),
+            Err(e) => format!("nowhere ({}: {e})", path.display()),
+        }
     }
 }
 
@@ -197,6 +211,16 @@ mod tests {
     use super::*;
     use crate::Scratch;
     use image::Rgba;
+
+    /// Checks `image` against `dir/<name>.png`, failed renders going to `dir/failed/`.
+    fn check_in(dir: &Path, name: &str, image: &RgbaImage, t: Tolerance, update: bool) {
+        let golden = Golden {
+            path: &dir.join(format!("{name}.png")),
+            name,
+            failures: &dir.join("failed"),
+        };
+        golden.check(image, t, update);
+    }
 
     fn grey(w: u32, h: u32, v: u8) -> RgbaImage {
         RgbaImage::from_pixel(w, h, Rgba([v, v, v, 255]))
@@ -240,49 +264,46 @@ mod tests {
     #[test]
     fn blessing_writes_the_golden_and_a_check_then_passes() {
         let dir = Scratch::new("testkit-golden-bless");
-        let golden = dir.join("sub/img.png");
         let img = grey(3, 2, 7);
-        check_at(&golden, "img", &img, Tolerance::EXACT, true);
-        check_at(&golden, "img", &img, Tolerance::EXACT, false);
+        check_in(&dir.join("sub"), "img", &img, Tolerance::EXACT, true);
+        assert!(dir.join("sub/img.png").is_file());
+        check_in(&dir.join("sub"), "img", &img, Tolerance::EXACT, false);
     }
 
     #[test]
     #[should_panic(expected = "missing or unreadable golden image")]
     fn a_missing_golden_fails() {
         let dir = Scratch::new("testkit-golden-missing");
-        check_at(
-            &dir.join("none.png"),
-            "none",
-            &grey(2, 2, 0),
-            Tolerance::EXACT,
-            false,
-        );
+        check_in(&dir, "none", &grey(2, 2, 0), Tolerance::EXACT, false);
     }
 
     #[test]
     #[should_panic(expected = "the render is 3×2")]
     fn a_different_size_fails() {
         let dir = Scratch::new("testkit-golden-size");
-        let golden = dir.join("img.png");
-        check_at(&golden, "img", &grey(2, 3, 0), Tolerance::EXACT, true);
-        check_at(&golden, "img", &grey(3, 2, 0), Tolerance::EXACT, false);
+        check_in(&dir, "img", &grey(2, 3, 0), Tolerance::EXACT, true);
+        check_in(&dir, "img", &grey(3, 2, 0), Tolerance::EXACT, false);
     }
 
     #[test]
-    #[should_panic(expected = "1 pixels differ")]
-    fn a_difference_beyond_the_tolerance_fails() {
+    fn a_difference_beyond_the_tolerance_fails_and_keeps_the_render() {
         let dir = Scratch::new("testkit-golden-differ");
-        let golden = dir.join("img.png");
         let a = grey(4, 4, 10);
-        check_at(&golden, "testkit-differ", &a, Tolerance::EXACT, true);
+        check_in(&dir, "img", &a, Tolerance::EXACT, true);
         let mut b = a.clone();
         b.put_pixel(3, 3, Rgba([13, 10, 10, 255]));
-        check_at(
-            &golden,
-            "testkit-differ",
-            &b,
-            Tolerance::per_channel(2),
-            false,
+        let failed = std::panic::catch_unwind(|| {
+            check_in(&dir, "img", &b, Tolerance::per_channel(2), false);
+        });
+        let message = failed.expect_err("a difference of 3 fails");
+        let message = message
+            .downcast_ref::<String>()
+            .expect("a formatted message");
+        assert!(
+            message.contains("1 pixels differ") && message.contains("by 3, is at (3, 3)"),
+            "{message}"
         );
+        let kept = image::open(dir.join("failed/img.png")).expect("the failed render is kept");
+        assert_eq!(kept.into_rgba8(), b);
     }
 }
