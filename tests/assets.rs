@@ -9,8 +9,9 @@
 
 mod common;
 
-use common::{Scratch, ok, ok_json, root, s};
+use common::{ok, ok_json, root, s};
 use image::{Rgb, RgbImage};
+use konstrukt_testkit::Scratch;
 use std::path::{Path, PathBuf};
 
 fn assets(rel: &str) -> PathBuf {

@@ -5,7 +5,8 @@
 
 mod common;
 
-use common::{Scratch, command, ok, s};
+use common::{command, ok, s};
+use konstrukt_testkit::Scratch;
 use serde_json::{Value, json};
 use std::path::Path;
 use std::time::{Duration, Instant};

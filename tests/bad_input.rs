@@ -11,7 +11,8 @@
 
 mod common;
 
-use common::{Scratch, data, failed_as_documented, ok, s, snapshot};
+use common::{data, failed_as_documented, ok, s, snapshot};
+use konstrukt_testkit::Scratch;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 

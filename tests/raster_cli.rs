@@ -5,7 +5,8 @@
 
 mod common;
 
-use common::{Scratch, failed_naming, run as konstrukt, s};
+use common::{failed_naming, run as konstrukt, s};
+use konstrukt_testkit::Scratch;
 use konstrukt_testkit::golden::{self, Tolerance};
 use std::path::{Path, PathBuf};
 

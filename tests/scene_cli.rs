@@ -4,7 +4,8 @@
 
 mod common;
 
-use common::{Scratch, data, fails, ok_json, run, s};
+use common::{data, fails, ok_json, run, s};
+use konstrukt_testkit::Scratch;
 use serde_json::Value;
 use std::path::Path;
 

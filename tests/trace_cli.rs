@@ -3,7 +3,8 @@
 
 mod common;
 
-use common::{Scratch, failed_naming, run as konstrukt, s};
+use common::{failed_naming, run as konstrukt, s};
+use konstrukt_testkit::Scratch;
 use std::path::PathBuf;
 
 fn data(rel: &str) -> PathBuf {

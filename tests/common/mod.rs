@@ -12,8 +12,6 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::SystemTime;
 
-pub use konstrukt_testkit::Scratch;
-
 /// The workspace root.
 pub fn root() -> PathBuf {
     konstrukt_testkit::workspace_root()
