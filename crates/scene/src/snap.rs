@@ -66,6 +66,7 @@ impl NewPart {
             translation,
             rotation: self.rotation,
             scale: self.scale,
+            linear: None,
         }
     }
 }
