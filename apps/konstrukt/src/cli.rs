@@ -181,6 +181,9 @@ pub struct BenchArgs {
     /// For `phantoms`: degrees about X, Y and Z the part is turned, as `X,Y,Z`.
     #[arg(long, allow_hyphen_values = true)]
     pub rotate: Option<String>,
+    /// For `phantoms`: the rotations phantoms are offered in (as `phantoms --orient`).
+    #[arg(long, value_enum, default_value_t = OrientArg::Chosen)]
+    pub orient: OrientArg,
     /// The mesh, already in world space (raster and trace).
     #[arg(long, required_if_eq_any([("task", "raster"), ("task", "trace")]))]
     pub obj: Option<PathBuf>,
@@ -211,6 +214,29 @@ pub struct NewPartArgs {
     /// Scale: one factor, or `X,Y,Z`.
     #[arg(long)]
     pub scale: Option<String>,
+    /// `any`: phantoms also in every rotation that turns the part to fit (onto a side
+    /// stud, a cone pointing outward from a cube's side); `chosen`: only in --rotate's.
+    #[arg(long, value_enum, default_value_t = OrientArg::Chosen)]
+    pub orient: OrientArg,
+}
+
+/// Which rotations of the new part phantoms are offered in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum OrientArg {
+    /// Only the rotation given.
+    Chosen,
+    /// Every rotation that turns the part to fit.
+    Any,
+}
+
+impl OrientArg {
+    /// The scene crate's name for it.
+    pub fn orient(self) -> konstrukt_scene::Orient {
+        match self {
+            Self::Chosen => konstrukt_scene::Orient::Chosen,
+            Self::Any => konstrukt_scene::Orient::Any,
+        }
+    }
 }
 
 /// `konstrukt phantoms`.

@@ -248,12 +248,17 @@ fn phantom_json(p: &Phantom) -> serde_json::Value {
 
 /// The phantoms of `new` in `scene`, with the new part's mesh loaded first so that a
 /// missing part file is reported as such.
-fn phantoms_of(scene: &Scene, assets: &mut Assets, new: &NewPart) -> Result<Vec<Phantom>> {
+fn phantoms_of(
+    scene: &Scene,
+    assets: &mut Assets,
+    new: &NewPart,
+    orient: konstrukt_scene::Orient,
+) -> Result<Vec<Phantom>> {
     if matches!(new.source, PartSource::Ldraw(_)) && assets.library().is_none() {
         assets.set_library(crate::library::library()?);
     }
     assets.mesh(&new.source)?;
-    Ok(scene.phantoms(assets, new)?)
+    Ok(Snapper::new(scene, assets)?.phantoms_in(assets, new, orient)?)
 }
 
 /// `konstrukt new`.
@@ -275,7 +280,7 @@ pub fn new(output: &Path) -> Result<()> {
 pub fn phantoms(args: &PhantomArgs) -> Result<()> {
     let new = new_part(&args.part)?;
     let (scene, mut assets) = open(&args.scene)?;
-    let list = phantoms_of(&scene, &mut assets, &new)?;
+    let list = phantoms_of(&scene, &mut assets, &new, args.part.orient.orient())?;
     let list: Vec<_> = list.iter().map(phantom_json).collect();
     crate::output::print_line(json!({ "phantoms": list }))?;
     Ok(())
@@ -325,7 +330,7 @@ pub fn place(args: &PlaceArgs) -> Result<()> {
             ..Material::default()
         },
     };
-    let list = phantoms_of(&scene, &mut assets, &new)?;
+    let list = phantoms_of(&scene, &mut assets, &new, args.part.orient.orient())?;
     let name = |n: &NewPart| match &n.source {
         PartSource::Standard(p) => p.name().to_string(),
         PartSource::File(f) => f.display().to_string(),
@@ -420,10 +425,12 @@ pub fn bench_phantoms(args: &BenchArgs) -> Result<()> {
         part,
         rotate: args.rotate.clone(),
         scale: None,
+        orient: args.orient,
     })?;
     let (scene, mut assets) = open(scene_path)?;
     // Warm every cache (meshes, colliders, connectors) and check the part loads.
-    let _ = phantoms_of(&scene, &mut assets, &new)?;
+    let orient = args.orient.orient();
+    let _ = phantoms_of(&scene, &mut assets, &new, orient)?;
     let mut graph = Vec::new();
     let mut snap = Snapper::new(&scene, &mut assets)?;
     for _ in 0..args.frames.clamp(1, 5) {
@@ -435,7 +442,7 @@ pub fn bench_phantoms(args: &BenchArgs) -> Result<()> {
     let mut count = 0;
     for _ in 0..args.frames {
         let t = std::time::Instant::now();
-        let list = snap.phantoms(&mut assets, &new)?;
+        let list = snap.phantoms_in(&mut assets, &new, orient)?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
         count = list.len();
     }

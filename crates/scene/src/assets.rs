@@ -220,7 +220,8 @@ impl Assets {
         if let Some(c) = self.colliders.get(&key) {
             return Ok(c.clone());
         }
-        let collider = Arc::new(self.shape(source)?.collider(scale));
+        let lattice = matches!(source, PartSource::Ldraw(_));
+        let collider = Arc::new(self.shape(source)?.collider(scale, lattice));
         self.colliders.insert(key, collider.clone());
         Ok(collider)
     }

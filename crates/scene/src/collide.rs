@@ -20,10 +20,11 @@ use crate::attach::{AttachFace, attach_faces_with_hull};
 use crate::geometry::{
     self, ConvexShape, Hull, MeshShape, Pose, Solid, convex_hull, is_closed, signed_volume,
 };
+use crate::voxels::{self, Turn, Voxels};
 use konstrukt_math::glam::{Quat, Vec3};
 use konstrukt_math::{Aabb, Transform};
 use konstrukt_mesh::Mesh;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// Penetration allowed between touching parts, as a fraction of the smaller part's
 /// bounding-box diagonal ([`PartShape::size`]).
@@ -92,6 +93,15 @@ impl PartShape {
         }
     }
 
+    /// The vertices of its convex hull (of the mesh when it has none), in its own
+    /// space.
+    pub(crate) fn hull_points(&self) -> &[Vec3] {
+        match &self.hull {
+            Some(h) => &h.vertices,
+            None => &self.mesh.positions,
+        }
+    }
+
     /// The size of a part made of this mesh under `scale`, which its contact tolerance
     /// ([`REL_TOL`] of the smaller part's size) is relative to: the diagonal of the
     /// mesh's scaled bounding box.
@@ -100,8 +110,10 @@ impl PartShape {
     }
 
     /// The collision shape of this mesh under `scale` (built here; [`crate::Assets`]
-    /// keeps one per distinct mesh and scale).
-    pub(crate) fn collider(&self, scale: Vec3) -> Collider {
+    /// keeps one per distinct mesh and scale). `lattice`: the mesh is an LDraw part's,
+    /// modelled on whole LDU, so its overlaps may be decided on the LDU lattice
+    /// (`voxels.rs`).
+    pub(crate) fn collider(&self, scale: Vec3, lattice: bool) -> Collider {
         let mirrored = scale.x * scale.y * scale.z < 0.0;
         let fix = |t: &[u32; 3]| if mirrored { [t[0], t[2], t[1]] } else { *t };
         let local_aabb = scaled_bounds(&self.mesh.bounds(), scale);
@@ -124,6 +136,8 @@ impl PartShape {
                     local_aabb,
                     size,
                     samples: vec![(centre, depth)],
+                    // Convex–convex contact is exact and quick already.
+                    lattice: Lattice::new(false),
                 };
             }
         }
@@ -141,6 +155,7 @@ impl PartShape {
                 local_aabb,
                 size,
                 samples: Vec::new(),
+                lattice: Lattice::new(false),
             };
         };
         let mut collider = Collider {
@@ -153,6 +168,7 @@ impl PartShape {
             local_aabb,
             size,
             samples: Vec::new(),
+            lattice: Lattice::new(lattice),
         };
         collider.samples = collider.interior_samples(&self.mesh, scale);
         collider
@@ -170,6 +186,27 @@ pub(crate) struct Collider {
     pub(crate) size: f32,
     /// Points inside the solid with their depth below its surface (scaled local frame).
     samples: Vec<(Vec3, f32)>,
+    /// The solid on the LDU lattice, for LDraw parts (built when first asked for).
+    lattice: Lattice,
+}
+
+/// A collider's solid on the LDU lattice ([`Voxels`]) and its quarter turns, each built
+/// once, when a pose first needs it.
+#[derive(Debug)]
+struct Lattice {
+    wanted: bool,
+    base: OnceLock<Option<Arc<Voxels>>>,
+    turned: [OnceLock<Arc<Voxels>>; 48],
+}
+
+impl Lattice {
+    fn new(wanted: bool) -> Self {
+        Self {
+            wanted,
+            base: OnceLock::new(),
+            turned: std::array::from_fn(|_| OnceLock::new()),
+        }
+    }
 }
 
 #[derive(Debug)]
@@ -194,6 +231,28 @@ enum Kind {
 }
 
 impl Collider {
+    /// The solid on the lattice turned by `turn`, if this collider has one.
+    fn voxels(&self, turn: Turn) -> Option<Arc<Voxels>> {
+        if !self.lattice.wanted {
+            return None;
+        }
+        let base = self.lattice.base.get_or_init(|| {
+            let grid = match &self.kind {
+                Kind::Mesh {
+                    positions, tris, ..
+                } => Voxels::from_mesh(positions, tris, &self.local_aabb),
+                Kind::Convex { .. } | Kind::Empty => None,
+            };
+            grid.map(Arc::new)
+        });
+        let base = base.as_ref()?;
+        Some(
+            self.lattice.turned[turn.index()]
+                .get_or_init(|| Arc::new(base.turned(turn)))
+                .clone(),
+        )
+    }
+
     fn solid(&self) -> Option<Solid<'_>> {
         match &self.kind {
             Kind::Convex { poly, .. } => Some(Solid::Convex(poly)),
@@ -287,6 +346,9 @@ pub(crate) struct Posed {
     pose: Pose,
     /// World bounds (of the rotated local bounds: conservative).
     pub(crate) aabb: Aabb,
+    /// The solid on the LDU lattice, turned, and the translation in cells, when the
+    /// part has one and the pose is a quarter turn.
+    lattice: Option<(Arc<Voxels>, Vec3)>,
 }
 
 impl Posed {
@@ -302,7 +364,14 @@ impl Posed {
             t.rotation * c + t.translation
         });
         let aabb = Aabb::from_points(corners);
+        let lattice = match Turn::of(t.rotation) {
+            Some(turn) if collider.lattice.wanted => collider
+                .voxels(turn)
+                .map(|v| (v, t.translation / voxels::CELL)),
+            _ => None,
+        };
         Self {
+            lattice,
             pose: Pose::new(t.rotation, t.translation),
             rotation: t.rotation,
             translation: t.translation,
@@ -351,6 +420,15 @@ pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
     if !boxes_overlap(&a.aabb, &b.aabb, tol) {
         return false;
     }
+    // Two LDraw parts in quarter turns: some cell centre inside both, at the whole-LDU
+    // offsets that bracket theirs (`voxels.rs`).
+    if let (Some((va, ta)), Some((vb, tb))) = (&a.lattice, &b.lattice)
+        && let Some(offsets) = voxels::offsets(*tb - *ta, tol / voxels::CELL)
+    {
+        return offsets
+            .into_iter()
+            .any(|o| voxels::overlap(va, [0; 3], vb, o));
+    }
     let (Some(sa), Some(sb)) = (a.collider.solid(), b.collider.solid()) else {
         return false;
     };
@@ -384,7 +462,7 @@ mod tests {
 
     fn posed(part: StandardPart, t: Transform) -> Posed {
         let shape = PartShape::new(Arc::new(part.generate()));
-        Posed::new(Arc::new(shape.collider(t.scale)), &t)
+        Posed::new(Arc::new(shape.collider(t.scale, false)), &t)
     }
 
     fn at(x: f32, y: f32, z: f32) -> Transform {
@@ -526,7 +604,7 @@ mod tests {
 
     fn posed_mesh(mesh: &Mesh, t: Transform) -> Posed {
         let shape = PartShape::new(Arc::new(mesh.clone()));
-        Posed::new(Arc::new(shape.collider(t.scale)), &t)
+        Posed::new(Arc::new(shape.collider(t.scale, false)), &t)
     }
 
     #[test]
@@ -599,5 +677,72 @@ mod tests {
         assert!((w - 1.0).abs() < 1e-9, "{w}");
         let w = winding_number(&cube.positions, &cube.indices, Vec3::new(2.0, 0.0, 0.0));
         assert!(w.abs() < 1e-9, "{w}");
+    }
+
+    /// The lattice solid of real LDraw parts (studs on a brick's top, tubes under it,
+    /// slopes, round parts) agrees with the winding-number solid the mesh test uses at
+    /// the cell centres not within a tenth of an LDU of the surface.
+    #[test]
+    fn ldraw_lattice_solids_agree_with_the_winding_number() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
+        let lib = konstrukt_ldraw::Library::open(std::path::Path::new(&format!("{root}/ldraw")))
+            .expect("the starter library");
+        let mut assets = crate::Assets::new(format!("{root}/parts"));
+        assets.set_library(Arc::new(lib));
+        let identity = Turn::of(Quat::IDENTITY).expect("the identity is a quarter turn");
+        for name in [
+            "3001.dat",
+            "3005.dat",
+            "3039.dat",
+            "3040b.dat",
+            "3022.dat",
+            "3062b.dat",
+            "3070b.dat",
+            "4070.dat",
+            "2357.dat",
+            "6141.dat",
+            "3941.dat",
+        ] {
+            let source = crate::PartSource::ldraw(name, 4);
+            let collider = assets.collider(&source, Vec3::ONE).expect(name);
+            let grid = collider.voxels(identity).expect(name);
+            let Kind::Mesh {
+                mesh,
+                positions,
+                tris,
+                ..
+            } = &collider.kind
+            else {
+                panic!("{name} is not a mesh collider");
+            };
+            let b = collider.local_aabb;
+            let (lo, hi) = (
+                (b.min / voxels::CELL).floor().to_array().map(|v| v as i32),
+                (b.max / voxels::CELL).ceil().to_array().map(|v| v as i32),
+            );
+            // A fixed spread of cells: every 3rd on each axis.
+            let (mut agree, mut total, mut solid) = (0, 0, 0);
+            for x in (lo[0]..hi[0]).step_by(3) {
+                for y in (lo[1]..hi[1]).step_by(3) {
+                    for z in (lo[2]..hi[2]).step_by(3) {
+                        let p = (Vec3::new(x as f32, y as f32, z as f32) + 0.5) * voxels::CELL;
+                        if (mesh.nearest(p) - p).length() < 0.1 * voxels::CELL {
+                            continue;
+                        }
+                        let truth = winding_number(positions, tris, p).abs() > 0.5;
+                        let got = grid.solid_at([x, y, z]);
+                        total += 1;
+                        agree += usize::from(truth == got);
+                        solid += usize::from(truth);
+                    }
+                }
+            }
+            let share = agree as f64 / total as f64;
+            assert!(solid > 10, "{name}: {solid} solid cells of {total}");
+            assert!(
+                share >= 0.999,
+                "{name}: {agree} of {total} cells agree ({share:.4})"
+            );
+        }
     }
 }

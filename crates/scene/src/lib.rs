@@ -93,6 +93,7 @@ mod render_scene;
 mod scene;
 mod snap;
 mod studs;
+mod voxels;
 
 pub use assets::{AssetError, Assets};
 pub use atomic::{WriteError, check_writable, write_atomic};
@@ -109,4 +110,7 @@ pub use scene::{
     Connection, ConnectionKind, Group, LdrawOrigin, LdrawPart, Light, Material, Part, PartId,
     PartSource, Scene, transform_problem,
 };
-pub use snap::{Attachment, MAX_GRID_STEPS, NewPart, Phantom, SnapError, Snapper, faces_touch};
+pub use snap::{
+    Attachment, MAX_GRID_STEPS, MAX_ORIENTATIONS, NewPart, Orient, Phantom, SnapError, Snapper,
+    faces_touch,
+};

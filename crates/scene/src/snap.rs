@@ -21,6 +21,22 @@ const OPPOSITE_EPS: f32 = 1e-6;
 /// gets this many rows and columns around the face's centre.
 pub const MAX_GRID_STEPS: usize = 32;
 
+/// The most rotations `Orient::Any` tries for one new part (each costs a phantom
+/// search); the 24 quarter turns of a part on a stud grid fit well inside.
+pub const MAX_ORIENTATIONS: usize = 96;
+
+/// Which rotations of the new part its phantoms are offered in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Orient {
+    /// Only the rotation the user chose.
+    #[default]
+    Chosen,
+    /// Also every rotation that turns it to fit: about a mated connector's axis in
+    /// quarter turns, and those that bring one of its connectors (or attach faces)
+    /// onto each free one of the scene ([`Snapper::phantoms_in`]).
+    Any,
+}
+
 /// Why the snapping graph could not be built: a part file could not be loaded.
 #[derive(Debug, thiserror::Error)]
 pub enum SnapError {
@@ -318,6 +334,148 @@ impl Snapper {
             });
         }
         Ok(out)
+    }
+
+    /// The phantoms of `new` in the rotations `orient` allows. [`Orient::Chosen`] is
+    /// [`Snapper::phantoms`]. [`Orient::Any`] adds, for an LDraw part with connectors,
+    /// every rotation that turns one of its connectors' axes onto the axis of a free
+    /// connector of the scene (the shortest arc), each in the four quarter turns
+    /// about that axis; for other parts, every rotation that turns one of its attach
+    /// faces against a free face (again in four quarter turns about the face's
+    /// normal). The chosen rotation's phantoms come first, then each further
+    /// rotation's in the order found; a pose already offered (the same convex hull
+    /// in the same place and the same attachments, as a 2×4 brick turned 180°) is
+    /// offered once. At most [`MAX_ORIENTATIONS`] rotations are tried.
+    pub fn phantoms_in(
+        &self,
+        assets: &mut Assets,
+        new: &NewPart,
+        orient: Orient,
+    ) -> Result<Vec<Phantom>, SnapError> {
+        let mut out = self.phantoms(assets, new)?;
+        if orient == Orient::Chosen || self.placed.is_empty() {
+            return Ok(out);
+        }
+        let shape = assets.shape(&new.source).map_err(SnapError::NewPart)?;
+        let hull: Vec<Vec3> = shape.hull_points().iter().map(|&p| p * new.scale).collect();
+        let size = shape.size(new.scale).max(f32::MIN_POSITIVE);
+        let key = |p: &Phantom| {
+            let q = |v: Vec3| (v / (1e-3 * size)).round().to_array().map(|c| c as i64);
+            let mut points: Vec<[i64; 3]> = hull
+                .iter()
+                .map(|&v| q(p.transform.rotation * v + p.transform.translation))
+                .collect();
+            points.sort_unstable();
+            points.dedup();
+            let mut attached: Vec<(PartId, u32)> = p
+                .attachments
+                .iter()
+                .map(|a| (a.parent, a.parent_face))
+                .collect();
+            attached.sort_unstable();
+            (points, attached)
+        };
+        let mut seen: HashSet<_> = out.iter().map(key).collect();
+        // A part that snaps by its connectors in the chosen rotation turns only to
+        // where they engage (not onto its faces, as a brick lying on its side).
+        let by_studs = match assets.connectors(&new.source) {
+            Some(c)
+                if out.iter().any(|p| {
+                    p.attachments
+                        .iter()
+                        .any(|a| a.kind == ConnectionKind::Connector)
+                }) =>
+            {
+                Some(c)
+            }
+            _ => None,
+        };
+        for rotation in self.orientations(assets, new).into_iter().skip(1) {
+            let turned = NewPart {
+                rotation,
+                ..new.clone()
+            };
+            let found = match &by_studs {
+                Some(connectors) => {
+                    let collider = assets
+                        .collider(&new.source, new.scale)
+                        .map_err(SnapError::NewPart)?;
+                    self.stud_phantoms(&turned, connectors, collider)
+                }
+                None => self.phantoms(assets, &turned)?,
+            };
+            for p in found {
+                if seen.insert(key(&p)) {
+                    out.push(Phantom {
+                        index: out.len(),
+                        ..p
+                    });
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// The rotations [`Orient::Any`] tries, the chosen one first, each once.
+    fn orientations(&self, assets: &mut Assets, new: &NewPart) -> Vec<Quat> {
+        // Directions, each once (to a thousandth).
+        fn distinct(dirs: impl Iterator<Item = Vec3>) -> Vec<Vec3> {
+            let mut out: Vec<Vec3> = Vec::new();
+            for d in dirs.filter_map(Vec3::try_normalize) {
+                if !out.iter().any(|o| o.dot(d) > 1.0 - 1e-3) {
+                    out.push(d);
+                }
+            }
+            out
+        }
+        // Pairs (direction of the new part in the chosen rotation, direction of the
+        // scene it must be turned onto).
+        let mut targets: Vec<(Vec3, Vec3)> = Vec::new();
+        if let Some(connectors) = assets.connectors(&new.source) {
+            let t0 = new.transform_at(Vec3::ZERO);
+            let plugs = world_plugs(&connectors, &t0, u32::MAX, |_| 0);
+            let mine = distinct(plugs.iter().map(|p| p.axis));
+            let free = distinct(
+                self.studs
+                    .plugs
+                    .iter()
+                    .zip(&self.studs.engaged)
+                    .filter(|(_, e)| !**e)
+                    .map(|(p, _)| p.axis),
+            );
+            for &a in &mine {
+                targets.extend(free.iter().map(|&b| (a, b)));
+            }
+        }
+        if let Ok(shape) = assets.shape(&new.source) {
+            let mine = distinct(shape.faces.iter().map(|f| new.rotation * f.normal));
+            let free = distinct(self.placed.iter().flat_map(|p| {
+                p.faces
+                    .iter()
+                    .zip(&p.occupied)
+                    .filter(|(_, o)| !**o)
+                    .map(|(f, _)| -f.normal)
+            }));
+            for &a in &mine {
+                targets.extend(free.iter().map(|&b| (a, b)));
+            }
+        }
+        let mut out = vec![new.rotation];
+        let same = |a: Quat, b: Quat| a.dot(b).abs() > 1.0 - 1e-6;
+        'all: for (a, b) in targets {
+            let arc = Quat::from_rotation_arc(a, b);
+            for k in 0..4 {
+                let turn = Quat::from_axis_angle(b, k as f32 * std::f32::consts::FRAC_PI_2);
+                let q = (turn * arc * new.rotation).normalize();
+                if !out.iter().any(|&o| same(o, q)) {
+                    if out.len() == MAX_ORIENTATIONS {
+                        break 'all;
+                    }
+                    out.push(q);
+                }
+            }
+        }
+        out
     }
 
     /// The phantoms of an LDraw part by its connectors: every translation (in the
@@ -940,5 +1098,34 @@ mod tests {
         assert_eq!(m.find_or_insert(Vec3::new(0.0099, 0.0, 0.0), 0), None);
         assert_eq!(m.find_or_insert(Vec3::new(0.0101, 0.0, 0.0), 1), Some(0));
         assert_eq!(m.find_or_insert(Vec3::new(0.5, 0.0, 0.0), 2), None);
+    }
+
+    /// Turned to fit, a cone goes onto every face of a cube base first, pointing
+    /// outward (on the side too), which the chosen rotation offers only on top.
+    #[test]
+    fn turned_to_fit_a_cone_points_outward_from_every_face() {
+        let mut a = assets();
+        let scene = scene_with(&[(StandardPart::Cube, Transform::IDENTITY)]);
+        let snapper = Snapper::new(&scene, &mut a).expect("snapper");
+        let cone = NewPart::new(PartSource::Standard(StandardPart::Cone));
+        let chosen = snapper
+            .phantoms_in(&mut a, &cone, Orient::Chosen)
+            .expect("phantoms");
+        let any = snapper
+            .phantoms_in(&mut a, &cone, Orient::Any)
+            .expect("phantoms");
+        assert_eq!(chosen.len(), 1, "on top");
+        assert_eq!(any.len(), 6, "one on each face: {any:?}");
+        for p in &any {
+            // The apex (+Y in the cone's frame) points away from the cube.
+            let apex = p.transform.rotation * Vec3::Y;
+            let out = p.transform.translation.normalize();
+            assert!(apex.dot(out) > 0.999, "{p:?}");
+            assert!(
+                !snapper
+                    .would_overlap(&mut a, &cone.source, &p.transform, None)
+                    .expect("overlap test")
+            );
+        }
     }
 }

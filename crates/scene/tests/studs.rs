@@ -10,7 +10,8 @@ use common::ldraw_assets as assets;
 use konstrukt_math::Transform;
 use konstrukt_math::glam::{Quat, Vec3};
 use konstrukt_scene::{
-    Assets, ConnectionKind, Document, Edit, Material, NewPart, PartSource, Phantom, Scene, Snapper,
+    Assets, ConnectionKind, Document, Edit, Material, NewPart, Orient, PartSource, Phantom, Scene,
+    Snapper,
 };
 use std::collections::BTreeSet;
 
@@ -363,4 +364,89 @@ fn random_bricks_plates_and_slopes_placed_through_random_phantoms() {
         }
     }
     assert!(placed > 30, "only {placed} parts placed");
+}
+
+/// Turned to fit, a 1×2 brick on a 2×4 finds its places along the 2×4 (the chosen
+/// rotation, first) and across it (a quarter turn), each pose once: the half turns
+/// give the same poses again.
+#[test]
+fn turned_to_fit_a_1x2_brick_finds_both_orientations_once_each() {
+    let mut a = assets();
+    let scene = lone("3001.dat", &mut a);
+    let snapper = Snapper::new(&scene, &mut a).expect("snapper");
+    let new = new_part("3004.dat", false);
+    let chosen = snapper
+        .phantoms_in(&mut a, &new, Orient::Chosen)
+        .expect("phantoms");
+    let any = snapper
+        .phantoms_in(&mut a, &new, Orient::Any)
+        .expect("phantoms");
+    assert_eq!(chosen.len(), 20);
+    assert_eq!(any.len(), 20 + 24);
+    for (c, p) in chosen.iter().zip(&any) {
+        assert_eq!(
+            c.transform, p.transform,
+            "the chosen rotation's phantoms first"
+        );
+    }
+    let across: BTreeSet<[i32; 3]> = any[20..]
+        .iter()
+        .map(|p| key(p.transform.translation))
+        .collect();
+    assert_eq!(across, by_hand("3001.dat", "3004.dat", true));
+    for (i, p) in any.iter().enumerate() {
+        assert_eq!(p.index, i);
+        let turned = i >= 20;
+        // A quarter turn about the vertical either way: the brick's x lies along z.
+        let x = p.transform.rotation * Vec3::X;
+        assert!(
+            if turned {
+                x.z.abs() > 0.999
+            } else {
+                x.x.abs() > 0.999
+            },
+            "phantom {i}: {x}"
+        );
+        let b = body("3004.dat", turned, p.transform.translation);
+        assert!(touch(body("3001.dat", false, Vec3::ZERO), b), "phantom {i}");
+    }
+}
+
+/// A 1×1 plate turned to fit goes onto the side stud of a 1×1 brick with a stud on
+/// one side (87087), its socket on the stud, which the chosen rotation cannot.
+#[test]
+fn turned_to_fit_a_plate_goes_onto_a_side_stud() {
+    let mut a = assets();
+    let scene = lone("87087.dat", &mut a);
+    let snapper = Snapper::new(&scene, &mut a).expect("snapper");
+    let new = new_part("3024.dat", false);
+    let chosen = snapper
+        .phantoms_in(&mut a, &new, Orient::Chosen)
+        .expect("phantoms");
+    let any = snapper
+        .phantoms_in(&mut a, &new, Orient::Any)
+        .expect("phantoms");
+    let upright = |p: &Phantom| (p.transform.rotation * Vec3::Y).y > 0.999;
+    assert_eq!(chosen.len(), 2, "on top and underneath");
+    assert!(chosen.iter().all(upright));
+    let side: Vec<&Phantom> = any.iter().filter(|p| !upright(p)).collect();
+    assert_eq!(side.len(), 1, "one pose on the side stud: {any:?}");
+    let p = side[0];
+    // The plate's up turned horizontal, its centre a plate's height from the side.
+    let up = p.transform.rotation * Vec3::Y;
+    assert!(up.y.abs() < 1e-3, "lying on its side: {up}");
+    assert!((p.transform.translation * Vec3::new(1.0, 0.0, 1.0)).length() > 0.5 - 1e-3);
+    assert!(
+        p.attachments
+            .iter()
+            .all(|a| a.kind == ConnectionKind::Connector)
+    );
+    for p in &any {
+        assert!(
+            !snapper
+                .would_overlap(&mut a, &new.source, &p.transform, None)
+                .expect("overlap test"),
+            "{p:?}"
+        );
+    }
 }

@@ -207,6 +207,7 @@ impl App {
             match code {
                 KeyCode::Escape => self.editor.cancel_placement(),
                 KeyCode::Delete => self.editor.delete_selected(),
+                KeyCode::KeyR => self.editor.turn_next_part(&mut self.ui.next_part),
                 _ => {}
             }
         }

@@ -464,8 +464,14 @@ impl Editor {
             rotation: degrees,
             scale,
             color,
+            turn_to_fit,
             ..
         } = *next;
+        let orient = if turn_to_fit {
+            konstrukt_scene::Orient::Any
+        } else {
+            konstrukt_scene::Orient::Chosen
+        };
         anyhow::ensure!(
             scale.is_finite() && scale.cmpgt(Vec3::ZERO).all(),
             "{}",
@@ -501,7 +507,7 @@ impl Editor {
             let _ = self.snapper()?;
             let (r, snapper) = self.snapper_cache.as_ref().context("snapper")?;
             debug_assert_eq!(*r, rev);
-            snapper.phantoms(&mut self.assets, &new)?
+            snapper.phantoms_in(&mut self.assets, &new, orient)?
         };
         if phantoms.is_empty() {
             self.status.set_error(self.lang.tr("error-no-free-place"));
@@ -556,6 +562,24 @@ impl Editor {
             self.recent.retain(|n| !n.eq_ignore_ascii_case(&name));
             self.recent.insert(0, name);
             self.recent.truncate(RECENT_PARTS);
+        }
+    }
+
+    /// Turns the next part a quarter turn about the vertical axis (the R key): its
+    /// rotation in `next` changes, and while a part is being placed its phantoms are
+    /// found again at once in the new rotation.
+    pub fn turn_next_part(&mut self, next: &mut NextPart) {
+        let y = next.rotation.y + 90.0;
+        next.rotation.y = if y > 180.0 { y - 360.0 } else { y };
+        self.refresh_placing(next);
+    }
+
+    /// Finds the phantoms of the part being placed again, for a changed `next` (the
+    /// "Turn to fit" toggle); nothing when no part is being placed.
+    pub fn refresh_placing(&mut self, next: &NextPart) {
+        if let Some(p) = &self.placing {
+            let source = p.new.source.clone();
+            self.add_part(source, next);
         }
     }
 
@@ -1244,5 +1268,35 @@ mod tests {
         ed.shutdown(true);
         assert!(base.exists());
         std::fs::remove_dir_all(&dir).expect("clean up");
+    }
+
+    /// R turns a 1×2 brick being placed on a 2×4 brick: its phantoms follow at once
+    /// (along the 2×4 the 1×2 has 5 places in each of 2 rows, overhanging by a stud at
+    /// either end; across it 3 in each of 4 columns; as many underneath as on top), and
+    /// a half turn gives the first set back.
+    #[test]
+    fn turning_the_next_part_finds_its_phantoms_again() {
+        let mut ed = editor(None);
+        let mut next = NextPart::default();
+        ed.load_part(Path::new("3001.dat"), &next);
+        assert_eq!(ed.scene().parts.len(), 1);
+        ed.load_part(Path::new("3004.dat"), &next);
+        let count = |ed: &Editor| ed.placing.as_ref().map(|p| p.phantoms.len());
+        let along = count(&ed).expect("placing");
+        ed.turn_next_part(&mut next);
+        assert_eq!(next.rotation.y, 90.0);
+        let across = count(&ed).expect("still placing");
+        assert_eq!(along, 2 * 5 * 2, "along, on top and underneath");
+        assert_eq!(across, 2 * 3 * 4, "across");
+        ed.turn_next_part(&mut next);
+        assert_eq!(next.rotation.y, 180.0);
+        assert_eq!(
+            count(&ed),
+            Some(along),
+            "a half turn of a 1×2 is the same set"
+        );
+        ed.turn_next_part(&mut next);
+        ed.turn_next_part(&mut next);
+        assert_eq!(next.rotation.y, 0.0);
     }
 }

@@ -207,6 +207,16 @@ fn left_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
         editor.cancel_placement();
     }
     ui.label(lang.tr("new-part"));
+    let turn = ui.button(lang.tr("turn-part"));
+    state.record("turn", &turn);
+    if turn.clicked() {
+        editor.turn_next_part(&mut state.next_part);
+    }
+    let fit = ui.checkbox(&mut state.next_part.turn_to_fit, lang.tr("turn-to-fit"));
+    state.record("turn_to_fit", &fit);
+    if fit.changed() {
+        editor.refresh_placing(&state.next_part);
+    }
     let next = &mut state.next_part;
     vec3_row(ui, &lang.tr("rotation"), &mut next.rotation, 1.0);
     vec3_row(ui, &lang.tr("scale"), &mut next.scale, 0.05);

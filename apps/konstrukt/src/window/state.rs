@@ -111,6 +111,9 @@ pub struct NextPart {
     /// The LDraw colour code picked from the palette, for an LDraw part; `None` when
     /// the colour was picked freely (an LDraw part then gets it as a direct colour).
     pub ldraw_color: Option<u32>,
+    /// Whether phantoms are also offered in every rotation that turns the part to fit
+    /// (the "Turn to fit" toggle), not only in [`NextPart::rotation`].
+    pub turn_to_fit: bool,
 }
 
 impl Default for NextPart {
@@ -120,6 +123,7 @@ impl Default for NextPart {
             scale: Vec3::ONE,
             color: Color::rgb(0.85, 0.25, 0.2),
             ldraw_color: None,
+            turn_to_fit: false,
         }
     }
 }
