@@ -2,7 +2,8 @@
 //! their quantised positions, and which of them are engaged — a male and a female of
 //! mating shape ([`Connector::mates`]) at one place with their axes the same way, as a
 //! stud (at a brick's top, axis up) meets the socket above it (at the upper brick's
-//! bottom, axis up).
+//! bottom, axis up); or, in a model, on one line with their lengths overlapping (a
+//! pin deep in a Technic hole, an arm in a minifigure's shoulder).
 
 use konstrukt_ldraw::{Caps, Connector, ConnectorKind, Gender, PartConnectors};
 use konstrukt_math::Transform;
@@ -27,6 +28,8 @@ pub(crate) struct Plug {
     pub(crate) position: Vec3,
     /// The unit vector its sections run along.
     pub(crate) axis: Vec3,
+    /// How far its sections run (world units).
+    pub(crate) length: f32,
     /// Male or female.
     pub(crate) gender: Gender,
     /// Its shape class (an index into [`Studs`]' classes).
@@ -60,6 +63,43 @@ pub(crate) fn aligned(a: &Plug, b: &Plug) -> bool {
         && a.axis.dot(b.axis) >= 1.0 - AXIS_TOL
 }
 
+/// The most points along one connector [`Studs`] hashes for engagement along axes
+/// (a cell apart): a Technic axle of 32 studs is 640 LDU.
+const MAX_RUN_CELLS: usize = 1024;
+
+/// Points a cell apart along a plug, both ends included (at most
+/// [`MAX_RUN_CELLS`] + 1).
+fn run_points(p: &Plug) -> impl Iterator<Item = Vec3> + '_ {
+    let steps = ((p.length / CELL).ceil() as usize).min(MAX_RUN_CELLS);
+    (0..=steps).map(move |k| {
+        let f = if steps == 0 {
+            0.0
+        } else {
+            k as f32 / steps as f32
+        };
+        p.position + p.axis * (p.length * f)
+    })
+}
+
+/// Whether `a` and `b` lie on one line (parallel either way round, the lines within
+/// [`POSITION_TOL`]) and their lengths overlap by more than [`POSITION_TOL`].
+fn collinear_overlap(a: &Plug, b: &Plug) -> bool {
+    if a.axis.dot(b.axis).abs() < 1.0 - AXIS_TOL {
+        return false;
+    }
+    let d = b.position - a.position;
+    let off = d - a.axis * d.dot(a.axis);
+    if off.length() > POSITION_TOL {
+        return false;
+    }
+    // Both along a's axis, from a's start.
+    let (a0, a1) = (0.0f32, a.length);
+    let s = d.dot(a.axis);
+    let e = s + b.length * b.axis.dot(a.axis).signum();
+    let (b0, b1) = (s.min(e), s.max(e));
+    a1.min(b1) - a0.max(b0) > POSITION_TOL
+}
+
 /// The round connectors of `part` under `t`, as plugs of class `class_of(index)`.
 pub(crate) fn world_plugs(
     part: &PartConnectors,
@@ -73,13 +113,17 @@ pub(crate) fn world_plugs(
         .filter(|(_, c)| c.kind == ConnectorKind::Cyl && !c.sections.is_empty())
         .filter_map(|(i, c)| {
             let position = t.transform_point(c.position);
+            let run = t.transform_vector(c.axis() * c.length());
             let axis = t.transform_vector(c.axis()).normalize_or_zero();
+            let length = run.length();
             let ok = position.is_finite()
                 && position.abs().max_element() < MAX_POSITION
-                && axis != Vec3::ZERO;
+                && axis != Vec3::ZERO
+                && length.is_finite();
             ok.then(|| Plug {
                 position,
                 axis,
+                length,
                 gender: c.gender,
                 class: class_of(c),
                 connector: i as u32,
@@ -95,6 +139,7 @@ pub(crate) fn engaged(a: &Connector, ta: &Transform, b: &Connector, tb: &Transfo
     let plug = |c: &Connector, t: &Transform| Plug {
         position: t.transform_point(c.position),
         axis: t.transform_vector(c.axis()).normalize_or_zero(),
+        length: 0.0,
         gender: c.gender,
         class: 0,
         connector: 0,
@@ -184,7 +229,68 @@ impl Studs {
                 s.pairs.push((i as u32, j));
             }
         }
+        s.engage_along_axes();
         s
+    }
+
+    /// The second way connectors engage in a model: a male and a female of mating
+    /// shape on one line (parallel axes, either way round, the lines within
+    /// [`POSITION_TOL`]) whose lengths overlap, though they do not start at one place —
+    /// a pin deep in a Technic hole, a minifig's arm in its shoulder, a hand on its
+    /// wrist, a bar through a holder. Each female is hashed at points a cell apart
+    /// along its length (at most [`MAX_RUN_CELLS`] of them), and each male looks along
+    /// its own.
+    fn engage_along_axes(&mut self) {
+        let mut along: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+        for (j, p) in self.plugs.iter().enumerate() {
+            if p.gender == Gender::Female {
+                for q in run_points(p) {
+                    let list = along.entry(cell_of(q)).or_default();
+                    if list.last() != Some(&(j as u32)) {
+                        list.push(j as u32);
+                    }
+                }
+            }
+        }
+        let known: std::collections::HashSet<(u32, u32)> = self.pairs.iter().copied().collect();
+        let mut more = Vec::new();
+        for (i, a) in self.plugs.iter().enumerate() {
+            if a.gender != Gender::Male {
+                continue;
+            }
+            let mut found: Vec<u32> = Vec::new();
+            for q in run_points(a) {
+                let lo = cell_of(q - Vec3::splat(POSITION_TOL));
+                let hi = cell_of(q + Vec3::splat(POSITION_TOL));
+                for x in lo[0]..=hi[0] {
+                    for y in lo[1]..=hi[1] {
+                        for z in lo[2]..=hi[2] {
+                            if let Some(list) = along.get(&[x, y, z]) {
+                                found.extend(list);
+                            }
+                        }
+                    }
+                }
+            }
+            found.sort_unstable();
+            found.dedup();
+            for j in found {
+                let b = &self.plugs[j as usize];
+                if b.part != a.part
+                    && !known.contains(&(i as u32, j))
+                    && self.fit(a.class, b.class)
+                    && collinear_overlap(a, b)
+                {
+                    more.push((i as u32, j));
+                }
+            }
+        }
+        for (i, j) in more {
+            self.engaged[i as usize] = true;
+            self.engaged[j as usize] = true;
+            self.pairs.push((i, j));
+        }
+        self.pairs.sort_unstable();
     }
 
     /// Whether classes `a` and `b` mate.
@@ -296,6 +402,49 @@ mod tests {
             &brick.connectors[0],
             &up
         ));
+    }
+
+    /// A pin two units long pushed half way through a hole one unit long engages
+    /// though they do not start at one place; beside the hole's line, or past its
+    /// end, it does not.
+    #[test]
+    fn a_pin_deep_in_a_hole_is_engaged_along_the_axis() {
+        let long = |gender: Gender, length: f32| Connector {
+            sections: vec![CylSection {
+                shape: SectionShape::Round,
+                radius: 0.3,
+                length,
+            }],
+            ..cyl(gender, 0.0)
+        };
+        let pin = part(vec![long(Gender::Male, 2.0)]);
+        let hole = part(vec![long(Gender::Female, 1.0)]);
+        let at = |x: f32, y: f32| {
+            Transform::new(
+                Vec3::new(x, y, 0.0),
+                konstrukt_math::glam::Quat::IDENTITY,
+                Vec3::ONE,
+            )
+        };
+        let pairs = |pin_at: Transform| {
+            let beam = at(0.0, 0.0);
+            Studs::new([Some((&hole, &beam)), Some((&pin, &pin_at))].into_iter()).pairs
+        };
+        assert_eq!(pairs(at(0.0, -0.5)), vec![(1, 0)], "half way in");
+        assert_eq!(
+            pairs(at(0.0, 0.9)),
+            vec![(1, 0)],
+            "a tenth of its length in"
+        );
+        assert!(
+            pairs(at(0.0, 1.0 + 2.0 * POSITION_TOL)).is_empty(),
+            "past the end"
+        );
+        assert!(
+            pairs(at(0.0, -2.0 - 2.0 * POSITION_TOL)).is_empty(),
+            "short of it"
+        );
+        assert!(pairs(at(0.05, -0.5)).is_empty(), "beside the line");
     }
 
     #[test]
