@@ -63,22 +63,16 @@ pub(crate) fn aligned(a: &Plug, b: &Plug) -> bool {
         && a.axis.dot(b.axis) >= 1.0 - AXIS_TOL
 }
 
-/// The most points along one connector [`Studs`] hashes for engagement along axes
-/// (a cell apart): a Technic axle of 32 studs is 640 LDU.
-const MAX_RUN_CELLS: usize = 1024;
-
-/// Points a cell apart along a plug, both ends included (at most
-/// [`MAX_RUN_CELLS`] + 1).
-fn run_points(p: &Plug) -> impl Iterator<Item = Vec3> + '_ {
-    let steps = ((p.length / CELL).ceil() as usize).min(MAX_RUN_CELLS);
-    (0..=steps).map(move |k| {
-        let f = if steps == 0 {
-            0.0
-        } else {
-            k as f32 / steps as f32
-        };
-        p.position + p.axis * (p.length * f)
-    })
+/// The line a plug lies on, as a hash key: its direction turned to point into the
+/// positive half-space (quantised to a thousandth) and the line's point nearest the
+/// origin.
+fn line_of(p: &Plug) -> Option<([i32; 3], Vec3)> {
+    let d = p.axis;
+    let first = [d.x, d.y, d.z].into_iter().find(|c| c.abs() > 1e-3)?;
+    let d = if first < 0.0 { -d } else { d };
+    let foot = p.position - d * p.position.dot(d);
+    let q = (d * 1000.0).round();
+    Some(([q.x as i32, q.y as i32, q.z as i32], foot))
 }
 
 /// Whether `a` and `b` lie on one line (parallel either way round, the lines within
@@ -237,19 +231,19 @@ impl Studs {
     /// shape on one line (parallel axes, either way round, the lines within
     /// [`POSITION_TOL`]) whose lengths overlap, though they do not start at one place —
     /// a pin deep in a Technic hole, a minifig's arm in its shoulder, a hand on its
-    /// wrist, a bar through a holder. Each female is hashed at points a cell apart
-    /// along its length (at most [`MAX_RUN_CELLS`] of them), and each male looks along
-    /// its own.
+    /// wrist, a bar through a holder. Females are hashed by the line they lie on
+    /// (direction and the line's point nearest the origin), and each male looks up its
+    /// own line.
     fn engage_along_axes(&mut self) {
-        let mut along: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+        let mut lines: HashMap<([i32; 3], [i32; 3]), Vec<u32>> = HashMap::new();
         for (j, p) in self.plugs.iter().enumerate() {
-            if p.gender == Gender::Female {
-                for q in run_points(p) {
-                    let list = along.entry(cell_of(q)).or_default();
-                    if list.last() != Some(&(j as u32)) {
-                        list.push(j as u32);
-                    }
-                }
+            if p.gender == Gender::Female
+                && let Some((dir, foot)) = line_of(p)
+            {
+                lines
+                    .entry((dir, cell_of(foot)))
+                    .or_default()
+                    .push(j as u32);
             }
         }
         let known: std::collections::HashSet<(u32, u32)> = self.pairs.iter().copied().collect();
@@ -258,16 +252,17 @@ impl Studs {
             if a.gender != Gender::Male {
                 continue;
             }
+            let Some((dir, foot)) = line_of(a) else {
+                continue;
+            };
+            let lo = cell_of(foot - Vec3::splat(POSITION_TOL));
+            let hi = cell_of(foot + Vec3::splat(POSITION_TOL));
             let mut found: Vec<u32> = Vec::new();
-            for q in run_points(a) {
-                let lo = cell_of(q - Vec3::splat(POSITION_TOL));
-                let hi = cell_of(q + Vec3::splat(POSITION_TOL));
-                for x in lo[0]..=hi[0] {
-                    for y in lo[1]..=hi[1] {
-                        for z in lo[2]..=hi[2] {
-                            if let Some(list) = along.get(&[x, y, z]) {
-                                found.extend(list);
-                            }
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        if let Some(list) = lines.get(&(dir, [x, y, z])) {
+                            found.extend(list);
                         }
                     }
                 }
