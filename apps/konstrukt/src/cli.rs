@@ -65,6 +65,21 @@ pub enum Command {
         #[arg(short = 'o', long = "output")]
         output: PathBuf,
     },
+    /// Give a model automatic building steps (from its connection graph) and write it.
+    Steps(StepsArgs),
+}
+
+/// `konstrukt steps`.
+#[derive(Debug, Args)]
+pub struct StepsArgs {
+    /// The scene file or LDraw model.
+    pub scene: PathBuf,
+    /// The LDraw model (.ldr, .mpd) or scene file (.json) to write.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// The most parts (or sub-assemblies) in one step.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub max_per_step: u32,
 }
 
 /// `konstrukt parts`.

@@ -11,6 +11,7 @@ mod output;
 mod parts;
 mod raster_cmds;
 mod scene_cmds;
+mod steps_cmds;
 mod trace_cmds;
 mod window;
 
@@ -57,6 +58,7 @@ fn run() -> Result<ExitCode> {
         Some(Command::Place(args)) => scene_cmds::place(&args)?,
         Some(Command::Check { scene }) => scene_cmds::check(&scene)?,
         Some(Command::Export { scene, output }) => scene_cmds::export(&scene, &output)?,
+        Some(Command::Steps(args)) => steps_cmds::steps(&args)?,
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -51,6 +51,32 @@ pub enum Edit {
     SetAmbient(f32),
     /// Set the background colour.
     SetBackground(konstrukt_math::Color),
+    /// Move parts to a building step (of the group, or model, each is in).
+    SetStep(Vec<PartId>, u32),
+    /// Give many parts and groups their steps at once (automatic steps): `parts` as
+    /// `(id, step)`, `groups` as `(group index, step in its parent)`.
+    SetSteps {
+        /// Parts and their new steps.
+        parts: Vec<(PartId, u32)>,
+        /// Groups and the steps of their parents they are added in.
+        groups: Vec<(u32, u32)>,
+    },
+    /// Insert an empty step at `at` in `group` (`None`: the model itself): what was in
+    /// step `at` and after moves one step later.
+    InsertStep {
+        /// The group whose steps change.
+        group: Option<u32>,
+        /// Where the empty step goes.
+        at: u32,
+    },
+    /// Remove step `at` of `group`: its parts join the step before (step 0's join the
+    /// next), later steps move one earlier.
+    RemoveStep {
+        /// The group whose steps change.
+        group: Option<u32>,
+        /// The step that goes.
+        at: u32,
+    },
 }
 
 impl Edit {
@@ -157,6 +183,29 @@ enum Change {
         before: konstrukt_math::Color,
         after: konstrukt_math::Color,
     },
+    /// Parts as `(id, before, after)` and groups as `(index, before, after)`.
+    Steps {
+        parts: Vec<(PartId, u32, u32)>,
+        groups: Vec<(u32, u32, u32)>,
+    },
+}
+
+fn set_steps(
+    scene: &mut Scene,
+    parts: &[(PartId, u32, u32)],
+    groups: &[(u32, u32, u32)],
+    after: bool,
+) {
+    for &(id, b, a) in parts {
+        if let Some(p) = scene.part_mut(id) {
+            p.step = if after { a } else { b };
+        }
+    }
+    for &(g, b, a) in groups {
+        if let Some(group) = scene.groups.get_mut(g as usize) {
+            group.step = if after { a } else { b };
+        }
+    }
 }
 
 fn remove_connections(scene: &mut Scene, removed: &[(usize, Connection)]) {
@@ -216,6 +265,7 @@ impl Change {
             Self::SetLight { index, after, .. } => scene.lights[*index] = after.clone(),
             Self::SetAmbient { after, .. } => scene.ambient = *after,
             Self::SetBackground { after, .. } => scene.background = *after,
+            Self::Steps { parts, groups } => set_steps(scene, parts, groups, true),
         }
     }
 
@@ -258,7 +308,45 @@ impl Change {
             Self::SetLight { index, before, .. } => scene.lights[*index] = before.clone(),
             Self::SetAmbient { before, .. } => scene.ambient = *before,
             Self::SetBackground { before, .. } => scene.background = *before,
+            Self::Steps { parts, groups } => set_steps(scene, parts, groups, false),
         }
+    }
+}
+
+impl Scene {
+    /// The number of building steps of `group` (`None`: the model itself): one past
+    /// the last step any of its parts or sub-groups is in, at least 1.
+    pub fn step_count(&self, group: Option<u32>) -> u32 {
+        let parts = self
+            .parts
+            .iter()
+            .filter(|p| p.group == group)
+            .map(|p| p.step);
+        let groups = self
+            .groups
+            .iter()
+            .filter(|g| g.parent == group)
+            .map(|g| g.step);
+        parts.chain(groups).max().map_or(1, |s| s + 1)
+    }
+
+    /// The change that maps every step of `group`'s parts and sub-groups through `f`.
+    fn restep(&self, group: Option<u32>, f: impl Fn(u32) -> u32) -> Change {
+        let parts = self
+            .parts
+            .iter()
+            .filter(|p| p.group == group)
+            .filter(|p| f(p.step) != p.step)
+            .map(|p| (p.id, p.step, f(p.step)))
+            .collect();
+        let groups = self
+            .groups
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| g.parent == group && f(g.step) != g.step)
+            .map(|(i, g)| (i as u32, g.step, f(g.step)))
+            .collect();
+        Change::Steps { parts, groups }
     }
 }
 
@@ -270,6 +358,8 @@ pub struct Document {
     scene: Scene,
     done: Vec<Change>,
     undone: Vec<Change>,
+    /// The step a placed part goes into; `None`: the model's last.
+    place_step: Option<u32>,
 }
 
 impl Document {
@@ -279,7 +369,20 @@ impl Document {
             scene,
             done: Vec::new(),
             undone: Vec::new(),
+            place_step: None,
         }
+    }
+
+    /// Sets the building step of the model that [`Edit::Place`] puts parts into (the
+    /// editor's current step); `None` puts them into the model's last step.
+    pub fn set_place_step(&mut self, step: Option<u32>) {
+        self.place_step = step;
+    }
+
+    /// The number of building steps of `group` (`None`: the model itself): one past
+    /// the last step any of its parts or sub-groups is in, at least 1.
+    pub fn step_count(&self, group: Option<u32>) -> u32 {
+        self.scene.step_count(group)
     }
 
     /// The scene as it is now.
@@ -454,14 +557,10 @@ impl Document {
                         transform,
                         material,
                         group: None,
-                        // The model's last step, until steps can be chosen.
-                        step: scene
-                            .parts
-                            .iter()
-                            .filter(|p| p.group.is_none())
-                            .map(|p| p.step)
-                            .max()
-                            .unwrap_or(0),
+                        // The current step, else the model's last.
+                        step: self
+                            .place_step
+                            .unwrap_or_else(|| scene.step_count(None) - 1),
                     },
                     connections,
                     next_id_before: scene.next_id,
@@ -573,6 +672,42 @@ impl Document {
                     after,
                 }
             }
+            Edit::SetStep(ids, step) => {
+                let mut parts = Vec::with_capacity(ids.len());
+                for id in ids {
+                    parts.push((id, part(id)?.step, step));
+                }
+                Change::Steps {
+                    parts,
+                    groups: Vec::new(),
+                }
+            }
+            Edit::SetSteps {
+                parts: p,
+                groups: g,
+            } => {
+                let mut parts = Vec::with_capacity(p.len());
+                for (id, step) in p {
+                    parts.push((id, part(id)?.step, step));
+                }
+                let mut groups = Vec::with_capacity(g.len());
+                for (index, step) in g {
+                    let group = scene
+                        .groups
+                        .get(index as usize)
+                        .ok_or_else(|| EditError::Invalid(format!("there is no group {index}")))?;
+                    groups.push((index, group.step, step));
+                }
+                Change::Steps { parts, groups }
+            }
+            Edit::InsertStep { group, at } => {
+                scene.restep(group, |s| if s >= at { s + 1 } else { s })
+            }
+            Edit::RemoveStep { group, at } => scene.restep(group, |s| match s.cmp(&at) {
+                std::cmp::Ordering::Greater => s - 1,
+                std::cmp::Ordering::Equal => s.saturating_sub(1),
+                std::cmp::Ordering::Less => s,
+            }),
         })
     }
 

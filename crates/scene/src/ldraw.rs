@@ -10,7 +10,9 @@
 //! model that was only looked at is written back line for line.
 
 use crate::assets::Assets;
-use crate::scene::{Group, LdrawOrigin, Link, OriginData, Part, PartId, PartSource, Scene};
+use crate::scene::{
+    Group, LdrawOrigin, LineStep, Link, OriginData, Part, PartId, PartSource, Scene,
+};
 use konstrukt_ldraw::{
     ColorCode, Command, Document, MAIN_COLOR, Model, Origin, Placement, Reference, Section,
 };
@@ -60,12 +62,6 @@ impl Scene {
             ..Scene::default()
         };
         let group_of = |instance: usize| instance.checked_sub(1).map(|g| g as u32);
-        for inst in model.instances.iter().skip(1) {
-            scene.groups.push(Group {
-                name: model.submodels[inst.submodel].name.clone(),
-                parent: inst.parent.and_then(group_of),
-            });
-        }
         // Lines are rewritten through the first instance of each submodel that lives
         // in the document itself; later instances are copies of it.
         let mut first_instance: HashMap<usize, usize> = HashMap::new();
@@ -81,6 +77,33 @@ impl Scene {
                 .iter()
                 .position(|l| l.number == number && number > 0)
         };
+        let mut group_links = HashMap::new();
+        for (i, inst) in model.instances.iter().enumerate().skip(1) {
+            let placing = inst.parent.zip(inst.item).and_then(|(parent, item)| {
+                let sub = &model.submodels[model.instances[parent].submodel];
+                Some((parent, sub, sub.items.get(item)?))
+            });
+            let step = placing.map_or(0, |(_, _, item)| item.step as u32);
+            if let Some((parent, sub, item)) = placing
+                && first_instance.get(&model.instances[parent].submodel) == Some(&parent)
+                && let Origin::Section(section) = sub.origin
+                && let Some(line) = line_index(section, item.line)
+            {
+                group_links.insert(
+                    (i - 1) as u32,
+                    LineStep {
+                        section,
+                        line,
+                        step,
+                    },
+                );
+            }
+            scene.groups.push(Group {
+                name: model.submodels[inst.submodel].name.clone(),
+                parent: inst.parent.and_then(group_of),
+                step,
+            });
+        }
         let mut links = HashMap::new();
         let mut copies = HashSet::new();
         let mut add = |scene: &mut Scene,
@@ -119,6 +142,7 @@ impl Scene {
                         frame_color: inst.color,
                         transform,
                         source: source.clone(),
+                        step: step as u32,
                     },
                 );
             } else {
@@ -196,6 +220,7 @@ impl Scene {
             document: model.document.clone(),
             links,
             copies,
+            group_links,
         })));
         (scene, report)
     }
@@ -343,7 +368,7 @@ impl Scene {
         if self.ldraw.is_none() {
             let mut parts: Vec<&Part> = self.parts.iter().collect();
             parts.sort_by_key(|p| p.step);
-            append_parts(&mut document.sections[0], &parts, None);
+            append_parts(&mut document.sections[0], &parts);
         }
         let wants_mpd = path
             .extension()
@@ -394,41 +419,147 @@ impl Scene {
                 None => new_parts.push(part),
             }
         }
-        let mut dropped: Vec<(usize, usize)> = origin
-            .links
-            .iter()
-            .filter(|(id, _)| !present.contains(id))
-            .map(|(_, l)| (l.section, l.line))
-            .collect();
-        dropped.sort_unstable();
-        for &(section, line) in dropped.iter().rev() {
-            if let Some(s) = doc.sections.get_mut(section)
-                && line < s.lines.len()
-            {
-                s.lines.remove(line);
+        // Lines whose part (or group) is now in another step move to its end; the
+        // lines of deleted parts go; new parts join the main model in their step.
+        let mut edits: HashMap<usize, SectionEdit> = HashMap::new();
+        for (id, l) in &origin.links {
+            if !present.contains(id) {
+                edits.entry(l.section).or_default().removed.insert(l.line);
             }
         }
-        if let Some(main) = doc.sections.first_mut() {
-            new_parts.sort_by_key(|p| p.step);
-            append_parts(main, &new_parts, Some(()));
+        for part in &self.parts {
+            if let Some(link) = origin.links.get(&part.id)
+                && link.step != part.step
+            {
+                edits
+                    .entry(link.section)
+                    .or_default()
+                    .moved
+                    .insert(link.line, part.step);
+            }
+        }
+        for (g, l) in &origin.group_links {
+            if let Some(group) = self.groups.get(*g as usize)
+                && group.step != l.step
+            {
+                edits
+                    .entry(l.section)
+                    .or_default()
+                    .moved
+                    .insert(l.line, group.step);
+            }
+        }
+        for part in new_parts {
+            let PartSource::Ldraw(p) = &part.source else {
+                continue;
+            };
+            edits.entry(0).or_default().added.push((
+                part.step,
+                line(Command::Reference(Reference {
+                    color: p.color,
+                    placement: rounded(placement_of(&part.transform)),
+                    name: p.name.clone(),
+                })),
+            ));
+        }
+        for (index, edit) in edits {
+            if let Some(section) = doc.sections.get_mut(index) {
+                edit.apply(section);
+            }
         }
         doc
     }
 }
 
-/// Appends `parts` as type-1 lines in world placement, a `0 STEP` between steps; with
-/// `after_existing` a step is closed first if the section's last step has lines.
-fn append_parts(section: &mut Section, parts: &[&Part], after_existing: Option<()>) {
+/// What saving changes in one section's lines: lines dropped, lines moved to another
+/// step, new lines for a step.
+#[derive(Default)]
+struct SectionEdit {
+    removed: HashSet<usize>,
+    /// Line index to its new step.
+    moved: HashMap<usize, u32>,
+    added: Vec<(u32, konstrukt_ldraw::Line)>,
+}
+
+impl SectionEdit {
+    /// Rewrites `section`: every line stays in order except the removed and moved ones;
+    /// a step's moved and added lines come at its end, before the `0 STEP` that closes
+    /// it; steps past the last one are appended. `0 STEP` lines left with nothing after
+    /// them beyond the steps still used are dropped, so a model given fewer steps does
+    /// not end in empty ones.
+    fn apply(self, section: &mut Section) {
+        let old = std::mem::take(&mut section.lines);
+        let mut buckets: std::collections::BTreeMap<u32, Vec<konstrukt_ldraw::Line>> =
+            Default::default();
+        let mut kept = Vec::with_capacity(old.len());
+        for (i, l) in old.into_iter().enumerate() {
+            if self.removed.contains(&i) {
+                continue;
+            }
+            match self.moved.get(&i) {
+                Some(&step) => buckets.entry(step).or_default().push(l),
+                None => kept.push(l),
+            }
+        }
+        for (step, l) in self.added {
+            buckets.entry(step).or_default().push(l);
+        }
+        let mut step = 0u32;
+        let mut out = Vec::with_capacity(kept.len() + buckets.len());
+        let mut needed = 0u32;
+        for l in kept {
+            if matches!(l.command, Command::Step) {
+                if let Some(b) = buckets.remove(&step) {
+                    out.extend(b);
+                    needed = needed.max(step + 1);
+                }
+                step += 1;
+            } else if matches!(l.command, Command::Reference(_)) {
+                needed = needed.max(step + 1);
+            }
+            out.push(l);
+        }
+        let last = buckets.keys().next_back().copied();
+        if let Some(last) = last {
+            needed = needed.max(last + 1);
+            // Trailing `0 STEP` lines beyond the steps used go before the new ones.
+            while step < last {
+                if let Some(b) = buckets.remove(&step) {
+                    out.extend(b);
+                }
+                out.push(line(Command::Step));
+                step += 1;
+            }
+            if let Some(b) = buckets.remove(&step) {
+                out.extend(b);
+            }
+        }
+        // Drop `0 STEP` lines after the last reference while there are more of them
+        // than the steps used.
+        let mut steps = out
+            .iter()
+            .filter(|l| matches!(l.command, Command::Step))
+            .count() as u32;
+        let mut i = out.len();
+        while steps > needed && i > 0 {
+            i -= 1;
+            match out[i].command {
+                Command::Step => {
+                    out.remove(i);
+                    steps -= 1;
+                }
+                Command::Reference(_) => break,
+                _ => {}
+            }
+        }
+        section.lines = out;
+    }
+}
+
+/// Appends `parts` as type-1 lines in world placement, a `0 STEP` between steps.
+fn append_parts(section: &mut Section, parts: &[&Part]) {
     if parts.is_empty() {
         return;
-    }
-    if after_existing.is_some()
-        && section
-            .lines
-            .last()
-            .is_some_and(|l| !matches!(l.command, Command::Step | Command::Blank))
-    {
-        section.lines.push(line(Command::Step));
     }
     let mut step = parts[0].step;
     for part in parts {

@@ -22,7 +22,8 @@
 //! - `attach.rs` — [`AttachFace`] and [`attach_faces`]; `collide.rs` — [`PartShape`],
 //!   the collision shapes, the overlap test and the contact tolerance ([`REL_TOL`]);
 //! - `snap.rs` — the snapping graph, [`Snapper`]; `document.rs` — [`Document`] and
-//!   [`Edit`], the undo history.
+//!   [`Edit`], the undo history; `steps.rs` — automatic building steps
+//!   ([`auto_steps`]) and their check against the connection graph ([`check_steps`]).
 //!
 //! # Why the snapping graph is built this way
 //!
@@ -92,6 +93,7 @@ mod overlay;
 mod render_scene;
 mod scene;
 mod snap;
+mod steps;
 mod studs;
 
 pub use assets::{AssetError, Assets};
@@ -110,3 +112,6 @@ pub use scene::{
     PartSource, Scene, transform_problem,
 };
 pub use snap::{Attachment, MAX_GRID_STEPS, NewPart, Phantom, SnapError, Snapper, faces_touch};
+pub use steps::{
+    AutoSteps, StepCheck, StepOptions, auto_steps, auto_steps_with, check_steps, links, part_boxes,
+};

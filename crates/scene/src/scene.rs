@@ -201,6 +201,10 @@ pub struct Group {
     /// The group it is placed in, `None` at the top.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parent: Option<u32>,
+    /// The building step of its parent (group or model) it is placed in, from 0: when
+    /// the finished sub-assembly is added.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub step: u32,
 }
 
 /// A point light.
@@ -503,6 +507,18 @@ pub(crate) struct OriginData {
     /// Parts that are copies of a line written once (later instances of a submodel,
     /// parts of a submodel in a file beside the model): saving leaves them to it.
     pub(crate) copies: HashSet<PartId>,
+    /// For each group whose submodel reference is a line of the document (the first
+    /// instance of each submodel): that line and the step it was in, so a group moved
+    /// to another step moves its line.
+    pub(crate) group_links: HashMap<u32, LineStep>,
+}
+
+/// A line of the document and the step it was loaded in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct LineStep {
+    pub(crate) section: usize,
+    pub(crate) line: usize,
+    pub(crate) step: u32,
 }
 
 /// Where a scene part's type-1 line is, and what it was when loaded.
@@ -517,6 +533,8 @@ pub(crate) struct Link {
     /// The part as it was made from the line: an unchanged part keeps its line.
     pub(crate) transform: Transform,
     pub(crate) source: PartSource,
+    /// The step the line is in: a part moved to another step moves its line there.
+    pub(crate) step: u32,
 }
 
 impl PartialEq for LdrawOrigin {
