@@ -67,6 +67,42 @@ pub enum Command {
     },
     /// Give a model automatic building steps (from its connection graph) and write it.
     Steps(StepsArgs),
+    /// Write an instruction book: a PDF with a picture and a parts list per step.
+    Instructions(InstructionsArgs),
+}
+
+/// `konstrukt instructions`.
+#[derive(Debug, Args)]
+pub struct InstructionsArgs {
+    /// The scene file or LDraw model.
+    pub scene: PathBuf,
+    /// The PDF to write.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Also write every page's main picture as PNG into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub png: Option<PathBuf>,
+    /// Also write the bill of materials as CSV (`part,description,colour,count`).
+    #[arg(long, value_name = "CSV")]
+    pub bom: Option<PathBuf>,
+    /// Steps per page (1, 2 or 4).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4))]
+    pub per_page: u32,
+    /// How the pictures are drawn.
+    #[arg(long, value_enum, default_value_t = Mode::Raster)]
+    pub mode: Mode,
+    /// Picture resolution in dots per inch (300 for print).
+    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u32).range(36..=600))]
+    pub dpi: u32,
+    /// Make automatic steps even when the model has its own.
+    #[arg(long)]
+    pub auto_steps: bool,
+    /// The most parts in one automatic step.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub max_per_step: u32,
+    /// Worker threads (default: all cores); the book is the same on any number.
+    #[arg(long)]
+    pub threads: Option<u32>,
 }
 
 /// `konstrukt steps`.

@@ -6,6 +6,7 @@ mod browse;
 mod cli;
 mod demo;
 mod inspect;
+mod instructions;
 mod library;
 mod output;
 mod parts;
@@ -59,6 +60,7 @@ fn run() -> Result<ExitCode> {
         Some(Command::Check { scene }) => scene_cmds::check(&scene)?,
         Some(Command::Export { scene, output }) => scene_cmds::export(&scene, &output)?,
         Some(Command::Steps(args)) => steps_cmds::steps(&args)?,
+        Some(Command::Instructions(args)) => instructions::run(&args)?,
     }
     Ok(ExitCode::SUCCESS)
 }

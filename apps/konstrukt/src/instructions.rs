@@ -1,0 +1,814 @@
+//! `konstrukt instructions`: an instruction book. The model's steps (its own, or
+//! automatic ones when it has none) become pages: a cover with the finished model, a
+//! picture per step (the model up to that step, earlier parts faded, the new parts
+//! outlined, the camera turned when they would be hidden) beside the step's parts
+//! list, sub-assemblies first with callouts where they are added, and a bill of
+//! materials at the end (also as CSV). Pictures are drawn one after another (each
+//! drawing is parallel and deterministic), so the book is the same bytes on any
+//! number of threads.
+
+use crate::cli::{InstructionsArgs, Mode};
+use anyhow::{Context, Result, ensure};
+use konstrukt_math::glam::{Quat, Vec3};
+use konstrukt_math::{Camera, Color};
+use konstrukt_raster::{Rasterizer, RenderSettings};
+use konstrukt_scene::{
+    Assets, Light, Overlay, PartId, PartSource, RenderScene, Scene, check_writable, write_atomic,
+};
+use serde_json::json;
+use std::collections::{BTreeMap, HashMap, HashSet};
+
+mod pdf;
+
+/// One step of the book: a level (the model, or the first instance of a submodel)
+/// and one of its steps.
+#[derive(Clone, Debug)]
+pub(crate) struct StepPlan {
+    /// `None`: the model itself.
+    pub level: Option<u32>,
+    /// The level's name (the model's or the submodel's).
+    pub level_name: String,
+    /// Its number in the book, from 1.
+    pub number: usize,
+    /// Scene indices of the parts it adds.
+    pub new_parts: Vec<usize>,
+    /// Groups it adds (sub-assemblies), by submodel name with their count.
+    pub new_groups: Vec<(String, usize)>,
+    /// Scene indices of every part shown (the level up to this step).
+    pub shown: Vec<usize>,
+    /// Scene indices of the parts shown as new (the added parts and sub-assemblies).
+    pub highlighted: Vec<usize>,
+    /// Every part of the level, for a camera that stays put through its steps.
+    pub level_parts: Vec<usize>,
+}
+
+/// The chain of groups above each part, nearest first.
+fn chains(scene: &Scene) -> Vec<Vec<u32>> {
+    scene
+        .parts
+        .iter()
+        .map(|p| {
+            let mut chain = Vec::new();
+            let mut g = p.group;
+            while let Some(x) = g {
+                if chain.len() > scene.groups.len() {
+                    break;
+                }
+                chain.push(x);
+                g = scene.groups.get(x as usize).and_then(|gr| gr.parent);
+            }
+            chain
+        })
+        .collect()
+}
+
+/// The book's steps: each submodel once (its first instance, those inside it first),
+/// then the model; empty steps left out.
+pub(crate) fn plan(scene: &Scene) -> Vec<StepPlan> {
+    let chains = chains(scene);
+    let mut order: Vec<Option<u32>> = Vec::new();
+    let mut seen: HashSet<String> = HashSet::new();
+    fn visit(
+        scene: &Scene,
+        level: Option<u32>,
+        seen: &mut HashSet<String>,
+        order: &mut Vec<Option<u32>>,
+    ) {
+        let mut children: Vec<u32> = (0..scene.groups.len() as u32)
+            .filter(|&g| scene.groups[g as usize].parent == level)
+            .collect();
+        children.sort_by_key(|&g| (scene.groups[g as usize].step, g));
+        for g in children {
+            if seen.insert(scene.groups[g as usize].name.to_ascii_lowercase()) {
+                visit(scene, Some(g), seen, order);
+            }
+        }
+        order.push(level);
+    }
+    visit(scene, None, &mut seen, &mut order);
+    let mut out = Vec::new();
+    for level in order {
+        // The part's node at this level: its own step, or its sub-assembly's.
+        let step_at = |i: usize| -> Option<u32> {
+            let chain = &chains[i];
+            match level {
+                None => Some(match chain.last() {
+                    Some(&g) => scene.groups[g as usize].step,
+                    None => scene.parts[i].step,
+                }),
+                Some(l) => {
+                    let k = chain.iter().position(|&g| g == l)?;
+                    Some(if k == 0 {
+                        scene.parts[i].step
+                    } else {
+                        scene.groups[chain[k - 1] as usize].step
+                    })
+                }
+            }
+        };
+        let level_parts: Vec<usize> = (0..scene.parts.len())
+            .filter(|&i| step_at(i).is_some())
+            .collect();
+        let name = match level {
+            None => scene.name.clone(),
+            Some(g) => scene.groups[g as usize].name.clone(),
+        };
+        for s in 0..scene.step_count(level) {
+            let new_parts: Vec<usize> = (0..scene.parts.len())
+                .filter(|&i| scene.parts[i].group == level && scene.parts[i].step == s)
+                .collect();
+            let mut groups: BTreeMap<String, usize> = BTreeMap::new();
+            for g in &scene.groups {
+                if g.parent == level && g.step == s {
+                    *groups.entry(g.name.clone()).or_default() += 1;
+                }
+            }
+            if new_parts.is_empty() && groups.is_empty() {
+                continue;
+            }
+            let shown: Vec<usize> = level_parts
+                .iter()
+                .copied()
+                .filter(|&i| step_at(i).is_some_and(|t| t <= s))
+                .collect();
+            let highlighted = shown
+                .iter()
+                .copied()
+                .filter(|&i| step_at(i) == Some(s))
+                .collect();
+            out.push(StepPlan {
+                level,
+                level_name: name.clone(),
+                number: out.len() + 1,
+                new_parts,
+                new_groups: groups.into_iter().collect(),
+                shown,
+                highlighted,
+                level_parts: level_parts.clone(),
+            });
+        }
+    }
+    out
+}
+
+/// One line of the bill of materials.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct BomLine {
+    /// The part file as the model names it (`3001.dat`).
+    pub part: String,
+    /// The library's description of it.
+    pub description: String,
+    /// Its LDraw colour code.
+    pub code: u32,
+    /// The colour's name.
+    pub colour: String,
+    /// How many of it the model places.
+    pub count: usize,
+    /// A scene index of one such part (for its picture).
+    pub example: usize,
+}
+
+/// The name a model writes for a part, without folders: what the BOM lists.
+fn file_name(name: &str) -> String {
+    name.rsplit(['/', '\\']).next().unwrap_or(name).to_string()
+}
+
+/// Every part file and colour of `scene` with its count, sorted by part and colour.
+pub(crate) fn bom(scene: &Scene, assets: &Assets) -> Vec<BomLine> {
+    let mut counts: BTreeMap<(String, u32), (usize, usize)> = BTreeMap::new();
+    for (i, p) in scene.parts.iter().enumerate() {
+        let (name, code) = match &p.source {
+            PartSource::Ldraw(l) => (l.name.clone(), l.color),
+            other => (
+                other.display_name(),
+                konstrukt_scene::direct_color_code(p.material.color),
+            ),
+        };
+        let e = counts.entry((name, code)).or_insert((0, i));
+        e.0 += 1;
+    }
+    let library = assets.library();
+    let mut descriptions: HashMap<String, String> = HashMap::new();
+    counts
+        .into_iter()
+        .map(|((name, code), (count, example))| {
+            let description = descriptions
+                .entry(name.to_ascii_lowercase())
+                .or_insert_with(|| describe(library.map(|l| &**l), &name))
+                .clone();
+            let colour = library
+                .and_then(|l| l.colors().get(code))
+                .map(|c| c.name.replace('_', " "))
+                .unwrap_or_else(|| {
+                    if code & 0xff00_0000 == 0x0200_0000 {
+                        format!("#{:06X}", code & 0xff_ffff)
+                    } else {
+                        format!("colour {code}")
+                    }
+                });
+            BomLine {
+                part: file_name(&name),
+                description,
+                code,
+                colour,
+                count,
+                example,
+            }
+        })
+        .collect()
+}
+
+/// A part's description: the first line of its library file, else its name.
+fn describe(library: Option<&konstrukt_ldraw::Library>, name: &str) -> String {
+    let text = library
+        .and_then(|l| l.find(name))
+        .and_then(|key| library?.read_key(&key).ok());
+    text.and_then(|t| {
+        let first = t.lines().find(|l| !l.trim().is_empty())?.trim().to_string();
+        let rest = first.strip_prefix('0')?.trim();
+        Some(rest.split_whitespace().collect::<Vec<_>>().join(" "))
+    })
+    .filter(|d| !d.is_empty())
+    .unwrap_or_else(|| file_name(name))
+}
+
+/// The BOM as CSV: `part,description,colour,count`, one row per part file and colour.
+pub(crate) fn bom_csv(lines: &[BomLine]) -> String {
+    let field = |s: &str| {
+        if s.contains([',', '"', '\n', '\r']) {
+            format!("\"{}\"", s.replace('"', "\"\""))
+        } else {
+            s.to_string()
+        }
+    };
+    let mut out = String::from("part,description,colour,count\n");
+    for l in lines {
+        out.push_str(&format!(
+            "{},{},{},{}\n",
+            field(&l.part),
+            field(&l.description),
+            field(&format!("{} ({})", l.colour, l.code)),
+            l.count
+        ));
+    }
+    out
+}
+
+/// An RGB picture.
+#[derive(Clone, Debug)]
+pub(crate) struct Picture {
+    pub width: u32,
+    pub height: u32,
+    /// RGB8, row-major.
+    pub rgb: Vec<u8>,
+}
+
+impl Picture {
+    fn from_rgba(width: u32, height: u32, rgba: &[u8]) -> Self {
+        let rgb = rgba
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        Self { width, height, rgb }
+    }
+
+    fn rgba(&self) -> Vec<u8> {
+        self.rgb
+            .chunks_exact(3)
+            .flat_map(|p| [p[0], p[1], p[2], 255])
+            .collect()
+    }
+}
+
+/// The direction the camera looks from (from the target to the eye): front, a little
+/// from above and to the right, turned `yaw` quarter turns about the vertical.
+fn view_direction(yaw: u32) -> Vec3 {
+    let base = Vec3::new(0.55, 0.45, 0.7).normalize();
+    Quat::from_rotation_y(yaw as f32 * std::f32::consts::FRAC_PI_2) * base
+}
+
+/// A camera from `back` that sees every one of `points` in a picture of `aspect`, and
+/// lights that turn with it.
+fn frame(points: &[Vec3], back: Vec3, aspect: f32) -> (Camera, Vec<Light>) {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for &p in points {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    let (center, radius) = if lo.cmple(hi).all() {
+        ((lo + hi) * 0.5, ((hi - lo).length() * 0.5).max(0.5))
+    } else {
+        (Vec3::ZERO, 1.0)
+    };
+    let vfov = 30.0f32;
+    let tan_v = (vfov.to_radians() * 0.5).tan();
+    let tan_h = tan_v * aspect;
+    let forward = -back;
+    let right = forward.cross(Vec3::Y).normalize();
+    let up = right.cross(forward);
+    let mut distance = radius * 0.5;
+    for &p in points {
+        let c = p - center;
+        let z = c.dot(forward);
+        distance = distance
+            .max(c.dot(right).abs() / tan_h - z)
+            .max(c.dot(up).abs() / tan_v - z);
+    }
+    distance *= 1.06;
+    let camera = Camera::look_at(
+        center + back * distance,
+        center,
+        Vec3::Y,
+        vfov,
+        (distance - radius * 1.5).max(distance * 1e-3),
+        distance + radius * 2.0,
+    );
+    // The key light stays above, in front of and right of the viewer.
+    let yaw = Quat::from_rotation_arc(
+        Vec3::new(back.x, 0.0, back.z).normalize_or(Vec3::Z),
+        Vec3::new(0.55, 0.0, 0.7).normalize(),
+    )
+    .inverse();
+    let lights = vec![
+        Light {
+            intensity: 0.8,
+            ..Light::white(center + yaw * Vec3::new(1.0, 2.0, 1.5) * radius * 2.0)
+        },
+        Light {
+            intensity: 0.4,
+            ..Light::white(center + yaw * Vec3::new(-1.5, 1.5, -0.5) * radius * 2.0)
+        },
+    ];
+    (camera, lights)
+}
+
+/// The corners of the world boxes of `parts` (instances of `rs`, by scene index).
+fn corners(rs: &RenderScene, parts: &[usize]) -> Vec<Vec3> {
+    parts
+        .iter()
+        .filter_map(|&i| rs.instances.get(i))
+        .flat_map(|inst| {
+            let b = rs.meshes[inst.mesh].bounds();
+            let m = inst.transform.matrix();
+            (0..8).map(move |k| {
+                m.transform_point3(Vec3::new(
+                    if k & 1 == 0 { b.min.x } else { b.max.x },
+                    if k & 2 == 0 { b.min.y } else { b.max.y },
+                    if k & 4 == 0 { b.min.z } else { b.max.z },
+                ))
+            })
+        })
+        .filter(|p| p.is_finite())
+        .collect()
+}
+
+/// Draws pictures: the raster design view, or the ray tracer.
+struct Painter {
+    mode: Mode,
+    raster: Rasterizer,
+}
+
+const WHITE: Color = Color::rgb(1.0, 1.0, 1.0);
+
+impl Painter {
+    /// The picture and, for the raster view, the part-id buffer.
+    fn draw(&mut self, rs: &RenderScene, width: u32, height: u32) -> Result<(Picture, Vec<u32>)> {
+        let settings = RenderSettings {
+            background: WHITE,
+            ..RenderSettings::new(width, height)
+        };
+        let frame = self.raster.render(rs, &Overlay::none(), &settings);
+        let ids = frame.ids().to_vec();
+        let raster = Picture::from_rgba(width, height, frame.rgba());
+        if self.mode == Mode::Raster {
+            return Ok((raster, ids));
+        }
+        let geometry = konstrukt_trace::GeometrySettings::default();
+        let mut options = konstrukt_trace::RenderOptions::new(width, height);
+        options.shade.background = WHITE;
+        let accel = konstrukt_trace::SceneAccel::new(rs, &geometry);
+        let cancel = std::sync::atomic::AtomicBool::new(false);
+        let image = konstrukt_trace::render(&accel, &options, &cancel, |_| {})
+            .context("the render was cancelled")?;
+        Ok((Picture::from_rgba(width, height, &image.rgba), ids))
+    }
+}
+
+/// Lightens a colour toward white: how earlier steps' parts are shown.
+fn faded(c: Color) -> Color {
+    Color(c.0 * 0.4 + Vec3::splat(0.6))
+}
+
+/// Outlines the pixels just outside `mask` (`radius` pixels wide) in `color`.
+fn outline(p: &mut Picture, mask: &[bool], radius: u32, color: [u8; 3]) {
+    let (w, h) = (p.width as usize, p.height as usize);
+    let r = radius as usize;
+    // Separable dilation: rows, then columns.
+    let mut rows = vec![false; w * h];
+    for y in 0..h {
+        let row = &mask[y * w..(y + 1) * w];
+        let mut last: Option<usize> = None;
+        let mut near = vec![usize::MAX; w];
+        for x in 0..w {
+            if row[x] {
+                last = Some(x);
+            }
+            if let Some(l) = last {
+                near[x] = x - l;
+            }
+        }
+        last = None;
+        for x in (0..w).rev() {
+            if row[x] {
+                last = Some(x);
+            }
+            if let Some(l) = last {
+                near[x] = near[x].min(l - x);
+            }
+            rows[y * w + x] = near[x] <= r;
+        }
+    }
+    let mut grown = vec![false; w * h];
+    for x in 0..w {
+        let mut last: Option<usize> = None;
+        let mut near = vec![usize::MAX; h];
+        for y in 0..h {
+            if rows[y * w + x] {
+                last = Some(y);
+            }
+            if let Some(l) = last {
+                near[y] = y - l;
+            }
+        }
+        last = None;
+        for y in (0..h).rev() {
+            if rows[y * w + x] {
+                last = Some(y);
+            }
+            if let Some(l) = last {
+                near[y] = near[y].min(l - y);
+            }
+            grown[y * w + x] = near[y] <= r;
+        }
+    }
+    for i in 0..w * h {
+        if grown[i] && !mask[i] {
+            p.rgb[i * 3..i * 3 + 3].copy_from_slice(&color);
+        }
+    }
+}
+
+/// What the pictures of one step need from the whole model.
+struct Pictures<'a> {
+    rs: &'a RenderScene,
+    painter: Painter,
+    /// Each level's last view (quarter turns), kept while the new parts show.
+    views: HashMap<Option<u32>, u32>,
+    dpi: u32,
+    turned: usize,
+}
+
+/// The colour the new parts are outlined in.
+const OUTLINE: [u8; 3] = [230, 40, 30];
+
+impl Pictures<'_> {
+    /// The instances of `parts` (earlier ones faded, highlighted ones not).
+    fn subset(&self, parts: &[usize], highlighted: &HashSet<usize>, fade: bool) -> RenderScene {
+        let mut rs = RenderScene {
+            meshes: self.rs.meshes.clone(),
+            textures: self.rs.textures.clone(),
+            instances: Vec::with_capacity(parts.len()),
+            lights: Vec::new(),
+            ambient: 0.35,
+            background: WHITE,
+            camera: self.rs.camera,
+        };
+        for &i in parts {
+            let mut inst = self.rs.instances[i].clone();
+            if fade && !highlighted.contains(&i) {
+                inst.material.color = faded(inst.material.color);
+                inst.edge_color = faded(inst.edge_color);
+            }
+            rs.instances.push(inst);
+        }
+        rs
+    }
+
+    /// The step's picture: the level framed from the view that shows every new part
+    /// (the last one if it still does), the new parts outlined.
+    fn step(&mut self, step: &StepPlan, width: u32, height: u32) -> Result<Picture> {
+        let highlighted: HashSet<usize> = step.highlighted.iter().copied().collect();
+        let mut rs = self.subset(&step.shown, &highlighted, true);
+        let points = corners(self.rs, &step.level_parts);
+        let aspect = width as f32 / height as f32;
+        let new_ids: HashSet<PartId> = step
+            .highlighted
+            .iter()
+            .map(|&i| self.rs.instances[i].part)
+            .collect();
+        let last = self.views.get(&step.level).copied().unwrap_or(0);
+        let mut tries = vec![last];
+        tries.extend([0, 1, 3, 2].into_iter().filter(|&y| y != last));
+        let mut best: Option<(usize, u32)> = None;
+        for &yaw in &tries {
+            let (camera, lights) = frame(&points, view_direction(yaw), aspect);
+            rs.camera = camera;
+            rs.lights = lights;
+            // Which new parts show, on a small picture (the first try on the big one).
+            let (w, h) = if yaw == last {
+                (width, height)
+            } else {
+                (256, (256.0 / aspect).ceil().max(1.0) as u32)
+            };
+            let (picture, ids) = self.painter.draw(&rs, w, h)?;
+            let seen: HashSet<u32> = ids
+                .iter()
+                .copied()
+                .filter(|i| new_ids.contains(i))
+                .collect();
+            if best.is_none_or(|(n, _)| seen.len() > n) {
+                best = Some((seen.len(), yaw));
+            }
+            if seen.len() == new_ids.len() && yaw == last {
+                return Ok(self.finish(picture, &ids, &new_ids));
+            }
+            if seen.len() == new_ids.len() {
+                break;
+            }
+        }
+        let yaw = best.map_or(0, |b| b.1);
+        if yaw != last {
+            self.turned += 1;
+        }
+        self.views.insert(step.level, yaw);
+        let (camera, lights) = frame(&points, view_direction(yaw), aspect);
+        rs.camera = camera;
+        rs.lights = lights;
+        let (picture, ids) = self.painter.draw(&rs, width, height)?;
+        Ok(self.finish(picture, &ids, &new_ids))
+    }
+
+    fn finish(&self, mut picture: Picture, ids: &[u32], new_ids: &HashSet<PartId>) -> Picture {
+        let mask: Vec<bool> = ids.iter().map(|i| new_ids.contains(i)).collect();
+        outline(&mut picture, &mask, (self.dpi / 120).max(1), OUTLINE);
+        picture
+    }
+
+    /// A picture of `parts` as they are, nothing faded or outlined.
+    fn plain(&mut self, parts: &[usize], width: u32, height: u32) -> Result<Picture> {
+        let mut rs = self.subset(parts, &HashSet::new(), false);
+        let points = corners(self.rs, parts);
+        let (camera, lights) = frame(&points, view_direction(0), width as f32 / height as f32);
+        rs.camera = camera;
+        rs.lights = lights;
+        Ok(self.painter.draw(&rs, width, height)?.0)
+    }
+
+    /// A picture of one part on its own, in its colour, for the parts lists.
+    fn part(&mut self, index: usize, size: u32) -> Result<Picture> {
+        let mut inst = self.rs.instances[index].clone();
+        inst.transform.translation = Vec3::ZERO;
+        let rs = RenderScene {
+            meshes: self.rs.meshes.clone(),
+            textures: self.rs.textures.clone(),
+            instances: vec![inst],
+            lights: Vec::new(),
+            ambient: 0.35,
+            background: WHITE,
+            camera: self.rs.camera,
+        };
+        let points = corners(&rs, &[0]);
+        let mut rs = rs;
+        let (camera, lights) = frame(&points, view_direction(0), 1.0);
+        rs.camera = camera;
+        rs.lights = lights;
+        Ok(self.painter.draw(&rs, size, size)?.0)
+    }
+}
+
+/// Whether the scene has steps of its own anywhere.
+fn has_steps(scene: &Scene) -> bool {
+    scene.parts.iter().any(|p| p.step > 0) || scene.groups.iter().any(|g| g.step > 0)
+}
+
+/// `konstrukt instructions MODEL -o BOOK.pdf`: one JSON line (pages, steps, seconds).
+pub fn run(args: &InstructionsArgs) -> Result<()> {
+    let start = std::time::Instant::now();
+    check_writable(&args.output)?;
+    if let Some(bom) = &args.bom {
+        check_writable(bom)?;
+    }
+    let (scene, mut assets) = crate::scene_cmds::open(&args.scene)?;
+    ensure!(
+        !scene.parts.is_empty(),
+        "{}: the model has no parts to make a book of",
+        args.scene.display()
+    );
+    let auto = args.auto_steps || !has_steps(&scene);
+    let scene = if auto {
+        crate::steps_cmds::restep(scene, &mut assets, args.max_per_step)?.0
+    } else {
+        scene
+    };
+    let (threads, book) =
+        crate::with_threads(args.threads, || make_book(&scene, &mut assets, args))?;
+    let book = book?;
+    write_atomic(&args.output, &book.pdf).with_context(|| args.output.display().to_string())?;
+    if let Some(path) = &args.bom {
+        write_atomic(path, bom_csv(&book.bom).as_bytes())
+            .with_context(|| path.display().to_string())?;
+    }
+    if let Some(dir) = &args.png {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
+        for (name, p) in &book.pngs {
+            crate::output::write_png(&dir.join(name), p.width, p.height, &p.rgba())?;
+        }
+    }
+    crate::output::print_line(json!({
+        "pdf": args.output.display().to_string(),
+        "pages": book.pages,
+        "steps": book.steps,
+        "bom_lines": book.bom.len(),
+        "parts": scene.parts.len(),
+        "automatic_steps": auto,
+        "turned": book.turned,
+        "threads": threads,
+        "seconds": crate::bench::round3(start.elapsed().as_secs_f64()),
+    }))?;
+    Ok(())
+}
+
+/// A finished book.
+struct Book {
+    pdf: Vec<u8>,
+    pages: usize,
+    steps: usize,
+    turned: usize,
+    bom: Vec<BomLine>,
+    /// Pictures to write with `--png`, by file name.
+    pngs: Vec<(String, Picture)>,
+}
+
+fn make_book(scene: &Scene, assets: &mut Assets, args: &InstructionsArgs) -> Result<Book> {
+    let rs =
+        RenderScene::from_scene(scene, assets).with_context(|| args.scene.display().to_string())?;
+    let steps = plan(scene);
+    let bom = bom(scene, assets);
+    let layout = pdf::Layout::new(args.per_page as usize, args.dpi);
+    let mut pictures = Pictures {
+        rs: &rs,
+        painter: Painter {
+            mode: args.mode,
+            raster: Rasterizer::new(),
+        },
+        views: HashMap::new(),
+        dpi: args.dpi,
+        turned: 0,
+    };
+    let mut doc = pdf::Writer::new(&scene.name);
+    let mut pngs = Vec::new();
+    // Parts' pictures, once per part file and colour.
+    let mut thumbs: BTreeMap<(String, u32), usize> = BTreeMap::new();
+    let key_of = |i: usize| match &scene.parts[i].source {
+        PartSource::Ldraw(l) => (l.name.to_ascii_lowercase(), l.color),
+        other => (other.display_name(), 0),
+    };
+    let thumb_px = layout.thumb_px();
+    let mut thumb = |i: usize, pictures: &mut Pictures, doc: &mut pdf::Writer| -> Result<usize> {
+        let key = key_of(i);
+        if let Some(&t) = thumbs.get(&key) {
+            return Ok(t);
+        }
+        let picture = pictures.part(i, thumb_px)?;
+        let t = doc.image(&picture);
+        thumbs.insert(key, t);
+        Ok(t)
+    };
+    // The cover: the finished model.
+    let all: Vec<usize> = (0..scene.parts.len()).collect();
+    let (cw, ch) = layout.cover_px();
+    let cover = pictures.plain(&all, cw, ch)?;
+    let cover_image = doc.image(&cover);
+    if args.png.is_some() {
+        pngs.push(("cover.png".to_string(), cover));
+    }
+    // Each sub-assembly's finished picture, for the callouts, and the page it starts on.
+    let mut sub_pictures: HashMap<String, usize> = HashMap::new();
+    let mut sub_pages: HashMap<String, usize> = HashMap::new();
+    for s in &steps {
+        if let Some(g) = s.level {
+            let name = scene.groups[g as usize].name.clone();
+            sub_pages
+                .entry(name.clone())
+                .or_insert(layout.page_of_step(s.number));
+            if let std::collections::hash_map::Entry::Vacant(e) = sub_pictures.entry(name) {
+                let (w, h) = layout.callout_px();
+                let p = pictures.plain(&s.level_parts, w, h)?;
+                e.insert(doc.image(&p));
+            }
+        }
+    }
+    let mut pages_steps: Vec<pdf::StepCell> = Vec::with_capacity(steps.len());
+    for s in &steps {
+        let (w, h) = layout.picture_px(s);
+        let picture = pictures.step(s, w, h)?;
+        let image = doc.image(&picture);
+        if args.png.is_some() {
+            pngs.push((format!("step-{:03}.png", s.number), picture));
+        }
+        let mut counts: BTreeMap<(String, u32), (usize, usize)> = BTreeMap::new();
+        for &i in &s.new_parts {
+            counts.entry(key_of(i)).or_insert((0, i)).0 += 1;
+        }
+        let mut list = Vec::new();
+        for (_, (count, i)) in counts {
+            list.push((thumb(i, &mut pictures, &mut doc)?, count));
+        }
+        let callouts = s
+            .new_groups
+            .iter()
+            .map(|(name, count)| pdf::Callout {
+                name: name.clone(),
+                count: *count,
+                image: sub_pictures.get(name).copied(),
+                page: sub_pages.get(name).copied(),
+            })
+            .collect();
+        pages_steps.push(pdf::StepCell {
+            number: s.number,
+            title: s.level.map(|_| s.level_name.clone()),
+            image,
+            parts: list,
+            callouts,
+        });
+    }
+    let mut bom_rows = Vec::with_capacity(bom.len());
+    for l in &bom {
+        bom_rows.push((thumb(l.example, &mut pictures, &mut doc)?, l.clone()));
+    }
+    let parts_total = scene.parts.len();
+    let pages = doc.layout(
+        &layout,
+        &scene.name,
+        cover_image,
+        parts_total,
+        &pages_steps,
+        &bom_rows,
+    );
+    Ok(Book {
+        pdf: doc.finish(),
+        pages,
+        steps: steps.len(),
+        turned: pictures.turned,
+        bom,
+        pngs,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_with_commas_and_quotes_are_quoted() {
+        let line = BomLine {
+            part: "3001.dat".into(),
+            description: "Brick 2 x 4, \"classic\"".into(),
+            code: 4,
+            colour: "Red".into(),
+            count: 2,
+            example: 0,
+        };
+        assert_eq!(
+            bom_csv(&[line]),
+            "part,description,colour,count\n3001.dat,\"Brick 2 x 4, \"\"classic\"\"\",Red (4),2\n"
+        );
+    }
+
+    #[test]
+    fn an_outline_rings_the_mask_and_leaves_it() {
+        let mut p = Picture {
+            width: 7,
+            height: 7,
+            rgb: vec![255; 7 * 7 * 3],
+        };
+        let mut mask = vec![false; 49];
+        mask[3 * 7 + 3] = true;
+        outline(&mut p, &mask, 1, [1, 2, 3]);
+        let at = |x: usize, y: usize| p.rgb[(y * 7 + x) * 3];
+        assert_eq!(at(3, 3), 255, "the part itself is untouched");
+        assert_eq!(at(2, 2), 1);
+        assert_eq!(at(4, 3), 1);
+        assert_eq!(at(1, 3), 255, "one pixel wide");
+    }
+
+    #[test]
+    fn a_quarter_turn_keeps_the_view_above_the_model() {
+        for yaw in 0..4 {
+            let d = view_direction(yaw);
+            assert!((d.length() - 1.0).abs() < 1e-5 && d.y > 0.4);
+        }
+        assert!(view_direction(2).z < 0.0, "half a turn looks from behind");
+    }
+}
