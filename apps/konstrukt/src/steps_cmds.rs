@@ -10,12 +10,13 @@ use konstrukt_scene::{
 use serde_json::json;
 
 /// The scene with automatic steps, the check of its own steps before and of the new
-/// ones, and how long making them took (ms, the graph included).
+/// ones, how long making them took (ms, the graph included), and how many nodes had
+/// nothing to attach to when they came.
 pub(crate) fn restep(
     scene: Scene,
     assets: &mut Assets,
     max_per_step: u32,
-) -> Result<(Scene, StepCheck, StepCheck, f64)> {
+) -> Result<(Scene, StepCheck, StepCheck, f64, usize)> {
     let start = std::time::Instant::now();
     let snapper = Snapper::new(&scene, assets)?;
     let boxes = part_boxes(&scene, assets);
@@ -26,6 +27,7 @@ pub(crate) fn restep(
     };
     let auto = auto_steps_with(&scene, &boxes, &pairs, &options);
     let ms = start.elapsed().as_secs_f64() * 1e3;
+    let unattached = auto.unattached;
     let before = check_steps(&scene, &boxes, &pairs);
     let mut doc = Document::new(scene);
     doc.apply(
@@ -38,14 +40,14 @@ pub(crate) fn restep(
     .context("setting the automatic steps")?;
     let scene = doc.into_scene();
     let after = check_steps(&scene, &boxes, &pairs);
-    Ok((scene, before, after, ms))
+    Ok((scene, before, after, ms, unattached))
 }
 
 /// `konstrukt steps MODEL -o OUT`: one JSON line with the steps made and their check.
 pub fn steps(args: &StepsArgs) -> Result<()> {
     check_writable(&args.output)?;
     let (scene, mut assets) = crate::scene_cmds::open(&args.scene)?;
-    let (scene, before, after, ms) = restep(scene, &mut assets, args.max_per_step)?;
+    let (scene, before, after, ms, unattached) = restep(scene, &mut assets, args.max_per_step)?;
     crate::scene_cmds::save(&scene, &args.output)?;
     crate::output::print_line(json!({
         "output": args.output.display().to_string(),
@@ -53,6 +55,7 @@ pub fn steps(args: &StepsArgs) -> Result<()> {
         "steps": scene.step_count(None),
         "sub_assemblies": scene.groups.len(),
         "ms": crate::bench::round3(ms),
+        "unattached": unattached,
         "check": check_json(&after),
         "check_before": check_json(&before),
     }))?;

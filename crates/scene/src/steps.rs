@@ -10,11 +10,11 @@
 //! parts in three — boxes that touch.
 //!
 //! Which of two linked nodes comes first follows gravity: a node on the ground, or
-//! above a linked node that is supported, is *supported*, and rests on the supported
+//! above or level with a linked node that is supported, is *supported*, and rests on the supported
 //! nodes below it — they come before it. A node that is not supported hangs from the
 //! node above it (a part plugged into a plate from below) and comes after it. These
 //! rules never make a cycle (supported edges go up, hanging edges go down and end in
-//! hanging nodes). A node is *ready* once everything it must follow is placed and it
+//! hanging nodes, and nodes level with each other are not ordered). A node is *ready* once everything it must follow is placed and it
 //! touches something placed (or the ground); the order always takes a ready node, the
 //! lowest first, so nothing appears in mid-air. Where no node is ready (the graph
 //! leaves some part unconnected), the lowest unplaced node is taken anyway and
@@ -337,12 +337,13 @@ impl Gravity {
             adjacent[a].push(b);
             adjacent[b].push(a);
         }
-        // Supported: reachable from the ground going only upwards.
+        // Supported: reachable from the ground going only upwards or level (a beam
+        // pinned beside a supported one is held as well as it is).
         let mut supported = on_ground.clone();
         let mut stack: Vec<usize> = (0..n).filter(|&k| on_ground[k]).collect();
         while let Some(a) = stack.pop() {
             for &b in &adjacent[a] {
-                if !supported[b] && height(b) > height(a) + LEVEL_TOL {
+                if !supported[b] && height(b) >= height(a) - LEVEL_TOL {
                     supported[b] = true;
                     stack.push(b);
                 }
