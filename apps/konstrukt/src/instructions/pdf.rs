@@ -103,9 +103,19 @@ impl Layout {
         }
     }
 
+    /// The area of a step's picture: beside the callouts' column when it has some, so
+    /// they cover nothing.
+    fn step_area(&self, cell: Area, callouts: bool) -> Area {
+        let mut a = self.picture_area(cell);
+        if callouts {
+            a.w -= self.callout_pt().0 + 12.0;
+        }
+        a
+    }
+
     /// The pixels of a step's picture.
-    pub(crate) fn picture_px(&self, _step: &StepPlan) -> (u32, u32) {
-        let a = self.picture_area(self.cells()[0]);
+    pub(crate) fn picture_px(&self, step: &StepPlan) -> (u32, u32) {
+        let a = self.step_area(self.cells()[0], !step.new_groups.is_empty());
         (self.px(a.w), self.px(a.h))
     }
 
@@ -343,10 +353,16 @@ impl Writer {
                 &format!("+{more} more"),
             );
         }
-        let area = layout.picture_area(cell);
+        let area = layout.step_area(cell, !step.callouts.is_empty());
         place(c, step.image, area);
-        // Callouts: the finished sub-assembly, how many, and where it is built.
+        // Callouts, in a column right of the picture: the finished sub-assembly, how
+        // many, and where it is built.
+        let area = layout.picture_area(cell);
         let (cw, ch) = layout.callout_pt();
+        // Smaller when many are added at once, so that they all fit down the side.
+        let n = step.callouts.len().max(1) as f32;
+        let scale = ((area.h / n - 26.0) / ch).clamp(0.25, 1.0);
+        let (cw, ch) = (cw * scale, ch * scale);
         for (k, call) in step.callouts.iter().enumerate() {
             let x = area.x + area.w - cw - 4.0;
             let y = area.y + area.h - (k + 1) as f32 * (ch + 26.0);
