@@ -6,11 +6,13 @@ mod browse;
 mod cli;
 mod demo;
 mod inspect;
+mod instructions;
 mod library;
 mod output;
 mod parts;
 mod raster_cmds;
 mod scene_cmds;
+mod steps_cmds;
 mod trace_cmds;
 mod window;
 
@@ -57,6 +59,8 @@ fn run() -> Result<ExitCode> {
         Some(Command::Place(args)) => scene_cmds::place(&args)?,
         Some(Command::Check { scene }) => scene_cmds::check(&scene)?,
         Some(Command::Export { scene, output }) => scene_cmds::export(&scene, &output)?,
+        Some(Command::Steps(args)) => steps_cmds::steps(&args)?,
+        Some(Command::Instructions(args)) => instructions::run(&args)?,
     }
     Ok(ExitCode::SUCCESS)
 }
