@@ -2,6 +2,7 @@
 //! across edits, under a top-level BVH over the parts' world-space boxes.
 
 use crate::blas::MeshBvh;
+use crate::shade::offset_scale;
 use konstrukt_math::glam::{Affine3A, Mat3A, UVec2, Vec2, Vec3, Vec3A};
 use konstrukt_math::{Camera, Color, ray_sphere};
 use konstrukt_mesh::{Mesh, Paint, Texture};
@@ -283,13 +284,23 @@ impl SceneAccel {
     }
 
     /// The nearest surface along `origin + t·dir` for `t` in `(0, tmax]`.
+    ///
+    /// Where a ray leaves a part that lets light through (a glass block) at the same
+    /// point, to within [`crate::offset_scale`], where it meets another part's face (the
+    /// plate the block stands on), the other part's face is the hit: the ray goes from
+    /// the glass into that part, not into air. Without this rule the two coinciding
+    /// faces would win by rounding, pixel by pixel, and the block would show speckles
+    /// of the plate's top and of its inside.
     #[inline]
     pub fn closest(&self, origin: Vec3A, dir: Vec3A, tmax: f32) -> Option<Hit> {
         if self.instances.is_empty() {
             return None;
         }
         let mut ray = Ray::new(origin, dir, 0.0, tmax);
-        let mut best = None;
+        let mut best: Option<Hit> = None;
+        // Whether `best` leaves a transmitting part, and the distance within which
+        // another part's face then takes its place.
+        let mut best_exit: Option<f32> = None;
         let mut state = self.tlas.new_traversal(ray.direction);
         let mut node;
         obvhs::traverse!(
@@ -299,13 +310,26 @@ impl SceneAccel {
             node.intersect_ray(&ray, state.oct_inv4),
             {
                 let i = state.primitive_id;
-                if let Some((t, slot)) = self.instances[i as usize].closest(&ray) {
-                    ray.tmax = t;
-                    best = Some(Hit {
-                        t,
-                        instance: i,
-                        slot,
-                    });
+                let inst = &self.instances[i as usize];
+                if let Some((t, slot)) = inst.closest(&ray) {
+                    let exit = inst.transmits && inst.leaves(&ray, t, slot);
+                    let wins = match (best, best_exit) {
+                        (None, _) => true,
+                        // Another face where the ray leaves glass (`ray.tmax` reaches
+                        // that far past it): the ray enters that part.
+                        (Some(_), Some(_)) if !exit => true,
+                        (Some(b), None) if exit => t < b.t - offset_scale(origin + dir * b.t),
+                        (Some(b), _) => t < b.t,
+                    };
+                    if wins {
+                        best = Some(Hit {
+                            t,
+                            instance: i,
+                            slot,
+                        });
+                        best_exit = exit.then(|| offset_scale(origin + dir * t));
+                        ray.tmax = t + best_exit.unwrap_or(0.0);
+                    }
                 }
             }
         );
@@ -462,6 +486,19 @@ impl InstanceAccel {
                 .into_iter()
                 .find(|&t| t > r.tmin && t <= r.tmax && t < f32::INFINITY)
                 .map(|t| (t, u32::MAX)),
+        }
+    }
+
+    /// Whether `ray` (in world space) leaves the part where it meets it at `t` on
+    /// slot `slot`: it runs along the outward normal there. Normals transformed by the
+    /// inverse transpose keep the sign of their dot product with directions, so this
+    /// is decided in object space.
+    #[inline]
+    fn leaves(&self, ray: &Ray, t: f32, slot: u32) -> bool {
+        let r = self.object_ray(ray);
+        match &self.shape {
+            Shape::Mesh(bvh) => r.direction.dot(bvh.outward_normal(slot)) > 0.0,
+            Shape::Sphere => r.direction.dot(r.origin + r.direction * t) > 0.0,
         }
     }
 

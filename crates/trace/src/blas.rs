@@ -261,6 +261,17 @@ impl MeshBvh {
         }
     }
 
+    /// The geometric normal of slot `slot` (not unit length), turned to the side its
+    /// vertex normals point to, as [`MeshSurface::geometric`].
+    #[inline]
+    pub fn outward_normal(&self, slot: u32) -> Vec3A {
+        let [a, b, c] = self.indices[slot as usize];
+        let n = &self.mesh.normals;
+        let sum = Vec3A::from(n[a as usize] + n[b as usize] + n[c as usize]);
+        let g = -self.tris[slot as usize].ng;
+        if g.dot(sum) < 0.0 { -g } else { g }
+    }
+
     /// The box around the mesh in object space.
     pub fn bounds(&self) -> obvhs::aabb::Aabb {
         if self.tris.is_empty() {

@@ -52,7 +52,8 @@ pub fn offset_scale(p: Vec3A) -> f32 {
 /// the way lets `k_t` of the light through per surface it crosses. Refraction follows
 /// Snell's law with `n₁/n₂ = 1/ior` entering a part and `ior` leaving it (parts sit in
 /// air; overlapping glass parts are not nested media); total internal reflection sends
-/// the transmitted share along the mirror ray.
+/// the transmitted share along the mirror ray. A reflected or transmitted ray past
+/// `max_depth` bounces is not traced: the ambient level `I_a` stands in for its light.
 pub fn radiance(scene: &SceneAccel, settings: &ShadeSettings, origin: Vec3A, dir: Vec3A) -> Color {
     radiance_from(scene, settings, origin, dir, 0, 1.0)
 }
@@ -124,7 +125,15 @@ fn radiance_from(
         }
     }
 
-    if depth < settings.max_depth {
+    if depth >= settings.max_depth {
+        // A ray not followed further brings back the ambient light, the model's
+        // stand-in for light from everywhere, rather than black: glass that keeps
+        // bouncing a ray inside would otherwise show dark specks where it runs out.
+        let cut = kr + kt;
+        if cut > 0.0 {
+            sum += Color::grey(scene.ambient) * cut;
+        }
+    } else {
         let mirror = || {
             let r = Vec3A::from(reflect(Vec3::from(dir), Vec3::from(n)));
             // A bent normal can send the mirror ray into the surface; use the true one.
