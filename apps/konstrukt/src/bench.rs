@@ -5,7 +5,7 @@
 use anyhow::{Context, Result};
 use konstrukt_math::Camera;
 use konstrukt_math::glam::Vec3;
-use konstrukt_mesh::{LoadOptions, Mesh, load_obj_with};
+use konstrukt_mesh::{LoadOptions, Mesh, MissingNormals, load_obj_normals};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -71,9 +71,15 @@ impl ProtocolCamera {
     }
 }
 
-/// Loads the benchmark mesh (normals generated where the file has none).
+/// Loads the benchmark mesh. Where the file has no normals they are made by the
+/// protocol's rule (smooth over every face at a position, as the peers make them), not
+/// creased as for a part in a scene.
 pub fn load_mesh(path: &Path) -> Result<Mesh> {
-    Ok(load_obj_with(path, &LoadOptions::from_env())?)
+    Ok(load_obj_normals(
+        path,
+        &LoadOptions::from_env(),
+        MissingNormals::Smooth,
+    )?)
 }
 
 /// An option the task needs (clap checks it is given; this says so if not).

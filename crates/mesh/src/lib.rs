@@ -7,9 +7,11 @@
 //! `assets/parts/*.obj` and loaded back through [`load_obj`], the same path a user's
 //! own part takes; what the loader accepts is therefore what the kit is made of.
 //!
-//! [`load_obj`] never panics: the bytes are checked line by line before tobj parses
-//! them, so a bad file yields a [`MeshError`] that names the file, the line where it
-//! is known, and the problem.
+//! [`load_obj`] never panics: the file is streamed through a one-pass parser that
+//! checks every line as it reads it, so a bad file yields a [`MeshError`] that names
+//! the file, the line where it is known, and the problem. A file without normals gets
+//! creased ones ([`Mesh::generate_creased_normals`]): smooth across shallow edges,
+//! sharp at the corners of a box or the rim of a stud.
 //!
 //! ```
 //! use konstrukt_mesh::{StandardPart, parse_obj};
@@ -27,11 +29,16 @@
 mod error;
 mod mesh;
 mod obj;
+#[cfg(test)]
+mod obj_reference;
 mod primitives;
 mod texture;
 
 pub use error::{MeshError, one_line};
 pub use mesh::{ConditionalLine, DEFAULT_CREASE_DEGREES, EdgeLine, Mesh, Paint, Rgba};
-pub use obj::{LoadOptions, load_obj, load_obj_with, parse_obj};
+pub use obj::{
+    LoadOptions, MissingNormals, load_obj, load_obj_normals, load_obj_with, parse_obj,
+    parse_obj_normals,
+};
 pub use primitives::{StandardPart, cone, cube, cylinder, pyramid, uv_sphere};
 pub use texture::{Texture, TextureError};

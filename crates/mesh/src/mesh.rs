@@ -191,6 +191,165 @@ impl Mesh {
         self.normals_given = false;
     }
 
+    /// Replaces the normals with creased ones, as Blender's auto smooth and assimp's
+    /// smooth-normals step make them: smooth (area-weighted) across an edge whose two
+    /// triangles meet at less than `crease_degrees`, sharp across any other, with a
+    /// vertex split into one copy per smooth fan around it. Triangles are matched by
+    /// *position*, as in [`Self::generate_normals`], so seams in the UVs do not crease;
+    /// positions, UVs and triangles keep their order (split copies are numbered where
+    /// their first corner comes). A vertex with no usable face gets the smooth normal
+    /// of its position, or +Y.
+    pub fn generate_creased_normals(&mut self, crease_degrees: f32) {
+        let cos_crease = crease_degrees.to_radians().cos();
+        let key = |p: Vec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+        let mut slot_of: HashMap<[u32; 3], u32> = HashMap::with_capacity(self.positions.len());
+        let slots: Vec<u32> = self
+            .positions
+            .iter()
+            .map(|&p| {
+                let n = slot_of.len() as u32;
+                *slot_of.entry(key(p)).or_insert(n)
+            })
+            .collect();
+        drop(slot_of);
+        let faces: Vec<Vec3> = (0..self.indices.len())
+            .map(|t| {
+                let n = self.face_cross(t);
+                if n.is_finite() { n } else { Vec3::ZERO }
+            })
+            .collect();
+
+        // Every edge between two positions, sorted so that the triangles sharing one
+        // are adjacent.
+        let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(self.indices.len() * 3);
+        for (t, tri) in self.indices.iter().enumerate() {
+            if faces[t] == Vec3::ZERO {
+                continue;
+            }
+            for k in 0..3 {
+                let (a, b) = (slots[tri[k] as usize], slots[tri[(k + 1) % 3] as usize]);
+                if a != b {
+                    edges.push((a.min(b), a.max(b), t as u32));
+                }
+            }
+        }
+        edges.sort_unstable();
+
+        // Union-find over corners (3 per triangle), the smaller corner the root.
+        let mut parent: Vec<u32> = (0..self.indices.len() as u32 * 3).collect();
+        fn find(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                let up = parent[parent[i as usize] as usize];
+                parent[i as usize] = up;
+                i = up;
+            }
+            i
+        }
+        let corner = |t: u32, slot: u32| -> u32 {
+            let k = self.indices[t as usize]
+                .iter()
+                .position(|&v| slots[v as usize] == slot)
+                .unwrap_or(0);
+            t * 3 + k as u32
+        };
+        let mut start = 0;
+        while start < edges.len() {
+            let (a, b, _) = edges[start];
+            let mut end = start + 1;
+            while end < edges.len() && edges[end].0 == a && edges[end].1 == b {
+                end += 1;
+            }
+            // An edge shared by very many triangles (non-manifold) is not a smooth
+            // surface: only the first few around it are paired.
+            let group = &edges[start..end.min(start + 8)];
+            for (i, &(_, _, t1)) in group.iter().enumerate() {
+                for &(_, _, t2) in &group[i + 1..] {
+                    let (u1, u2) = (
+                        faces[t1 as usize].normalize(),
+                        faces[t2 as usize].normalize(),
+                    );
+                    if u1.dot(u2) < cos_crease {
+                        continue;
+                    }
+                    for s in [a, b] {
+                        let r1 = find(&mut parent, corner(t1, s));
+                        let r2 = find(&mut parent, corner(t2, s));
+                        if r1 != r2 {
+                            parent[r1.max(r2) as usize] = r1.min(r2);
+                        }
+                    }
+                }
+            }
+            start = end;
+        }
+        drop(edges);
+
+        // Each class's normal: the sum of its triangles' face normals.
+        let mut sums = vec![Vec3::ZERO; parent.len()];
+        for c in 0..parent.len() as u32 {
+            let root = find(&mut parent, c);
+            sums[root as usize] += faces[c as usize / 3];
+        }
+        // One vertex per (original vertex, class): the first class seen at a vertex
+        // keeps its number, later ones are new copies.
+        let mut first_class = vec![u32::MAX; self.positions.len()];
+        let mut copies: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut new_of: Vec<u32> = Vec::with_capacity(self.positions.len());
+        let mut normals = vec![Vec3::ZERO; self.positions.len()];
+        // Corners whose faces all have no area take the smooth normal of their
+        // position.
+        let smooth: Vec<Vec3> = if (0..parent.len() as u32)
+            .any(|c| sums[find(&mut parent, c) as usize] == Vec3::ZERO)
+        {
+            let mut m = self.clone();
+            m.generate_normals();
+            m.normals
+        } else {
+            Vec::new()
+        };
+        let count = self.positions.len();
+        for t in 0..self.indices.len() {
+            for k in 0..3 {
+                let v = self.indices[t][k];
+                let root = find(&mut parent, (t * 3 + k) as u32);
+                let out = if first_class[v as usize] == u32::MAX {
+                    first_class[v as usize] = root;
+                    v
+                } else if first_class[v as usize] == root {
+                    v
+                } else {
+                    *copies.entry((v, root)).or_insert_with(|| {
+                        new_of.push(v);
+                        (count + new_of.len() - 1) as u32
+                    })
+                };
+                if out as usize >= normals.len() {
+                    normals.push(Vec3::ZERO);
+                }
+                let mut n = sums[root as usize].normalize_or_zero();
+                if n == Vec3::ZERO {
+                    n = smooth.get(v as usize).copied().unwrap_or(Vec3::Y);
+                }
+                normals[out as usize] = n;
+                self.indices[t][k] = out;
+            }
+        }
+        // Vertices no triangle uses keep a normal too.
+        for (v, n) in normals.iter_mut().enumerate().take(count) {
+            if first_class[v] == u32::MAX {
+                *n = Vec3::Y;
+            }
+        }
+        for &v in &new_of {
+            self.positions.push(self.positions[v as usize]);
+            if self.has_uvs() {
+                self.uvs.push(self.uvs[v as usize]);
+            }
+        }
+        self.normals = normals;
+        self.normals_given = false;
+    }
+
     /// Checks the structural invariants: equal attribute lengths, indices in range,
     /// finite values. Loaders and generators uphold these; this is for tests and asserts.
     pub fn is_consistent(&self) -> bool {

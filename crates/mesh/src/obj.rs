@@ -1,25 +1,32 @@
-//! Loading Wavefront OBJ files through tobj, with every problem reported by line.
+//! Loading Wavefront OBJ files in one pass, with every problem reported by line.
 //!
-//! The loader works in two steps. First our own pass reads the text line by line:
-//! it refuses binary data, non-finite numbers and bad face indices with the line they
-//! are on, counts triangles against the limit, applies `w` coordinates, drops what a
-//! part does not use (materials, lines, points, vertex colours, comments), and writes a
-//! clean copy. Then tobj triangulates and de-duplicates the clean copy into a single
-//! index per vertex. tobj alone reports no line numbers and treats some legal files
-//! (vertex colours on some vertices only, trailing comments) as errors; the first pass
-//! is what makes every error name its line.
+//! The file is read in blocks and parsed as it streams in, so the text is never held
+//! whole: peak memory is the mesh and its raw attribute lists, not the file. Each line
+//! is checked as it is parsed (binary data, non-finite numbers, bad face indices, all
+//! with the line they are on); triangles are counted against the limit, and once past
+//! it nothing more is stored, though the rest is still checked, so the error is the
+//! same as for a file read whole. Face corners become one index per vertex as tobj's
+//! `single_index` makes them (one vertex per distinct position/UV/normal triple, in
+//! the order faces first use them, polygons fanned from their first corner), so a file
+//! loads to the same mesh, bit for bit, as it did through the old validating pass and
+//! tobj (kept as the oracle in `obj_reference.rs` for the tests).
+//!
+//! Which error a bad file gets is fixed, whatever the block size: binary data anywhere
+//! first, then the first bad line, then an index past the end of its list (naming the
+//! line where the largest one first appears), then the triangle limit, then a file
+//! without triangles.
 
-use crate::error::one_line;
-use crate::{Mesh, MeshError};
+use crate::{Mesh, MeshError, one_line};
 use konstrukt_math::glam::{Vec2, Vec3};
-use std::fmt::Write as _;
+use std::collections::HashMap;
+use std::io::Read;
 use std::path::Path;
 
 /// Limits applied while loading.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LoadOptions {
-    /// Files with more triangles than this are refused before any mesh memory is
-    /// allocated.
+    /// Files with more triangles than this are refused; nothing more is stored once a
+    /// file passes it, so memory stays bounded by the limit.
     pub max_triangles: u64,
 }
 
@@ -47,25 +54,99 @@ impl Default for LoadOptions {
     }
 }
 
+/// How the normals of a file without (complete) normals are made.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MissingNormals {
+    /// Smooth across edges where the faces meet at less than this many degrees, sharp
+    /// (the vertex split) elsewhere: [`Mesh::generate_creased_normals`]. What a part
+    /// loaded into a scene gets, with [`crate::DEFAULT_CREASE_DEGREES`].
+    Creased(f32),
+    /// Smooth everywhere, averaged over every face at a position:
+    /// [`Mesh::generate_normals`], the benchmark protocol's rule.
+    Smooth,
+}
+
+impl Default for MissingNormals {
+    fn default() -> Self {
+        Self::Creased(crate::DEFAULT_CREASE_DEGREES)
+    }
+}
+
 /// Loads an OBJ file as one mesh with the default limits.
 ///
 /// Quads and polygons are fan-triangulated, all objects and groups are merged,
 /// negative (relative) indices and `w` coordinates are accepted, materials are ignored
-/// (a missing or broken `.mtl` is not an error), and smooth area-weighted normals are
-/// generated where the file has none.
+/// (a missing or broken `.mtl` is not an error), and where the file has no normals,
+/// normals are generated smooth across shallow edges and sharp across creases
+/// ([`MissingNormals::Creased`] at [`crate::DEFAULT_CREASE_DEGREES`]), so the studs and
+/// box edges of a brick stay crisp.
 pub fn load_obj(path: &Path) -> Result<Mesh, MeshError> {
     load_obj_with(path, &LoadOptions::default())
 }
 
 /// [`load_obj`] with explicit limits.
 pub fn load_obj_with(path: &Path, options: &LoadOptions) -> Result<Mesh, MeshError> {
+    load_obj_normals(path, options, MissingNormals::default())
+}
+
+/// [`load_obj_with`], choosing how missing normals are made.
+pub fn load_obj_normals(
+    path: &Path,
+    options: &LoadOptions,
+    missing: MissingNormals,
+) -> Result<Mesh, MeshError> {
     let meta = std::fs::metadata(path).map_err(|e| io_error(path, e))?;
     if meta.is_dir() {
         return Err(MeshError::IsDirectory { path: path.into() });
     }
-    let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
-    parse_obj(&bytes, path, options)
+    let file = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    parse_stream(file, path, options, missing, BLOCK)
 }
+
+/// Parses OBJ text read from `reader` `block` bytes at a time (more for a longer line).
+pub(crate) fn parse_stream(
+    mut reader: impl Read,
+    path: &Path,
+    options: &LoadOptions,
+    missing: MissingNormals,
+    block: usize,
+) -> Result<Mesh, MeshError> {
+    let mut parser = Parser::new(path, options);
+    let mut buf = vec![0u8; block.max(1)];
+    let mut filled = 0;
+    loop {
+        if filled == buf.len() {
+            // A line longer than the buffer: make room for the rest of it.
+            buf.resize(buf.len() * 2, 0);
+        }
+        let n = match reader.read(&mut buf[filled..]) {
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(io_error(path, e)),
+        };
+        filled += n;
+        let end = if n == 0 {
+            filled
+        } else {
+            match buf[..filled].iter().rposition(|&b| b == b'\n') {
+                Some(i) => i + 1,
+                None => continue,
+            }
+        };
+        parser.feed(&buf[..end], n == 0)?;
+        buf.copy_within(end..filled, 0);
+        filled -= end;
+        if n == 0 {
+            break;
+        }
+    }
+    drop(buf);
+    parser.finish(missing)
+}
+
+/// Bytes read at a time: large enough that reading costs nothing next to parsing,
+/// small next to any mesh worth measuring.
+const BLOCK: usize = 1 << 20;
 
 fn io_error(path: &Path, e: std::io::Error) -> MeshError {
     match e.kind() {
@@ -80,145 +161,137 @@ fn io_error(path: &Path, e: std::io::Error) -> MeshError {
 
 /// Parses OBJ data held in memory; `path` is only used in error messages.
 pub fn parse_obj(bytes: &[u8], path: &Path, options: &LoadOptions) -> Result<Mesh, MeshError> {
-    let clean = Cleaner::new(path).run(bytes, options)?;
-    let load = tobj::LoadOptions {
-        single_index: true,
-        triangulate: true,
-        ignore_points: true,
-        ignore_lines: true,
-    };
-    let (models, _materials) = tobj::load_obj_buf(&mut clean.as_bytes(), &load, |_| {
-        Err(tobj::LoadError::OpenFileFailed)
-    })
-    .map_err(|e| MeshError::Parse {
-        path: path.into(),
-        line: None,
-        what: one_line(&format!("tobj could not read the file: {e}")),
-    })?;
-    let mesh = merge(models);
-    if mesh.indices.is_empty() {
-        return Err(MeshError::NoTriangles { path: path.into() });
-    }
-    Ok(mesh)
+    parse_obj_normals(bytes, path, options, MissingNormals::default())
 }
 
-/// Joins tobj's models into one mesh and settles normals and UVs.
-fn merge(models: Vec<tobj::Model>) -> Mesh {
-    let mut mesh = Mesh::default();
-    let mut normals_complete = true;
-    let mut uvs_complete = true;
-    for model in models {
-        let m = model.mesh;
-        let base = mesh.positions.len() as u32;
-        let n = m.positions.len() / 3;
-        mesh.positions.extend(
-            m.positions
-                .chunks_exact(3)
-                .map(|p| Vec3::new(p[0], p[1], p[2])),
-        );
-        normals_complete &= m.normals.len() == n * 3;
-        uvs_complete &= m.texcoords.len() == n * 2;
-        if normals_complete {
-            mesh.normals.extend(
-                m.normals
-                    .chunks_exact(3)
-                    .map(|p| unit(Vec3::new(p[0], p[1], p[2]))),
-            );
-        }
-        if uvs_complete {
-            mesh.uvs
-                .extend(m.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])));
-        }
-        mesh.indices.extend(
-            m.indices
-                .chunks_exact(3)
-                .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
-        );
-    }
-    if !uvs_complete {
-        mesh.uvs.clear();
-    }
-    if normals_complete && mesh.normals.iter().all(|n| *n != Vec3::ZERO) {
-        mesh.normals_given = true;
-    } else {
-        mesh.generate_normals();
-    }
-    mesh
+/// [`parse_obj`], choosing how missing normals are made.
+pub fn parse_obj_normals(
+    bytes: &[u8],
+    path: &Path,
+    options: &LoadOptions,
+    missing: MissingNormals,
+) -> Result<Mesh, MeshError> {
+    let mut parser = Parser::new(path, options);
+    parser.feed(bytes, true)?;
+    parser.finish(missing)
 }
 
-/// Normalises `n` unless it already is unit length, so that normals written by
-/// [`Mesh::to_obj_string`] load back bit for bit.
-fn unit(n: Vec3) -> Vec3 {
-    if (n.length_squared() - 1.0).abs() < 1e-6 {
-        n
-    } else {
-        n.normalize_or_zero()
-    }
-}
+/// Marks an absent texture coordinate or normal in a corner's index triple.
+const MISSING: u32 = u32::MAX;
 
-/// The first pass: validation with line numbers, and a clean copy for tobj.
-struct Cleaner<'a> {
+const KINDS: [&str; 3] = ["vertex", "texture coordinate", "normal"];
+
+/// The one pass: validation with line numbers, and the mesh's raw lists.
+struct Parser<'a> {
     path: &'a Path,
+    max_triangles: u64,
+    /// Lines seen so far (the number of the line being parsed, once it is counted).
+    line: usize,
+    /// `v`, `vt` and `vn` lines so far.
     counts: [usize; 3],
     /// Largest positive index per kind, with the line where it first appeared.
     max_ref: [(i64, usize); 3],
     triangles: u64,
-    out: String,
+    /// The first bad line's error; after it the rest is only scanned for binary data.
+    error: Option<MeshError>,
+    /// Whether the mesh is still being built (false past the triangle limit).
+    store: bool,
+    positions: Vec<Vec3>,
+    texcoords: Vec<Vec2>,
+    normals: Vec<Vec3>,
+    vertices: Vertices,
+    /// The current face's corners, resolved to 0-based `[v, vt, vn]`.
+    corners: Vec<[u32; 3]>,
 }
 
-const KINDS: [&str; 3] = ["vertex", "texture coordinate", "normal"];
-
-impl<'a> Cleaner<'a> {
-    fn new(path: &'a Path) -> Self {
+impl<'a> Parser<'a> {
+    fn new(path: &'a Path, options: &LoadOptions) -> Self {
         Self {
             path,
+            max_triangles: options.max_triangles,
+            line: 0,
             counts: [0; 3],
             max_ref: [(0, 0); 3],
             triangles: 0,
-            out: String::new(),
+            error: None,
+            store: true,
+            positions: Vec::new(),
+            texcoords: Vec::new(),
+            normals: Vec::new(),
+            vertices: Vertices::default(),
+            corners: Vec::new(),
         }
     }
 
-    fn run(mut self, bytes: &[u8], options: &LoadOptions) -> Result<String, MeshError> {
-        if let Some(line) = first_binary_line(bytes) {
+    /// Parses `block`, whole lines of the file (the last one may lack its line feed
+    /// only when `last`). Fails at once only on binary data, which no other error
+    /// outranks.
+    fn feed(&mut self, block: &[u8], last: bool) -> Result<(), MeshError> {
+        if let Some(pos) = first_binary_byte(block) {
             return Err(MeshError::NotText {
                 path: self.path.into(),
-                line,
+                line: self.line + count_lines(&block[..pos]) + 1,
             });
         }
-        self.out.reserve(bytes.len());
-        let text = String::from_utf8_lossy(bytes);
-        for (i, raw) in text.split('\n').enumerate() {
-            let line = raw.split('#').next().unwrap_or("");
-            self.line(line, i + 1)?;
-        }
-        for (k, &(index, line)) in self.max_ref.iter().enumerate() {
-            if index as u64 > self.counts[k] as u64 {
-                return Err(self.out_of_range(line, k, index));
+        let mut rest = block;
+        while self.error.is_none() {
+            let (line, next) = match rest.iter().position(|&b| b == b'\n') {
+                Some(i) => (&rest[..i], Some(&rest[i + 1..])),
+                None => (rest, None),
+            };
+            let Some(next) = next else {
+                // The text after the last line feed is a line of its own only at the
+                // end of the file (the old loader's `split('\n')`).
+                if last {
+                    self.line += 1;
+                    if let Err(e) = self.parse_line(line) {
+                        self.error = Some(e);
+                    }
+                }
+                return Ok(());
+            };
+            self.line += 1;
+            if let Err(e) = self.parse_line(line) {
+                self.error = Some(e);
+                self.line += count_lines(next);
+                return Ok(());
             }
+            rest = next;
         }
-        if self.triangles > options.max_triangles {
-            return Err(MeshError::TooManyTriangles {
-                path: self.path.into(),
-                count: self.triangles,
-                limit: options.max_triangles,
-            });
-        }
-        if self.triangles == 0 {
-            return Err(MeshError::NoTriangles {
-                path: self.path.into(),
-            });
-        }
-        Ok(self.out)
+        self.line += count_lines(rest);
+        Ok(())
     }
 
-    fn line(&mut self, line: &str, n: usize) -> Result<(), MeshError> {
-        let mut words = line.split_whitespace();
+    fn parse_line(&mut self, raw: &[u8]) -> Result<(), MeshError> {
+        let line = match raw.iter().position(|&b| b == b'#') {
+            Some(i) => &raw[..i],
+            None => raw,
+        };
+        if line.is_ascii() {
+            // ASCII is valid UTF-8, and its whitespace is what `split_whitespace` splits
+            // at (the control characters that remain after the binary check included).
+            let text = std::str::from_utf8(line).unwrap_or_default();
+            self.line_words(text, AsciiWords(text.as_bytes(), text))
+        } else {
+            // What the old loader read: the line decoded lossily, split at Unicode
+            // whitespace.
+            let text = String::from_utf8_lossy(line);
+            self.line_words(&text, text.split_whitespace())
+        }
+    }
+
+    fn line_words<'w>(
+        &mut self,
+        line: &str,
+        mut words: impl Iterator<Item = &'w str>,
+    ) -> Result<(), MeshError> {
+        let n = self.line;
         match words.next() {
             Some("v") => {
-                let v = self.numbers(words, n, 3, 7, "a vertex needs x, y and z")?;
+                let mut v = [0f64; 7];
+                let len = self.numbers(words, &mut v, 3, "a vertex needs x, y and z")?;
                 // x y z, x y z w, or x y z r g b (colours are dropped).
-                let (x, y, z) = match v.len() {
+                let (x, y, z) = match len {
                     3 | 6 | 7 => (v[0], v[1], v[2]),
                     4 => {
                         if v[3] == 0.0 {
@@ -228,27 +301,38 @@ impl<'a> Cleaner<'a> {
                     }
                     _ => return Err(self.parse(n, "a vertex has 3 coordinates, a w, or 3 colours")),
                 };
-                self.check_range(&[x, y, z], n, line)?;
-                let _ = writeln!(self.out, "v {} {} {}", x as f32, y as f32, z as f32);
+                if ![x, y, z]
+                    .iter()
+                    .all(|x| x.is_finite() && x.abs() <= f32::MAX as f64)
+                {
+                    return Err(MeshError::NonFinite {
+                        path: self.path.into(),
+                        line: n,
+                        value: one_line(line),
+                    });
+                }
+                if self.store {
+                    self.positions.push(Vec3::new(x as f32, y as f32, z as f32));
+                    self.vertices.first.push(MISSING);
+                }
                 self.counts[0] += 1;
             }
             Some("vt") => {
-                let v = self.numbers(words, n, 1, 3, "a texture coordinate needs u")?;
-                let _ = writeln!(
-                    self.out,
-                    "vt {} {}",
-                    v[0] as f32,
-                    v.get(1).copied().unwrap_or(0.0) as f32
-                );
+                let mut v = [0f64; 3];
+                let len = self.numbers(words, &mut v, 1, "a texture coordinate needs u")?;
+                if self.store {
+                    let second = if len > 1 { v[1] } else { 0.0 };
+                    self.texcoords.push(Vec2::new(v[0] as f32, second as f32));
+                }
                 self.counts[1] += 1;
             }
             Some("vn") => {
-                let v = self.numbers(words, n, 3, 3, "a normal needs x, y and z")?;
-                let _ = writeln!(
-                    self.out,
-                    "vn {} {} {}",
-                    v[0] as f32, v[1] as f32, v[2] as f32
-                );
+                let mut v = [0f64; 3];
+                self.numbers(words, &mut v, 3, "a normal needs x, y and z")?;
+                if self.store {
+                    self.normals
+                        .push(Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32));
+                }
                 self.counts[2] += 1;
             }
             Some("f") => self.face(words, n)?,
@@ -258,17 +342,20 @@ impl<'a> Cleaner<'a> {
         Ok(())
     }
 
+    /// Reads the numbers after the keyword into `out` (at most its length), returning
+    /// how many there were.
     fn numbers<'w>(
         &self,
         words: impl Iterator<Item = &'w str>,
-        line: usize,
+        out: &mut [f64],
         min: usize,
-        max: usize,
         too_few: &str,
-    ) -> Result<Vec<f64>, MeshError> {
-        let mut v = Vec::with_capacity(max);
+    ) -> Result<usize, MeshError> {
+        let line = self.line;
+        let max = out.len();
+        let mut len = 0;
         for w in words {
-            if v.len() == max {
+            if len == max {
                 return Err(self.parse(line, &format!("more than {max} numbers")));
             }
             let x: f64 = w
@@ -281,26 +368,13 @@ impl<'a> Cleaner<'a> {
                     value: one_line(w),
                 });
             }
-            v.push(x);
+            out[len] = x;
+            len += 1;
         }
-        if v.len() < min {
+        if len < min {
             return Err(self.parse(line, too_few));
         }
-        Ok(v)
-    }
-
-    fn check_range(&self, v: &[f64], line: usize, text: &str) -> Result<(), MeshError> {
-        if v.iter()
-            .all(|x| x.is_finite() && x.abs() <= f32::MAX as f64)
-        {
-            Ok(())
-        } else {
-            Err(MeshError::NonFinite {
-                path: self.path.into(),
-                line,
-                value: one_line(text),
-            })
-        }
+        Ok(len)
     }
 
     fn face<'w>(
@@ -308,16 +382,12 @@ impl<'a> Cleaner<'a> {
         words: impl Iterator<Item = &'w str>,
         n: usize,
     ) -> Result<(), MeshError> {
-        let mut corners = 0u64;
-        let mut clean = String::from("f");
+        self.corners.clear();
         for word in words {
-            clean.push(' ');
+            let mut corner = [MISSING; 3];
             let mut parts = word.split('/');
-            for k in 0..3 {
+            for (k, slot) in corner.iter_mut().enumerate() {
                 let Some(part) = parts.next() else { break };
-                if k > 0 {
-                    clean.push('/');
-                }
                 if part.is_empty() {
                     if k == 0 {
                         return Err(
@@ -330,17 +400,38 @@ impl<'a> Cleaner<'a> {
                     .parse()
                     .map_err(|_| self.parse(n, &format!("face corner `{word}` is not an index")))?;
                 let resolved = self.resolve(index, k, n)?;
-                let _ = write!(clean, "{resolved}");
+                // Positive and past the end only until the end of the file, where that
+                // is an error; a vertex index that large never reaches a mesh.
+                *slot = u32::try_from(resolved - 1)
+                    .unwrap_or(MISSING - 1)
+                    .min(MISSING - 1);
             }
             if parts.next().is_some() {
                 return Err(self.parse(n, &format!("face corner `{word}` has more than 3 indices")));
             }
-            corners += 1;
+            self.corners.push(corner);
         }
+        let corners = self.corners.len() as u64;
         if corners >= 3 {
             self.triangles += corners - 2;
-            self.out.push_str(&clean);
-            self.out.push('\n');
+            if self.triangles > self.max_triangles && self.store {
+                // Past the limit: keep checking, stop storing.
+                self.store = false;
+                self.positions = Vec::new();
+                self.texcoords = Vec::new();
+                self.normals = Vec::new();
+                self.vertices = Vertices::default();
+            }
+            if self.store {
+                let vertices = &mut self.vertices;
+                let first = vertices.vertex(self.corners[0]);
+                let mut prev = vertices.vertex(self.corners[1]);
+                for &c in &self.corners[2..] {
+                    let next = vertices.vertex(c);
+                    vertices.indices.push([first, prev, next]);
+                    prev = next;
+                }
+            }
         }
         Ok(())
     }
@@ -386,15 +477,196 @@ impl<'a> Cleaner<'a> {
             what: one_line(what),
         }
     }
+
+    /// The checks that need the whole file, then the mesh.
+    fn finish(mut self, missing: MissingNormals) -> Result<Mesh, MeshError> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        for (k, &(index, line)) in self.max_ref.iter().enumerate() {
+            if index as u64 > self.counts[k] as u64 {
+                return Err(self.out_of_range(line, k, index));
+            }
+        }
+        if self.triangles > self.max_triangles {
+            return Err(MeshError::TooManyTriangles {
+                path: self.path.into(),
+                count: self.triangles,
+                limit: self.max_triangles,
+            });
+        }
+        if self.triangles == 0 {
+            return Err(MeshError::NoTriangles {
+                path: self.path.into(),
+            });
+        }
+        let mut mesh = self.vertices.into_mesh(
+            std::mem::take(&mut self.positions),
+            std::mem::take(&mut self.texcoords),
+            std::mem::take(&mut self.normals),
+        );
+        if !mesh.normals_given {
+            match missing {
+                MissingNormals::Creased(degrees) => mesh.generate_creased_normals(degrees),
+                MissingNormals::Smooth => mesh.generate_normals(),
+            }
+        }
+        Ok(mesh)
+    }
 }
 
-/// The 1-based line of the first byte that no text file holds: NUL or another control
-/// character than tab, line feed, vertical tab, form feed and carriage return.
-fn first_binary_line(bytes: &[u8]) -> Option<usize> {
-    let pos = bytes.iter().position(|&b| {
-        b < 0x20 && !matches!(b, b'\t' | b'\n' | 0x0b | 0x0c | b'\r') || b == 0x7f
-    })?;
-    Some(bytes[..pos].iter().filter(|&&b| b == b'\n').count() + 1)
+/// The words of an ASCII line: what `str::split_whitespace` gives, found byte by byte.
+struct AsciiWords<'a>(&'a [u8], &'a str);
+
+impl<'a> Iterator for AsciiWords<'a> {
+    type Item = &'a str;
+
+    #[inline]
+    fn next(&mut self) -> Option<&'a str> {
+        let is_space = |b: u8| matches!(b, b' ' | b'\t' | b'\n' | 0x0b | 0x0c | b'\r');
+        let bytes = self.0;
+        let start = bytes.iter().position(|&b| !is_space(b))?;
+        let len = bytes[start..]
+            .iter()
+            .position(|&b| is_space(b))
+            .unwrap_or(bytes.len() - start);
+        let word = self.1.get(start..start + len);
+        let rest = start + len;
+        self.0 = &bytes[rest..];
+        self.1 = self.1.get(rest..).unwrap_or_default();
+        word
+    }
+}
+
+/// One vertex per distinct `[v, vt, vn]` triple, numbered in the order faces first use
+/// them (tobj's `single_index`), and the triangles over them.
+#[derive(Default)]
+struct Vertices {
+    /// For each position read so far, the first vertex made from it (`MISSING`: none).
+    /// Nearly every position has one triple, so this finds most corners without
+    /// hashing.
+    first: Vec<u32>,
+    /// The triple of each vertex.
+    triples: Vec<[u32; 3]>,
+    /// Vertices made from a position that already had another triple, or from a
+    /// position not read yet (a forward reference).
+    others: HashMap<[u32; 3], u32>,
+    indices: Vec<[u32; 3]>,
+}
+
+impl Vertices {
+    #[inline]
+    fn vertex(&mut self, triple: [u32; 3]) -> u32 {
+        let v = triple[0] as usize;
+        let first = self.first.get(v).copied();
+        if let Some(f) = first
+            && f != MISSING
+            && self.triples[f as usize] == triple
+        {
+            return f;
+        }
+        if (first.is_some_and(|f| f != MISSING) || !self.others.is_empty())
+            && let Some(&i) = self.others.get(&triple)
+        {
+            return i;
+        }
+        let i = self.triples.len() as u32;
+        self.triples.push(triple);
+        match first {
+            Some(MISSING) => self.first[v] = i,
+            _ => {
+                self.others.insert(triple, i);
+            }
+        }
+        i
+    }
+
+    /// The mesh: each vertex's attributes gathered from the raw lists, one list at a
+    /// time so that only one raw list and its gathered copy are alive at once. Normals
+    /// and UVs are kept only where every vertex has one.
+    fn into_mesh(self, positions: Vec<Vec3>, texcoords: Vec<Vec2>, normals: Vec<Vec3>) -> Mesh {
+        let Self {
+            first,
+            triples,
+            others,
+            indices,
+        } = self;
+        drop((first, others));
+        let gather = |k: usize, list_empty: bool| -> bool {
+            !list_empty && triples.iter().all(|t| t[k] != MISSING)
+        };
+        let uvs_complete = gather(1, texcoords.is_empty());
+        let normals_complete = gather(2, normals.is_empty());
+        let pick = |list: &[Vec3], k: usize| -> Vec<Vec3> {
+            triples
+                .iter()
+                .map(|t| list.get(t[k] as usize).copied().unwrap_or(Vec3::ZERO))
+                .collect()
+        };
+        let out_positions = pick(&positions, 0);
+        drop(positions);
+        let uvs = if uvs_complete {
+            triples
+                .iter()
+                .map(|t| texcoords.get(t[1] as usize).copied().unwrap_or(Vec2::ZERO))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        drop(texcoords);
+        let mut mesh = Mesh {
+            positions: out_positions,
+            uvs,
+            indices,
+            ..Mesh::default()
+        };
+        if normals_complete {
+            let given: Vec<Vec3> = triples
+                .iter()
+                .map(|t| unit(normals.get(t[2] as usize).copied().unwrap_or(Vec3::ZERO)))
+                .collect();
+            if given.iter().all(|n| *n != Vec3::ZERO) {
+                mesh.normals = given;
+                mesh.normals_given = true;
+            }
+        }
+        mesh
+    }
+}
+
+/// Normalises `n` unless it already is unit length, so that normals written by
+/// [`Mesh::to_obj_string`] load back bit for bit.
+fn unit(n: Vec3) -> Vec3 {
+    if (n.length_squared() - 1.0).abs() < 1e-6 {
+        n
+    } else {
+        n.normalize_or_zero()
+    }
+}
+
+/// Whether no text file holds byte `b`: NUL or another control character than tab,
+/// line feed, vertical tab, form feed and carriage return, or DEL.
+#[inline]
+fn is_binary(b: u8) -> bool {
+    b < 0x20 && !matches!(b, b'\t' | b'\n' | 0x0b | 0x0c | b'\r') || b == 0x7f
+}
+
+/// The offset of the first binary byte in `bytes`, tested 64 bytes at a time (a loop
+/// without early exit, which the compiler vectorises).
+fn first_binary_byte(bytes: &[u8]) -> Option<usize> {
+    let mut chunks = bytes.chunks(64);
+    let mut offset = 0;
+    for chunk in &mut chunks {
+        if chunk.iter().fold(false, |any, &b| any | is_binary(b)) {
+            return chunk.iter().position(|&b| is_binary(b)).map(|i| offset + i);
+        }
+        offset += chunk.len();
+    }
+    None
+}
+
+fn count_lines(bytes: &[u8]) -> usize {
+    bytes.iter().filter(|&&b| b == b'\n').count()
 }
 
 #[cfg(test)]
