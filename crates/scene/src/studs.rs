@@ -63,16 +63,36 @@ pub(crate) fn aligned(a: &Plug, b: &Plug) -> bool {
         && a.axis.dot(b.axis) >= 1.0 - AXIS_TOL
 }
 
+/// Along a line, plugs are hashed by stretches of this length (one stud, in units), so
+/// that a column of a thousand sockets on one line is not searched whole.
+const SPAN: f32 = 1.0;
+/// The most stretches one plug is hashed in: a longer one (over 64 studs) is found
+/// only along its first 64.
+const MAX_SPANS: i32 = 64;
+
 /// The line a plug lies on, as a hash key: its direction turned to point into the
-/// positive half-space (quantised to a thousandth) and the line's point nearest the
-/// origin.
-fn line_of(p: &Plug) -> Option<([i32; 3], Vec3)> {
+/// positive half-space (quantised to a thousandth), the line's point nearest the
+/// origin, and the stretches of [`SPAN`] along the line the plug covers (widened by
+/// [`POSITION_TOL`]).
+fn line_of(p: &Plug) -> Option<([i32; 3], Vec3, std::ops::RangeInclusive<i32>)> {
     let d = p.axis;
     let first = [d.x, d.y, d.z].into_iter().find(|c| c.abs() > 1e-3)?;
     let d = if first < 0.0 { -d } else { d };
     let foot = p.position - d * p.position.dot(d);
     let q = (d * 1000.0).round();
-    Some(([q.x as i32, q.y as i32, q.z as i32], foot))
+    let t0 = p.position.dot(d);
+    let t1 = t0 + p.length * p.axis.dot(d);
+    let lo = ((t0.min(t1) - POSITION_TOL) / SPAN).floor();
+    let hi = ((t0.max(t1) + POSITION_TOL) / SPAN).floor();
+    if !(lo.is_finite() && hi.is_finite()) || lo.abs() > 1e9 || hi.abs() > 1e9 {
+        return None;
+    }
+    let (lo, hi) = (lo as i32, hi as i32);
+    Some((
+        [q.x as i32, q.y as i32, q.z as i32],
+        foot,
+        lo..=hi.min(lo + MAX_SPANS - 1),
+    ))
 }
 
 /// Whether `a` and `b` lie on one line (parallel either way round, the lines within
@@ -235,15 +255,17 @@ impl Studs {
     /// (direction and the line's point nearest the origin), and each male looks up its
     /// own line.
     fn engage_along_axes(&mut self) {
-        let mut lines: HashMap<([i32; 3], [i32; 3]), Vec<u32>> = HashMap::new();
+        let mut lines: HashMap<([i32; 3], [i32; 3], i32), Vec<u32>> = HashMap::new();
         for (j, p) in self.plugs.iter().enumerate() {
             if p.gender == Gender::Female
-                && let Some((dir, foot)) = line_of(p)
+                && let Some((dir, foot, span)) = line_of(p)
             {
-                lines
-                    .entry((dir, cell_of(foot)))
-                    .or_default()
-                    .push(j as u32);
+                for k in span {
+                    lines
+                        .entry((dir, cell_of(foot), k))
+                        .or_default()
+                        .push(j as u32);
+                }
             }
         }
         let known: std::collections::HashSet<(u32, u32)> = self.pairs.iter().copied().collect();
@@ -252,17 +274,19 @@ impl Studs {
             if a.gender != Gender::Male {
                 continue;
             }
-            let Some((dir, foot)) = line_of(a) else {
+            let Some((dir, foot, span)) = line_of(a) else {
                 continue;
             };
             let lo = cell_of(foot - Vec3::splat(POSITION_TOL));
             let hi = cell_of(foot + Vec3::splat(POSITION_TOL));
             let mut found: Vec<u32> = Vec::new();
-            for x in lo[0]..=hi[0] {
-                for y in lo[1]..=hi[1] {
-                    for z in lo[2]..=hi[2] {
-                        if let Some(list) = lines.get(&(dir, [x, y, z])) {
-                            found.extend(list);
+            for k in span {
+                for x in lo[0]..=hi[0] {
+                    for y in lo[1]..=hi[1] {
+                        for z in lo[2]..=hi[2] {
+                            if let Some(list) = lines.get(&(dir, [x, y, z], k)) {
+                                found.extend(list);
+                            }
                         }
                     }
                 }
