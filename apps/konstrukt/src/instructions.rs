@@ -348,15 +348,11 @@ fn corners(rs: &RenderScene, parts: &[usize]) -> Vec<Vec3> {
         .iter()
         .filter_map(|&i| rs.instances.get(i))
         .flat_map(|inst| {
-            let b = rs.meshes[inst.mesh].bounds();
             let m = inst.transform.matrix();
-            (0..8).map(move |k| {
-                m.transform_point3(Vec3::new(
-                    if k & 1 == 0 { b.min.x } else { b.max.x },
-                    if k & 2 == 0 { b.min.y } else { b.max.y },
-                    if k & 4 == 0 { b.min.z } else { b.max.z },
-                ))
-            })
+            rs.meshes[inst.mesh]
+                .bounds()
+                .corners()
+                .map(move |c| m.transform_point3(c))
         })
         .filter(|p| p.is_finite())
         .collect()

@@ -513,15 +513,11 @@ pub fn load_render_scene(
             .instances
             .iter()
             .flat_map(|i| {
-                let b = rs.meshes[i.mesh].bounds();
                 let m = i.transform.matrix();
-                (0..8).map(move |k| {
-                    m.transform_point3(Vec3::new(
-                        if k & 1 == 0 { b.min.x } else { b.max.x },
-                        if k & 2 == 0 { b.min.y } else { b.max.y },
-                        if k & 4 == 0 { b.min.z } else { b.max.z },
-                    ))
-                })
+                rs.meshes[i.mesh]
+                    .bounds()
+                    .corners()
+                    .map(move |c| m.transform_point3(c))
             })
             .filter(|p| p.is_finite())
             .collect();

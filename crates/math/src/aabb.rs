@@ -86,19 +86,23 @@ impl Aabb {
         self.min.cmple(other.max).all() && other.min.cmple(self.max).all()
     }
 
+    /// Its 8 corners; bit 0 of the index picks max x, bit 1 max y, bit 2 max z.
+    pub fn corners(&self) -> [Vec3; 8] {
+        std::array::from_fn(|i| {
+            Vec3::new(
+                if i & 1 == 0 { self.min.x } else { self.max.x },
+                if i & 2 == 0 { self.min.y } else { self.max.y },
+                if i & 4 == 0 { self.min.z } else { self.max.z },
+            )
+        })
+    }
+
     /// The box around this one after an affine transform (the 8 corners transformed).
     pub fn transformed(&self, m: &Mat4) -> Self {
         if self.is_empty() {
             return *self;
         }
-        Self::from_points((0..8).map(|i| {
-            let c = Vec3::new(
-                if i & 1 == 0 { self.min.x } else { self.max.x },
-                if i & 2 == 0 { self.min.y } else { self.max.y },
-                if i & 4 == 0 { self.min.z } else { self.max.z },
-            );
-            m.transform_point3(c)
-        }))
+        Self::from_points(self.corners().map(|c| m.transform_point3(c)))
     }
 
     /// The entry and exit parameters of `ray` within `[0, t_max]`, by the slab method,

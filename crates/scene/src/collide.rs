@@ -355,15 +355,7 @@ impl Posed {
     /// `collider` (built for `t.scale`) placed by `t`'s rotation and translation.
     pub(crate) fn new(collider: Arc<Collider>, t: &Transform) -> Self {
         let b = collider.local_aabb;
-        let corners = (0..8).map(|i| {
-            let c = Vec3::new(
-                if i & 1 == 0 { b.min.x } else { b.max.x },
-                if i & 2 == 0 { b.min.y } else { b.max.y },
-                if i & 4 == 0 { b.min.z } else { b.max.z },
-            );
-            t.rotation * c + t.translation
-        });
-        let aabb = Aabb::from_points(corners);
+        let aabb = Aabb::from_points(b.corners().map(|c| t.rotation * c + t.translation));
         let lattice = match Turn::of(t.rotation) {
             Some(turn) if collider.lattice.wanted => collider
                 .voxels(turn)

@@ -117,12 +117,7 @@ fn part_box(p: &crate::scene::Part, assets: &mut Assets) -> Boxed {
         return Boxed::EMPTY;
     }
     let mut out = Boxed::EMPTY;
-    for i in 0..8 {
-        let c = Vec3::new(
-            if i & 1 == 0 { b.min.x } else { b.max.x },
-            if i & 2 == 0 { b.min.y } else { b.max.y },
-            if i & 4 == 0 { b.min.z } else { b.max.z },
-        );
+    for c in b.corners() {
         let w = p.transform.transform_point(c);
         if w.is_finite() {
             out = out.union(Boxed { min: w, max: w });
