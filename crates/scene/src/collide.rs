@@ -261,6 +261,27 @@ impl Collider {
         }
     }
 
+    /// Whether the local point `p` lies deeper than `tol` inside. An LDraw part's
+    /// lattice answers where the 27 cells around `p` agree (the sample test that uses
+    /// this only looks for one part wholly inside another; the contact test after it
+    /// finds surfaces that cross); near the surface, and for every other part, the
+    /// mesh does ([`Collider::depth`]).
+    fn deeper_than(&self, p: Vec3, tol: f32) -> bool {
+        if !self.local_aabb.contains(p) {
+            return false;
+        }
+        if let Kind::Mesh {
+            oriented: false, ..
+        } = self.kind
+            && tol < 0.5 * voxels::CELL
+            && let Some(v) = self.voxels(Turn::IDENTITY)
+            && let Some(inside) = v.around(p)
+        {
+            return inside;
+        }
+        self.depth(p).is_some_and(|e| e > tol)
+    }
+
     /// How deep below the surface the local point `p` lies, or `None` if it is outside.
     fn depth(&self, p: Vec3) -> Option<f32> {
         if !self.local_aabb.contains(p) {
@@ -386,8 +407,7 @@ impl Posed {
             d > tol
                 && other
                     .collider
-                    .depth(other.to_local(self.to_world(p)))
-                    .is_some_and(|e| e > tol)
+                    .deeper_than(other.to_local(self.to_world(p)), tol)
         })
     }
 }

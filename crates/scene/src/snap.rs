@@ -13,7 +13,8 @@ use konstrukt_ldraw::PartConnectors;
 use konstrukt_math::Transform;
 use konstrukt_math::glam::{Quat, Vec2, Vec3};
 use std::collections::{HashMap, HashSet, VecDeque};
-use std::sync::Arc;
+use rayon::prelude::*;
+use std::sync::{Arc, OnceLock};
 
 /// Two faces face each other when their normals' dot product is below `-(1 - this)`.
 const OPPOSITE_EPS: f32 = 1e-6;
@@ -121,9 +122,23 @@ struct Placed {
     id: PartId,
     transform: Transform,
     posed: Posed,
-    /// Attach faces in world space.
-    faces: Vec<AttachFace>,
+    shape: Arc<PartShape>,
+    /// Attach faces in world space, transformed when first asked for: an LDraw part
+    /// snaps by its connectors, and most of a model's faces are never looked at.
+    faces: OnceLock<Vec<AttachFace>>,
     occupied: Vec<bool>,
+}
+
+impl Placed {
+    fn faces(&self) -> &[AttachFace] {
+        self.faces.get_or_init(|| {
+            self.shape
+                .faces
+                .iter()
+                .map(|f| f.transformed(&self.transform))
+                .collect()
+        })
+    }
 }
 
 /// The snapping graph of one state of a scene: every part resolved to its attach faces
@@ -170,21 +185,23 @@ impl Snapper {
             Vec::with_capacity(scene.parts.len());
         for part in &scene.parts {
             connectors.push(assets.connectors(&part.source));
-            let (_, posed, faces) =
-                resolve(assets, &part.source, &part.transform).map_err(|error| {
-                    SnapError::Part {
-                        id: part.id,
-                        name: part.name.clone(),
-                        error,
-                    }
-                })?;
+            let part_error = |error| SnapError::Part {
+                id: part.id,
+                name: part.name.clone(),
+                error,
+            };
+            let shape = assets.shape(&part.source).map_err(part_error)?;
+            let collider = assets
+                .collider(&part.source, part.transform.scale)
+                .map_err(part_error)?;
             index.insert(part.id, placed.len());
             placed.push(Placed {
                 id: part.id,
                 transform: part.transform,
-                occupied: vec![false; faces.len()],
-                posed,
-                faces,
+                occupied: vec![false; shape.faces.len()],
+                posed: Posed::new(collider, &part.transform),
+                shape,
+                faces: OnceLock::new(),
             });
         }
         let tree = BoxTree::new(placed.iter().map(|p| p.posed.aabb));
@@ -218,7 +235,7 @@ impl Snapper {
                 continue;
             }
             let (pf, cf) = (c.parent_face as usize, c.child_face as usize);
-            let (Some(a), Some(b)) = (self.placed[pi].faces.get(pf), self.placed[ci].faces.get(cf))
+            let (Some(a), Some(b)) = (self.placed[pi].faces().get(pf), self.placed[ci].faces().get(cf))
             else {
                 continue;
             };
@@ -246,7 +263,7 @@ impl Snapper {
 
     /// The attach faces of part `id` in world space.
     pub fn faces(&self, id: PartId) -> Option<&[AttachFace]> {
-        self.index.get(&id).map(|&i| &self.placed[i].faces[..])
+        self.index.get(&id).map(|&i| self.placed[i].faces())
     }
 
     /// Whether face `face` of part `id` is taken by a connected part.
@@ -290,7 +307,7 @@ impl Snapper {
         let mut candidates: Vec<(Vec3, Vec<Attachment>)> = Vec::new();
         let mut merge = Merger::new(REL_TOL * size * 0.1);
         for p in &self.placed {
-            for (fi, target) in p.faces.iter().enumerate() {
+            for (fi, target) in p.faces().iter().enumerate() {
                 if p.occupied[fi] {
                     continue;
                 }
@@ -450,7 +467,7 @@ impl Snapper {
         if let Ok(shape) = assets.shape(&new.source) {
             let mine = distinct(shape.faces.iter().map(|f| new.rotation * f.normal));
             let free = distinct(self.placed.iter().flat_map(|p| {
-                p.faces
+                p.faces()
                     .iter()
                     .zip(&p.occupied)
                     .filter(|(_, o)| !**o)
@@ -522,47 +539,59 @@ impl Snapper {
             }
         }
 
-        let mut out = Vec::new();
-        for translation in translations {
-            let mut attachments = Vec::new();
-            for (j, m) in mine.iter().enumerate() {
-                let here = Plug {
-                    position: m.position + translation,
-                    ..*m
-                };
-                studs.near(here.position, |s| {
-                    let plug = &studs.plugs[s as usize];
-                    if !studs.engaged[s as usize] && fit(j, plug.class) && aligned(&here, plug) {
-                        attachments.push((
-                            plug.part,
-                            Attachment {
-                                parent: self.placed[plug.part as usize].id,
-                                parent_face: plug.connector,
-                                child_face: m.connector,
-                                kind: ConnectionKind::Connector,
-                            },
-                        ));
-                    }
-                });
-            }
-            if attachments.is_empty() {
-                continue;
-            }
-            attachments.sort_by_key(|(part, a)| (*part, a.parent_face, a.child_face));
-            attachments.dedup();
-            let transform = new.transform_at(translation);
-            let posed = Posed::new(collider.clone(), &transform);
-            if self.overlaps_any(&posed, None) {
-                continue;
-            }
-            out.push(Phantom {
-                index: out.len(),
-                parent: attachments[0].1.parent,
+        // Each candidate is tested on its own (on every core; the list keeps the
+        // candidates' order, so the result does not depend on the thread count).
+        let found: Vec<Option<(Transform, Vec<Attachment>)>> = translations
+            .par_iter()
+            .map(|&translation| {
+                let mut attachments = Vec::new();
+                for (j, m) in mine.iter().enumerate() {
+                    let here = Plug {
+                        position: m.position + translation,
+                        ..*m
+                    };
+                    studs.near(here.position, |s| {
+                        let plug = &studs.plugs[s as usize];
+                        if !studs.engaged[s as usize]
+                            && fit(j, plug.class)
+                            && aligned(&here, plug)
+                        {
+                            attachments.push((
+                                plug.part,
+                                Attachment {
+                                    parent: self.placed[plug.part as usize].id,
+                                    parent_face: plug.connector,
+                                    child_face: m.connector,
+                                    kind: ConnectionKind::Connector,
+                                },
+                            ));
+                        }
+                    });
+                }
+                if attachments.is_empty() {
+                    return None;
+                }
+                attachments.sort_by_key(|(part, a)| (*part, a.parent_face, a.child_face));
+                attachments.dedup();
+                let transform = new.transform_at(translation);
+                let posed = Posed::new(collider.clone(), &transform);
+                if self.overlaps_any(&posed, None) {
+                    return None;
+                }
+                Some((transform, attachments.into_iter().map(|(_, a)| a).collect()))
+            })
+            .collect();
+        found
+            .into_iter()
+            .flatten()
+            .enumerate()
+            .map(|(index, (transform, attachments))| Phantom {
+                index,
+                parent: attachments[0].parent,
                 transform,
-                attachments: attachments.into_iter().map(|(_, a)| a).collect(),
-            });
-        }
-        out
+                attachments,
+            })
+            .collect()
     }
 
     /// Pairs of placed LDraw parts held together by engaged connectors (a stud in a
@@ -799,14 +828,14 @@ fn placements(target: &AttachFace, face: &AttachFace, tol: f32) -> Vec<Vec3> {
 /// Finds translations within `eps` of one seen before, through a hash grid.
 struct Merger {
     eps: f32,
-    cells: HashMap<[i64; 3], Vec<(Vec3, usize)>>,
+    cells: rustc_hash::FxHashMap<[i64; 3], Vec<(Vec3, usize)>>,
 }
 
 impl Merger {
     fn new(eps: f32) -> Self {
         Self {
             eps: eps.max(f32::MIN_POSITIVE),
-            cells: HashMap::new(),
+            cells: rustc_hash::FxHashMap::default(),
         }
     }
 

@@ -8,7 +8,7 @@
 use konstrukt_ldraw::{Caps, Connector, ConnectorKind, Gender, PartConnectors};
 use konstrukt_math::Transform;
 use konstrukt_math::glam::{Mat3, Vec3};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// Two connectors are at one place when no coordinate differs by more than this (a
 /// fifth of an LDU; models place parts on whole LDU, their rounding is far smaller).
@@ -201,14 +201,17 @@ impl Studs {
         parts: impl Iterator<Item = Option<(&'a PartConnectors, &'a Transform)>>,
     ) -> Self {
         let mut s = Studs::default();
+        // A model places the same few parts many times: their classes once per part.
+        let mut interned: HashMap<*const PartConnectors, Vec<u32>> = HashMap::default();
         for (i, part) in parts.enumerate() {
             let Some((c, t)) = part else { continue };
-            let mut classes = Vec::with_capacity(c.connectors.len());
-            for k in &c.connectors {
-                classes.push(s.intern(k));
-            }
-            let plugs = world_plugs(c, t, i as u32, |_| 0);
-            for mut p in plugs {
+            let classes = match interned.entry(std::ptr::from_ref(c)) {
+                std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    e.insert(c.connectors.iter().map(|k| s.intern(k)).collect())
+                }
+            };
+            for mut p in world_plugs(c, t, i as u32, |_| 0) {
                 p.class = classes[p.connector as usize];
                 s.plugs.push(p);
             }
@@ -255,7 +258,7 @@ impl Studs {
     /// (direction and the line's point nearest the origin), and each male looks up its
     /// own line.
     fn engage_along_axes(&mut self) {
-        let mut lines: HashMap<([i32; 3], [i32; 3], i32), Vec<u32>> = HashMap::new();
+        let mut lines: HashMap<([i32; 3], [i32; 3], i32), Vec<u32>> = HashMap::default();
         for (j, p) in self.plugs.iter().enumerate() {
             if p.gender == Gender::Female
                 && let Some((dir, foot, span)) = line_of(p)
@@ -268,7 +271,7 @@ impl Studs {
                 }
             }
         }
-        let known: std::collections::HashSet<(u32, u32)> = self.pairs.iter().copied().collect();
+        let known: rustc_hash::FxHashSet<(u32, u32)> = self.pairs.iter().copied().collect();
         let mut more = Vec::new();
         for (i, a) in self.plugs.iter().enumerate() {
             if a.gender != Gender::Male {

@@ -56,6 +56,12 @@ pub(crate) struct Turn {
 }
 
 impl Turn {
+    /// No turn.
+    pub(crate) const IDENTITY: Turn = Turn {
+        axis: [0, 1, 2],
+        neg: [false; 3],
+    };
+
     /// The signed permutation `q` is, if it is one (within float noise).
     pub(crate) fn of(q: Quat) -> Option<Turn> {
         let m = Mat3::from_quat(q);
@@ -137,7 +143,6 @@ impl Voxels {
         self.bits[r + c[0] / 64] |= 1 << (c[0] % 64);
     }
 
-    #[cfg(test)]
     fn get(&self, c: [usize; 3]) -> bool {
         let r = self.row_start(c[1], c[2]);
         self.bits[r + c[0] / 64] >> (c[0] % 64) & 1 == 1
@@ -150,7 +155,6 @@ impl Voxels {
     }
 
     /// Whether the cell with lattice index `c` (in the grid's own frame) is solid.
-    #[cfg(test)]
     pub(crate) fn solid_at(&self, c: [i32; 3]) -> bool {
         let mut u = [0; 3];
         for k in 0..3 {
@@ -161,6 +165,28 @@ impl Voxels {
             u[k] = i as usize;
         }
         self.get(u)
+    }
+
+    /// What the lattice says of the point `p` (konstrukt units, the grid's own frame):
+    /// `Some(true)` when the cell it lies in and its 26 neighbours are all solid,
+    /// `Some(false)` when they are all empty, `None` (ask the mesh) near the surface.
+    pub(crate) fn around(&self, p: Vec3) -> Option<bool> {
+        let k = (p / CELL).floor();
+        if !k.is_finite() || k.abs().max_element() > 1.0e8 {
+            return Some(false);
+        }
+        let c = [k.x as i32, k.y as i32, k.z as i32];
+        let first = self.solid_at(c);
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    if self.solid_at([c[0] + dx, c[1] + dy, c[2] + dz]) != first {
+                        return None;
+                    }
+                }
+            }
+        }
+        Some(first)
     }
 
     /// The solid of the triangle soup `tris` over `positions` (konstrukt units, inside
