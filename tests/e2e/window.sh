@@ -109,11 +109,16 @@ click_widget render
 check "Render traces the view to the end" 'wait_for "l[\"render\"] and l[\"trace_finished\"]" 60'
 sleep 0.5
 shot 4-render
-view_pixels 3-two-cubes "$work/design.rgb" >/dev/null
-view_pixels 4-render "$work/render.rgb" >/dev/null
-changed=$(python3 -c "
-a=open('$work/design.rgb','rb').read(); b=open('$work/render.rgb','rb').read()
-print(sum(1 for i in range(0, min(len(a),len(b)), 3) if max(abs(a[i+k]-b[i+k]) for k in range(3)) > 24))")
+# changed_pixels A B: view pixels that differ by more than 24 in a channel between two
+# screenshots.
+changed_pixels() {
+    view_pixels "$1" "$work/$1.rgb" >/dev/null
+    view_pixels "$2" "$work/$2.rgb" >/dev/null
+    python3 -c "
+a=open('$work/$1.rgb','rb').read(); b=open('$work/$2.rgb','rb').read()
+print(sum(1 for i in range(0, min(len(a),len(b)), 3) if max(abs(a[i+k]-b[i+k]) for k in range(3)) > 24))"
+}
+changed=$(changed_pixels 3-two-cubes 4-render)
 red4=$(view_pixels 4-render red)
 check "the render shows the cubes ($red4 red pixels)" '[ "$red4" -gt "$red1" ]'
 check "the render differs from the design view ($changed pixels)" '[ "$changed" -gt 300 ]'
@@ -146,7 +151,7 @@ assert len(c) == 1 and {c[0][\"parent\"], c[0][\"child\"]} == ids, c
 # The window's render is the headless ray tracer's picture of the saved scene.
 read -r vw vh <<<"$(layout "' '.join(map(str, l['view'][2:]))")"
 "$bin" render "$work/scene.json" --mode trace --width "$vw" --height "$vh" -o "$work/headless.png" 2>/dev/null || true
-same=$(python3 - "$work/headless.png" "$work/render.rgb" "$vw" "$vh" <<'PY'
+same=$(python3 - "$work/headless.png" "$work/4-render.rgb" "$vw" "$vh" <<'PY'
 import subprocess, sys
 png, rgb, w, h = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 try:
@@ -254,6 +259,32 @@ shot 8-ldraw-brick
 xdotool key --clearmodifiers ctrl+s
 check "Ctrl+S writes the model back as LDraw with the brick" 'wait_for "not l[\"dirty\"]" 10 && [ "$(grep -c "^1 " "$work/racer.ldr")" -eq 20 ] && grep -q "3001.dat" "$work/racer.ldr"'
 check "every line of the original model is kept" 'grep "^1 " "$racer_src" | tr -d "\r" | while IFS= read -r line; do grep -qF "$line" "$work/racer.ldr" || exit 1; done'
+
+# Building steps on the racer (it has none of its own): automatic steps, Page Down /
+# Page Up, the view of a step against all steps, the instruction book.
+click_widget auto_steps
+check "Automatic steps give the racer steps and show the first" 'wait_for "l[\"steps\"] > 2 and l[\"step\"] == 1 and l[\"dirty\"]"'
+xdotool mousemove --sync "$(layout "l['view'][0] + 20")" "$(layout "l['view'][1] + 20")"
+xdotool key --clearmodifiers Page_Down
+check "Page Down shows step 2" 'wait_for "l[\"step\"] == 2"'
+xdotool key --clearmodifiers Page_Up
+check "Page Up shows step 1 again" 'wait_for "l[\"step\"] == 1"'
+sleep 0.3
+shot 11-step-1
+for _ in $(seq "$(layout "l['steps']")"); do xdotool key --clearmodifiers Page_Down; done
+check "Page Down after the last step shows all steps" 'wait_for "l[\"step\"] is None"'
+sleep 0.3
+shot 12-all-steps
+changed=$(changed_pixels 11-step-1 12-all-steps)
+check "step 1 and all steps look different ($changed pixels)" '[ "$changed" -gt 1000 ]'
+click_widget book
+xdotool key --clearmodifiers Return
+check "the instruction book shows its progress in pages" 'wait_for "l[\"book\"] is not None and l[\"book\"][1] > 2" 10'
+check "the book is written, the window responsive meanwhile" 'wait_for "l[\"book\"] is None and \"written\" in (l[\"message\"] or \"\")" 120'
+pages=$(pdfinfo "$work/book.pdf" 2>/dev/null | awk '/^Pages:/ {print $2}')
+check "the book is a PDF of ${pages:-no} pages" '[ "${pages:-0}" -ge 2 ]'
+xdotool key --clearmodifiers ctrl+s
+check "Ctrl+S writes the steps into the model" 'wait_for "not l[\"dirty\"]" 10 && [ "$(grep -c "^0 STEP" "$work/racer.ldr")" -ge 2 ]'
 quit_app
 
 # The parts browser on the bricks demo: search for a brick, click it, place it through

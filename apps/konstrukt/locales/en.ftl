@@ -119,6 +119,36 @@ quit-title = Quit without saving?
 quit-unsaved = The scene has unsaved changes.
 quit = Quit
 
+## Building steps and the instruction book
+steps-heading = Building steps
+step-of = Step { $k } / { $n }
+steps-all = All steps ({ $n })
+step-insert = Insert step
+step-delete = Delete step
+step-move = Move the part to:
+step-move-here = this step
+step-move-earlier = a step earlier
+step-move-later = a step later
+steps-auto = Automatic steps
+steps-auto-max = parts a step at most
+steps-keys = Page Up / Page Down: the step before / after
+book = Instruction book…
+book-title = Write the instruction book (PDF)
+book-write = Write
+book-pages = page { $done } of { $all }
+status-step-inserted = step { $n } inserted: new parts go into it
+status-step-deleted = step { $n } deleted: its parts joined the step before
+status-step-moved = moved to step { $n }
+status-auto-steps = automatic steps made: { $n }
+status-book-started = writing the instruction book to { $path }…
+status-book-written = instruction book written: { $n ->
+    [one] { $n } page
+   *[other] { $n } pages
+}, { $path }
+status-book-cancelled = the instruction book was cancelled; nothing was written
+error-no-parts = the scene has no parts
+error-book-running = an instruction book is being written already
+
 ## A model's warnings (the library's words, said again in the chosen language)
 warn-at-line = { $file }: line { $line }: { $what }
 warn-in-file = { $file }: { $what }

@@ -136,6 +136,37 @@ quit-title = Выйти без сохранения?
 quit-unsaved = В сцене есть несохранённые изменения.
 quit = Выйти
 
+## Шаги сборки и инструкция
+steps-heading = Шаги сборки
+step-of = Шаг { $k } / { $n }
+steps-all = Все шаги ({ $n })
+step-insert = Вставить шаг
+step-delete = Удалить шаг
+step-move = Перенести деталь:
+step-move-here = в этот шаг
+step-move-earlier = на шаг раньше
+step-move-later = на шаг позже
+steps-auto = Шаги автоматически
+steps-auto-max = деталей в шаге, не больше
+steps-keys = Page Up / Page Down: шаг назад / вперёд
+book = Инструкция…
+book-title = Записать инструкцию по сборке (PDF)
+book-write = Записать
+book-pages = страница { $done } из { $all }
+status-step-inserted = вставлен шаг { $n }: новые детали попадут в него
+status-step-deleted = шаг { $n } удалён: его детали перешли в предыдущий
+status-step-moved = деталь перенесена в шаг { $n }
+status-auto-steps = шагов сделано автоматически: { $n }
+status-book-started = записывается инструкция { $path }…
+status-book-written = инструкция записана: { $n } { $n ->
+    [one] страница
+    [few] страницы
+   *[many] страниц
+}, { $path }
+status-book-cancelled = запись инструкции отменена, ничего не записано
+error-no-parts = в сцене нет деталей
+error-book-running = инструкция уже записывается
+
 ## Предупреждения модели (слова библиотеки, сказанные на выбранном языке)
 warn-at-line = { $file }: строка { $line }: { $what }
 warn-in-file = { $file }: { $what }

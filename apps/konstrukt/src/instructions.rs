@@ -44,21 +44,57 @@ pub(crate) struct StepPlan {
 
 /// The chain of groups above each part, nearest first.
 fn chains(scene: &Scene) -> Vec<Vec<u32>> {
-    scene
-        .parts
-        .iter()
-        .map(|p| {
-            let mut chain = Vec::new();
-            let mut g = p.group;
-            while let Some(x) = g {
-                if chain.len() > scene.groups.len() {
-                    break;
-                }
-                chain.push(x);
-                g = scene.groups.get(x as usize).and_then(|gr| gr.parent);
-            }
-            chain
-        })
+    scene.parts.iter().map(|p| chain(scene, p.group)).collect()
+}
+
+/// `group` and the groups above it, nearest first (cut short should the groups'
+/// parents form a loop).
+fn chain(scene: &Scene, group: Option<u32>) -> Vec<u32> {
+    let mut chain = Vec::new();
+    let mut g = group;
+    while let Some(x) = g {
+        if chain.len() > scene.groups.len() {
+            break;
+        }
+        chain.push(x);
+        g = scene.groups.get(x as usize).and_then(|gr| gr.parent);
+    }
+    chain
+}
+
+/// The sub-assembly of the model that the part at scene index `i` is in (its
+/// outermost group); `None` for a part of the model itself.
+pub(crate) fn top_group(scene: &Scene, i: usize) -> Option<u32> {
+    chain(scene, scene.parts.get(i)?.group).last().copied()
+}
+
+/// The step of part `i`'s node at `level` (`None`: the model): its own step when it is
+/// in that level itself, else the step its sub-assembly is added in there; `None` when
+/// the part is not in that level. `chains` are [`chains`] of the scene.
+fn step_at(scene: &Scene, chains: &[Vec<u32>], level: Option<u32>, i: usize) -> Option<u32> {
+    let chain = &chains[i];
+    match level {
+        None => Some(match chain.last() {
+            Some(&g) => scene.groups[g as usize].step,
+            None => scene.parts[i].step,
+        }),
+        Some(l) => {
+            let k = chain.iter().position(|&g| g == l)?;
+            Some(if k == 0 {
+                scene.parts[i].step
+            } else {
+                scene.groups[chain[k - 1] as usize].step
+            })
+        }
+    }
+}
+
+/// Each part's step in the model itself (a part of a sub-assembly: the step the
+/// sub-assembly is added in), by scene index: what the editor's current step shows.
+pub(crate) fn model_steps(scene: &Scene) -> Vec<u32> {
+    let chains = chains(scene);
+    (0..scene.parts.len())
+        .map(|i| step_at(scene, &chains, None, i).unwrap_or(0))
         .collect()
 }
 
@@ -89,23 +125,7 @@ pub(crate) fn plan(scene: &Scene) -> Vec<StepPlan> {
     let mut out = Vec::new();
     for level in order {
         // The part's node at this level: its own step, or its sub-assembly's.
-        let step_at = |i: usize| -> Option<u32> {
-            let chain = &chains[i];
-            match level {
-                None => Some(match chain.last() {
-                    Some(&g) => scene.groups[g as usize].step,
-                    None => scene.parts[i].step,
-                }),
-                Some(l) => {
-                    let k = chain.iter().position(|&g| g == l)?;
-                    Some(if k == 0 {
-                        scene.parts[i].step
-                    } else {
-                        scene.groups[chain[k - 1] as usize].step
-                    })
-                }
-            }
-        };
+        let step_at = |i: usize| step_at(scene, &chains, level, i);
         let level_parts: Vec<usize> = (0..scene.parts.len())
             .filter(|&i| step_at(i).is_some())
             .collect();
@@ -391,13 +411,53 @@ impl Painter {
 }
 
 /// Lightens a colour toward white: how earlier steps' parts are shown.
-fn faded(c: Color) -> Color {
+pub(crate) fn faded(c: Color) -> Color {
     Color(c.0 * 0.4 + Vec3::splat(0.6))
 }
 
-/// Outlines the pixels just outside `mask` (`radius` pixels wide) in `color`.
-fn outline(p: &mut Picture, mask: &[bool], radius: u32, color: [u8; 3]) {
-    let (w, h) = (p.width as usize, p.height as usize);
+/// The instances of `rs` at scene indices `parts`, the others left out, with `rs`'s
+/// lights, camera and background; with `fade`, every one not in `highlighted` faded
+/// toward white. A step as the book and the editor's current step show it.
+pub(crate) fn step_scene(
+    rs: &RenderScene,
+    parts: &[usize],
+    highlighted: &HashSet<usize>,
+    fade: bool,
+) -> RenderScene {
+    let mut out = RenderScene {
+        meshes: rs.meshes.clone(),
+        textures: rs.textures.clone(),
+        instances: Vec::with_capacity(parts.len()),
+        lights: rs.lights.clone(),
+        ambient: rs.ambient,
+        background: rs.background,
+        camera: rs.camera,
+    };
+    for &i in parts {
+        let Some(inst) = rs.instances.get(i) else {
+            continue;
+        };
+        let mut inst = inst.clone();
+        if fade && !highlighted.contains(&i) {
+            inst.material.color = faded(inst.material.color);
+            inst.edge_color = faded(inst.edge_color);
+        }
+        out.instances.push(inst);
+    }
+    out
+}
+
+/// Outlines the pixels just outside `mask` (`radius` pixels wide) in `color`, in a
+/// `w × h` picture of `channels` bytes a pixel (RGB or RGBA; the first three are set).
+pub(crate) fn outline(
+    pixels: &mut [u8],
+    channels: usize,
+    (w, h): (usize, usize),
+    mask: &[bool],
+    radius: u32,
+    color: [u8; 3],
+) {
+    debug_assert!(channels >= 3 && pixels.len() == w * h * channels && mask.len() == w * h);
     let r = radius as usize;
     // Separable dilation: rows, then columns.
     let mut rows = vec![false; w * h];
@@ -449,7 +509,7 @@ fn outline(p: &mut Picture, mask: &[bool], radius: u32, color: [u8; 3]) {
     }
     for i in 0..w * h {
         if grown[i] && !mask[i] {
-            p.rgb[i * 3..i * 3 + 3].copy_from_slice(&color);
+            pixels[i * channels..i * channels + 3].copy_from_slice(&color);
         }
     }
 }
@@ -464,30 +524,19 @@ struct Pictures<'a> {
     turned: usize,
 }
 
-/// The colour the new parts are outlined in.
-const OUTLINE: [u8; 3] = [230, 40, 30];
+/// The colour the new parts are outlined in (in the book and in the editor's view).
+pub(crate) const OUTLINE: [u8; 3] = [230, 40, 30];
 
 impl Pictures<'_> {
     /// The instances of `parts` (earlier ones faded, highlighted ones not).
     fn subset(&self, parts: &[usize], highlighted: &HashSet<usize>, fade: bool) -> RenderScene {
-        let mut rs = RenderScene {
-            meshes: self.rs.meshes.clone(),
-            textures: self.rs.textures.clone(),
-            instances: Vec::with_capacity(parts.len()),
+        // The book's own light (set per picture), on white.
+        RenderScene {
             lights: Vec::new(),
             ambient: 0.35,
             background: WHITE,
-            camera: self.rs.camera,
-        };
-        for &i in parts {
-            let mut inst = self.rs.instances[i].clone();
-            if fade && !highlighted.contains(&i) {
-                inst.material.color = faded(inst.material.color);
-                inst.edge_color = faded(inst.edge_color);
-            }
-            rs.instances.push(inst);
+            ..step_scene(self.rs, parts, highlighted, fade)
         }
-        rs
     }
 
     /// The step's picture: the level framed from the view that shows every new part
@@ -546,7 +595,15 @@ impl Pictures<'_> {
 
     fn finish(&self, mut picture: Picture, ids: &[u32], new_ids: &HashSet<PartId>) -> Picture {
         let mask: Vec<bool> = ids.iter().map(|i| new_ids.contains(i)).collect();
-        outline(&mut picture, &mask, (self.dpi / 120).max(1), OUTLINE);
+        let size = (picture.width as usize, picture.height as usize);
+        outline(
+            &mut picture.rgb,
+            3,
+            size,
+            &mask,
+            (self.dpi / 120).max(1),
+            OUTLINE,
+        );
         picture
     }
 
@@ -587,6 +644,74 @@ fn has_steps(scene: &Scene) -> bool {
     scene.parts.iter().any(|p| p.step > 0) || scene.groups.iter().any(|g| g.step > 0)
 }
 
+/// How a book is made, besides the model: the options of `konstrukt instructions`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct BookOptions {
+    /// Steps per page (1, 2 or 4).
+    pub per_page: u32,
+    /// Picture resolution.
+    pub dpi: u32,
+    /// Who draws the pictures.
+    pub mode: Mode,
+    /// Automatic steps even when the model has its own.
+    pub auto_steps: bool,
+    /// The most parts in one automatic step.
+    pub max_per_step: u32,
+}
+
+impl BookOptions {
+    /// The options of a command line.
+    pub(crate) fn of(args: &InstructionsArgs) -> Self {
+        Self {
+            per_page: args.per_page,
+            dpi: args.dpi,
+            mode: args.mode,
+            auto_steps: args.auto_steps,
+            max_per_step: args.max_per_step,
+        }
+    }
+}
+
+impl Default for BookOptions {
+    /// What `konstrukt instructions MODEL -o BOOK.pdf` uses (a test checks they agree).
+    fn default() -> Self {
+        Self {
+            per_page: 1,
+            dpi: 300,
+            mode: Mode::Raster,
+            auto_steps: false,
+            max_per_step: 8,
+        }
+    }
+}
+
+/// The scene a book shows: with its own steps, or automatic ones when it has none (or
+/// `options.auto_steps`); and whether they are automatic.
+pub(crate) fn book_scene(
+    scene: Scene,
+    assets: &mut Assets,
+    options: &BookOptions,
+) -> Result<(Scene, bool)> {
+    if options.auto_steps || !has_steps(&scene) {
+        let scene = crate::steps_cmds::restep(scene, assets, options.max_per_step)?.0;
+        Ok((scene, true))
+    } else {
+        Ok((scene, false))
+    }
+}
+
+/// Why a book was not finished: its cancel flag was set.
+#[derive(Debug)]
+pub(crate) struct Cancelled;
+
+impl std::fmt::Display for Cancelled {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("the instruction book was cancelled")
+    }
+}
+
+impl std::error::Error for Cancelled {}
+
 /// `konstrukt instructions MODEL -o BOOK.pdf`: one JSON line (pages, steps, seconds).
 pub fn run(args: &InstructionsArgs) -> Result<()> {
     let start = std::time::Instant::now();
@@ -600,14 +725,23 @@ pub fn run(args: &InstructionsArgs) -> Result<()> {
         "{}: the model has no parts to make a book of",
         args.scene.display()
     );
-    let auto = args.auto_steps || !has_steps(&scene);
-    let scene = if auto {
-        crate::steps_cmds::restep(scene, &mut assets, args.max_per_step)?.0
-    } else {
-        scene
-    };
-    let (threads, book) =
-        crate::with_threads(args.threads, || make_book(&scene, &mut assets, args))?;
+    let options = BookOptions::of(args);
+    let (scene, auto) = book_scene(scene, &mut assets, &options)?;
+    let rs = RenderScene::from_scene(&scene, &mut assets)
+        .with_context(|| args.scene.display().to_string())?;
+    let lines = bom(&scene, &assets);
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let (threads, book) = crate::with_threads(args.threads, || {
+        make_book(
+            &scene,
+            &rs,
+            lines,
+            &options,
+            args.png.is_some(),
+            &mut |_, _| {},
+            &never,
+        )
+    })?;
     let book = book?;
     write_atomic(&args.output, &book.pdf).with_context(|| args.output.display().to_string())?;
     if let Some(path) = &args.bom {
@@ -636,30 +770,41 @@ pub fn run(args: &InstructionsArgs) -> Result<()> {
 }
 
 /// A finished book.
-struct Book {
-    pdf: Vec<u8>,
-    pages: usize,
-    steps: usize,
-    turned: usize,
-    bom: Vec<BomLine>,
+pub(crate) struct Book {
+    pub pdf: Vec<u8>,
+    pub pages: usize,
+    pub steps: usize,
+    pub turned: usize,
+    pub bom: Vec<BomLine>,
     /// Pictures to write with `--png`, by file name.
-    pngs: Vec<(String, Picture)>,
+    pub pngs: Vec<(String, Picture)>,
 }
 
-fn make_book(scene: &Scene, assets: &mut Assets, args: &InstructionsArgs) -> Result<Book> {
-    let rs =
-        RenderScene::from_scene(scene, assets).with_context(|| args.scene.display().to_string())?;
+/// Makes the book of `scene` (drawn from `rs`, its snapshot; `bom` its
+/// [`bom`]) in memory. `progress` hears (pages done, pages in all) as pictures are
+/// finished; `cancel` stops it between two pictures with [`Cancelled`].
+pub(crate) fn make_book(
+    scene: &Scene,
+    rs: &RenderScene,
+    bom: Vec<BomLine>,
+    options: &BookOptions,
+    keep_pngs: bool,
+    progress: &mut dyn FnMut(usize, usize),
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Result<Book> {
+    let cancelled = || cancel.load(std::sync::atomic::Ordering::Relaxed);
     let steps = plan(scene);
-    let bom = bom(scene, assets);
-    let layout = pdf::Layout::new(args.per_page as usize, args.dpi);
+    let layout = pdf::Layout::new(options.per_page as usize, options.dpi);
+    let total = layout.pages(steps.len(), bom.len());
+    progress(0, total);
     let mut pictures = Pictures {
-        rs: &rs,
+        rs,
         painter: Painter {
-            mode: args.mode,
+            mode: options.mode,
             raster: Rasterizer::new(),
         },
         views: HashMap::new(),
-        dpi: args.dpi,
+        dpi: options.dpi,
         turned: 0,
     };
     let mut doc = pdf::Writer::new(&scene.name);
@@ -686,13 +831,17 @@ fn make_book(scene: &Scene, assets: &mut Assets, args: &InstructionsArgs) -> Res
     let (cw, ch) = layout.cover_px();
     let cover = pictures.plain(&all, cw, ch)?;
     let cover_image = doc.image(&cover);
-    if args.png.is_some() {
+    progress(1, total);
+    if keep_pngs {
         pngs.push(("cover.png".to_string(), cover));
     }
     // Each sub-assembly's finished picture, for the callouts, and the page it starts on.
     let mut sub_pictures: HashMap<String, usize> = HashMap::new();
     let mut sub_pages: HashMap<String, usize> = HashMap::new();
     for s in &steps {
+        if cancelled() {
+            return Err(Cancelled.into());
+        }
         if let Some(g) = s.level {
             let name = scene.groups[g as usize].name.clone();
             sub_pages
@@ -707,10 +856,14 @@ fn make_book(scene: &Scene, assets: &mut Assets, args: &InstructionsArgs) -> Res
     }
     let mut pages_steps: Vec<pdf::StepCell> = Vec::with_capacity(steps.len());
     for s in &steps {
+        if cancelled() {
+            return Err(Cancelled.into());
+        }
         let (w, h) = layout.picture_px(s);
         let picture = pictures.step(s, w, h)?;
+        progress(layout.page_of_step(s.number), total);
         let image = doc.image(&picture);
-        if args.png.is_some() {
+        if keep_pngs {
             pngs.push((format!("step-{:03}.png", s.number), picture));
         }
         let mut counts: BTreeMap<(String, u32), (usize, usize)> = BTreeMap::new();
@@ -743,6 +896,9 @@ fn make_book(scene: &Scene, assets: &mut Assets, args: &InstructionsArgs) -> Res
     for l in &bom {
         bom_rows.push((thumb(l.example, &mut pictures, &mut doc)?, l.clone()));
     }
+    if cancelled() {
+        return Err(Cancelled.into());
+    }
     let parts_total = scene.parts.len();
     let pages = doc.layout(
         &layout,
@@ -752,6 +908,7 @@ fn make_book(scene: &Scene, assets: &mut Assets, args: &InstructionsArgs) -> Res
         &pages_steps,
         &bom_rows,
     );
+    progress(pages, pages);
     Ok(Book {
         pdf: doc.finish(),
         pages,
@@ -791,12 +948,53 @@ mod tests {
         };
         let mut mask = vec![false; 49];
         mask[3 * 7 + 3] = true;
-        outline(&mut p, &mask, 1, [1, 2, 3]);
+        outline(&mut p.rgb, 3, (7, 7), &mask, 1, [1, 2, 3]);
         let at = |x: usize, y: usize| p.rgb[(y * 7 + x) * 3];
         assert_eq!(at(3, 3), 255, "the part itself is untouched");
         assert_eq!(at(2, 2), 1);
         assert_eq!(at(4, 3), 1);
         assert_eq!(at(1, 3), 255, "one pixel wide");
+    }
+
+    #[test]
+    fn the_editors_book_is_made_with_the_command_lines_defaults() {
+        use clap::Parser as _;
+        let cli = crate::cli::Cli::try_parse_from([
+            "konstrukt",
+            "instructions",
+            "model.ldr",
+            "-o",
+            "book.pdf",
+        ])
+        .expect("the command line parses");
+        let Some(crate::cli::Command::Instructions(args)) = cli.command else {
+            panic!("not the instructions command: {:?}", cli.command);
+        };
+        assert_eq!(BookOptions::of(&args), BookOptions::default());
+    }
+
+    #[test]
+    fn a_step_scene_keeps_the_shown_parts_and_fades_all_but_the_new_ones() {
+        let mut rs = RenderScene::default();
+        let mesh = std::sync::Arc::new(konstrukt_mesh::Mesh::default());
+        for id in 0..3 {
+            let material = konstrukt_scene::Material {
+                color: Color::rgb(1.0, 0.0, 0.0),
+                ..Default::default()
+            };
+            rs.push(id, mesh.clone(), Default::default(), material, None);
+        }
+        let new: HashSet<usize> = [2].into();
+        let step = step_scene(&rs, &[0, 2, 7], &new, true);
+        let ids: Vec<PartId> = step.instances.iter().map(|i| i.part).collect();
+        assert_eq!(ids, vec![0, 2], "part 1 left out, a bad index ignored");
+        assert_eq!(
+            step.instances[0].material.color,
+            faded(Color::rgb(1.0, 0.0, 0.0))
+        );
+        assert_eq!(step.instances[1].material.color, Color::rgb(1.0, 0.0, 0.0));
+        let plain = step_scene(&rs, &[0], &HashSet::new(), false);
+        assert_eq!(plain.instances[0].material.color, Color::rgb(1.0, 0.0, 0.0));
     }
 
     #[test]

@@ -3,6 +3,7 @@
 
 use crate::cli::StepsArgs;
 use anyhow::{Context, Result};
+use konstrukt_math::glam::Vec3;
 use konstrukt_scene::{
     Assets, Document, Edit, Scene, Snapper, StepCheck, StepOptions, auto_steps_with, check_steps,
     check_writable, links, part_boxes,
@@ -17,6 +18,37 @@ pub(crate) struct Timing {
     pub order_ms: f64,
 }
 
+/// The connection graph steps are made and checked by: each part's box and the linked
+/// pairs of parts (scene indices), from `snapper`, the scene's own snapping graph.
+pub(crate) struct StepGraph {
+    pub boxes: Vec<(Vec3, Vec3)>,
+    pub pairs: Vec<(usize, usize)>,
+}
+
+impl StepGraph {
+    pub(crate) fn new(scene: &Scene, snapper: &Snapper, assets: &mut Assets) -> Self {
+        let boxes = part_boxes(scene, assets);
+        let pairs = links(scene, snapper, &boxes);
+        Self { boxes, pairs }
+    }
+}
+
+/// The automatic steps of `scene` as one edit (`Edit::SetSteps`): what `konstrukt
+/// steps` writes and the editor's button applies; and how many nodes had nothing to
+/// attach to when they came.
+pub(crate) fn auto_edit(scene: &Scene, graph: &StepGraph, max_per_step: u32) -> (Edit, usize) {
+    let options = StepOptions {
+        max_parts: max_per_step as usize,
+        ..StepOptions::default()
+    };
+    let auto = auto_steps_with(scene, &graph.boxes, &graph.pairs, &options);
+    let edit = Edit::SetSteps {
+        parts: auto.parts,
+        groups: auto.groups,
+    };
+    (edit, auto.unattached)
+}
+
 /// The scene with automatic steps, the check of its own steps before and of the new
 /// ones, how long making them took, and how many nodes had
 /// nothing to attach to when they came.
@@ -27,32 +59,20 @@ pub(crate) fn restep(
 ) -> Result<(Scene, StepCheck, StepCheck, Timing, usize)> {
     let start = std::time::Instant::now();
     let snapper = Snapper::new(&scene, assets)?;
-    let boxes = part_boxes(&scene, assets);
-    let pairs = links(&scene, &snapper, &boxes);
+    let graph = StepGraph::new(&scene, &snapper, assets);
     let graph_ms = start.elapsed().as_secs_f64() * 1e3;
-    let options = StepOptions {
-        max_parts: max_per_step as usize,
-        ..StepOptions::default()
-    };
-    let auto = auto_steps_with(&scene, &boxes, &pairs, &options);
+    let (edit, unattached) = auto_edit(&scene, &graph, max_per_step);
     let ms = start.elapsed().as_secs_f64() * 1e3;
     let timing = Timing {
         graph_ms,
         order_ms: ms - graph_ms,
     };
-    let unattached = auto.unattached;
-    let before = check_steps(&scene, &boxes, &pairs);
+    let before = check_steps(&scene, &graph.boxes, &graph.pairs);
     let mut doc = Document::new(scene);
-    doc.apply(
-        Edit::SetSteps {
-            parts: auto.parts,
-            groups: auto.groups,
-        },
-        assets,
-    )
-    .context("setting the automatic steps")?;
+    doc.apply(edit, assets)
+        .context("setting the automatic steps")?;
     let scene = doc.into_scene();
-    let after = check_steps(&scene, &boxes, &pairs);
+    let after = check_steps(&scene, &graph.boxes, &graph.pairs);
     Ok((scene, before, after, timing, unattached))
 }
 

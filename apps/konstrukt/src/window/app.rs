@@ -208,6 +208,8 @@ impl App {
                 KeyCode::Escape => self.editor.cancel_placement(),
                 KeyCode::Delete => self.editor.delete_selected(),
                 KeyCode::KeyR => self.editor.turn_next_part(&mut self.ui.next_part),
+                KeyCode::PageUp => self.editor.previous_step(),
+                KeyCode::PageDown => self.editor.next_step(),
                 _ => {}
             }
         }
@@ -249,6 +251,10 @@ fn write_layout(path: &std::path::Path, editor: &Editor, ui: &UiState, ppp: f32)
         "render": editor.mode() == Mode::Render,
         "trace_finished": editor.trace_finished(),
         "error": editor.status().error(),
+        "message": editor.status().message(),
+        "step": editor.current_step().map(|k| k + 1),
+        "steps": editor.step_count(),
+        "book": editor.book_progress(),
         "matches": ui.browser.matches().iter().take(5).map(|e| e.file.as_str()).collect::<Vec<_>>(),
         "pictures": ui.browser.pictures_shown,
         "frames": editor.frames,
@@ -393,7 +399,10 @@ impl ApplicationHandler for App {
         let Some(gui) = self.gui.as_ref() else {
             return;
         };
-        self.editor.tick();
+        // A book that ended, or one whose progress moves, is shown.
+        if self.editor.tick() || self.editor.book_progress().is_some() {
+            gui.window.request_redraw();
+        }
         if self.keys.moving() || self.editor.wants_redraw() {
             gui.window.request_redraw();
             el.set_control_flow(ControlFlow::Poll);

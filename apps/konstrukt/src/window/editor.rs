@@ -13,6 +13,7 @@
 //! or the window.
 
 use super::Startup;
+use super::book::BookJob;
 use super::errors::{describe, describe_error};
 use super::i18n::{Lang, tr};
 use super::recovery::RecoverySlot;
@@ -27,10 +28,13 @@ use konstrukt_scene::{
     Phantom, Pick, RenderScene, Scene, Snapper,
 };
 use konstrukt_trace::{BvhCache, GeometrySettings, Image, RenderJob, RenderOptions};
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// How wide the current step's parts are outlined, in view pixels.
+const STEP_OUTLINE_WIDTH: u32 = 2;
 /// How long the view must be still before a trace starts.
 const STILL_BEFORE_TRACE: Duration = Duration::from_millis(300);
 /// How soon after an edit unsaved work is written to the recovery file: edits in quick
@@ -42,9 +46,26 @@ struct Placing {
     new: NewPart,
     material: Material,
     mesh: Arc<Mesh>,
+    /// Every place, whatever the current step shows.
+    all: Vec<Phantom>,
+    /// The places offered: on a part the current step shows.
     phantoms: Vec<Phantom>,
     hovered: Option<usize>,
 }
+
+/// Where [`Editor::move_selected_to`] moves the selected part.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepMove {
+    /// Into the current step.
+    Current,
+    /// One step before its own.
+    Earlier,
+    /// One step after its own.
+    Later,
+}
+
+/// The most parts an automatic step may hold in the editor's field.
+pub const MAX_PER_STEP: u32 = 8;
 
 /// A trace in progress or finished, for one state of the scene and one view size.
 struct Trace {
@@ -52,8 +73,12 @@ struct Trace {
     image: Image,
     tiles_done: usize,
     tiles_total: usize,
-    key: (u64, u32, u32),
+    key: TraceKey,
 }
+
+/// What a trace shows: the scene's revision, the camera's, the current step and the
+/// view's size.
+type TraceKey = (u64, u64, Option<u32>, u32, u32);
 
 /// The open document and everything the panels show about it.
 pub struct Editor {
@@ -102,6 +127,12 @@ pub struct Editor {
     lang: Lang,
     /// Where the language chosen is kept for the next start.
     lang_setting: Option<PathBuf>,
+    /// The building step of the model shown (from 0); `None`: all steps.
+    step: Option<u32>,
+    /// Each part's step in the model, by scene index, for a revision.
+    steps_cache: Option<(u64, Vec<u32>)>,
+    /// The instruction book being made.
+    book: Option<BookJob>,
 }
 
 /// How many recently used LDraw parts the browser keeps one click away.
@@ -186,6 +217,9 @@ impl Editor {
             status: Status::default(),
             palette: None,
             recent: Vec::new(),
+            step: None,
+            steps_cache: None,
+            book: None,
         }
     }
 
@@ -411,11 +445,17 @@ impl Editor {
 
     /// Applies an edit; an error goes to the status bar and leaves the scene unchanged.
     pub fn apply(&mut self, edit: Edit) -> Option<PartId> {
+        self.try_apply(edit).flatten()
+    }
+
+    /// [`Editor::apply`], saying whether the edit was made (`Some`, with the id of a
+    /// placed part).
+    fn try_apply(&mut self, edit: Edit) -> Option<Option<PartId>> {
         match self.doc.apply(edit, &mut self.assets) {
             Ok(id) => {
                 self.after_edit();
                 self.status.clear_error();
-                id
+                Some(id)
             }
             Err(e) => {
                 self.status.set_error(describe_error(self.lang, &e));
@@ -432,6 +472,15 @@ impl Editor {
             && self.doc.scene().part(id).is_none()
         {
             self.selected = None;
+        }
+        // The current step stays, unless the edit (or its undo) took the steps after
+        // it away: then the last one (an empty step just after the last stays).
+        let n = self.doc.step_count(None);
+        if let Some(k) = self.step
+            && k > n
+        {
+            self.step = Some(n - 1);
+            self.doc.set_place_step(self.step);
         }
     }
 
@@ -509,22 +558,46 @@ impl Editor {
             debug_assert_eq!(*r, rev);
             snapper.phantoms_in(&mut self.assets, &new, orient)?
         };
-        if phantoms.is_empty() {
+        let shown = self.visible_phantoms(&phantoms);
+        if shown.is_empty() {
             self.status.set_error(self.lang.tr("error-no-free-place"));
             self.placing = None;
             return Ok(());
         }
         self.status
-            .set_status(tr!(self.lang, "status-places", n = phantoms.len()));
+            .set_status(tr!(self.lang, "status-places", n = shown.len()));
         self.placing = Some(Placing {
             new,
             material,
             mesh,
-            phantoms,
+            all: phantoms,
+            phantoms: shown,
             hovered: None,
         });
         self.invalidate_render();
         Ok(())
+    }
+
+    /// The phantoms of `all` that attach to a part the current step shows. Every one
+    /// of them overlaps no part at all, shown or hidden: the snapping graph is the
+    /// whole scene's.
+    fn visible_phantoms(&mut self, all: &[Phantom]) -> Vec<Phantom> {
+        let Some(k) = self.step else {
+            return all.to_vec();
+        };
+        let steps = self.model_steps().to_vec();
+        let scene = self.doc.scene();
+        let shown: HashSet<PartId> = scene
+            .parts
+            .iter()
+            .zip(steps)
+            .filter(|(_, s)| *s <= k)
+            .map(|(p, _)| p.id)
+            .collect();
+        all.iter()
+            .filter(|ph| ph.attachments.iter().any(|a| shown.contains(&a.parent)))
+            .cloned()
+            .collect()
     }
 
     /// Starts placing a part loaded from a part file (the Load field, or a dropped
@@ -608,21 +681,32 @@ impl Editor {
     pub fn click(&mut self, x: f32, y: f32) {
         let pick: &dyn Pick = self.raster.frame();
         let (px, py) = (x as u32, y as u32);
-        if let Some(placing) = &self.placing {
+        if self.placing.is_some() {
             if let Some(k) = pick.phantom_at(px, py) {
-                let phantom = placing.phantoms[k].clone();
-                let (new, material) = (placing.new.clone(), placing.material.clone());
-                let id = self.apply(Edit::place(&new, Some(&phantom), material));
-                if id.is_some() {
-                    self.selected = id;
-                    self.placing = None;
-                    self.status.set_message(self.lang.tr("status-placed"));
-                }
+                self.place_phantom(k);
             }
             return;
         }
         self.selected = pick.part_at(px, py);
         self.invalidate_render();
+    }
+
+    /// Places the part being placed through the `k`th phantom offered (into the
+    /// current step); the new part is selected.
+    fn place_phantom(&mut self, k: usize) {
+        let Some(placing) = &self.placing else {
+            return;
+        };
+        let Some(phantom) = placing.phantoms.get(k).cloned() else {
+            return;
+        };
+        let (new, material) = (placing.new.clone(), placing.material.clone());
+        let id = self.apply(Edit::place(&new, Some(&phantom), material));
+        if id.is_some() {
+            self.selected = id;
+            self.placing = None;
+            self.status.set_message(self.lang.tr("status-placed"));
+        }
     }
 
     /// Saves to the scene's file. Returns false, saving nothing, when the scene has no
@@ -715,6 +799,7 @@ impl Editor {
         self.saved_revision = self.revision;
         self.selected = None;
         self.placing = None;
+        self.step = None;
         self.invalidate_render();
         let name = self.doc.scene().name.clone();
         self.status
@@ -825,7 +910,7 @@ impl Editor {
         let revision = self.revision;
         let tracing = self.mode == Mode::Render && self.placing.is_none() && preview.is_none();
         if tracing {
-            let key = (revision ^ (self.camera_revision << 32), w, h);
+            let key = (revision, self.camera_revision, self.step, w, h);
             if let Some(t) = self.trace.as_mut().filter(|t| t.key == key) {
                 drain(t);
                 self.pixels.clone_from(&t.image.rgba);
@@ -872,7 +957,7 @@ impl Editor {
         while ssaa > 1 && w.max(h) * ssaa > MAX_SAMPLES_PER_SIDE {
             ssaa /= 2;
         }
-        let mut scene = self.render_scene()?.clone();
+        let (mut scene, new) = self.view_scene()?;
         if let Some(edit) = preview {
             preview_edit(&mut scene, edit);
         }
@@ -885,11 +970,43 @@ impl Editor {
         let frame = self.raster.render(&scene, &overlay, &settings);
         self.pixels.clear();
         self.pixels.extend_from_slice(frame.rgba());
+        if !new.is_empty() {
+            // The current step's parts, outlined as the book outlines a step's new parts.
+            let mask: Vec<bool> = frame.ids().iter().map(|i| new.contains(i)).collect();
+            let size = (frame.width() as usize, frame.height() as usize);
+            crate::instructions::outline(
+                &mut self.pixels,
+                4,
+                size,
+                &mask,
+                STEP_OUTLINE_WIDTH,
+                crate::instructions::OUTLINE,
+            );
+        }
         Ok(())
     }
 
-    fn start_trace(&mut self, key: (u64, u32, u32), w: u32, h: u32) -> Result<()> {
-        let scene = self.render_scene()?.clone();
+    /// What the view shows, and the ids of the parts it outlines: the whole scene at
+    /// "all steps"; at a step, the model up to it (later parts left out, earlier ones
+    /// faded as in the book) with the step's own parts outlined.
+    fn view_scene(&mut self) -> Result<(RenderScene, HashSet<PartId>)> {
+        let Some(k) = self.step else {
+            return Ok((self.render_scene()?.clone(), HashSet::new()));
+        };
+        let steps = self.model_steps().to_vec();
+        let shown: Vec<usize> = (0..steps.len()).filter(|&i| steps[i] <= k).collect();
+        let new: HashSet<usize> = shown.iter().copied().filter(|&i| steps[i] == k).collect();
+        let rs = self.render_scene()?;
+        let ids = new
+            .iter()
+            .filter_map(|&i| rs.instances.get(i))
+            .map(|inst| inst.part)
+            .collect();
+        Ok((crate::instructions::step_scene(rs, &shown, &new, true), ids))
+    }
+
+    fn start_trace(&mut self, key: TraceKey, w: u32, h: u32) -> Result<()> {
+        let scene = self.view_scene()?.0;
         let accel = Arc::new(self.bvh_cache.build(&scene, &GeometrySettings::default()));
         let mut options = RenderOptions::new(w, h);
         options.ssaa = self.ssaa;
@@ -912,11 +1029,13 @@ impl Editor {
         Ok(())
     }
 
-    /// Periodic work between frames: the recovery file.
-    pub fn tick(&mut self) {
+    /// Periodic work between frames: the recovery file, and the instruction book's
+    /// end. Returns whether something the window shows changed.
+    pub fn tick(&mut self) -> bool {
+        let finished = self.poll_book();
         // The recovery file of the last session is not overwritten while it is offered.
         if self.offer.is_some() {
-            return;
+            return finished;
         }
         let pending = self.is_dirty() && self.recovered_revision != Some(self.revision);
         if pending && self.edited_at.elapsed() >= RECOVERY_DELAY {
@@ -926,6 +1045,7 @@ impl Editor {
                 let _ = slot.save(self.doc.scene(), self.path.as_deref());
             }
         }
+        finished
     }
 
     /// Whether the view needs frames without input: a trace in progress or waiting to
@@ -958,6 +1078,11 @@ impl Editor {
     /// next start.
     pub fn shutdown(mut self, crashed: bool) {
         let keep_recovery = crashed || self.offer.is_some();
+        if let Some(book) = self.book.take() {
+            // A book not finished is not written: the file is only ever replaced whole.
+            book.cancel();
+            let _ = book.finish();
+        }
         if let Some(t) = self.trace.take()
             && let Some(job) = t.job
         {
@@ -967,6 +1092,235 @@ impl Editor {
         if !keep_recovery {
             self.clear_recovery();
         }
+    }
+
+    /// Each part's step in the model itself, by scene index (a part of a
+    /// sub-assembly: the step the sub-assembly is added in).
+    fn model_steps(&mut self) -> &[u32] {
+        if self.steps_cache.as_ref().map(|c| c.0) != Some(self.revision) {
+            let steps = crate::instructions::model_steps(self.doc.scene());
+            self.steps_cache = Some((self.revision, steps));
+        }
+        self.steps_cache.as_ref().map_or(&[], |c| &c.1)
+    }
+
+    /// The model's building steps as the step slider counts them: the document's,
+    /// and an empty step just after the last while it is the current one (it is kept
+    /// once a part is placed in it).
+    pub fn step_count(&self) -> u32 {
+        let n = self.doc.step_count(None);
+        self.step.map_or(n, |k| n.max(k + 1))
+    }
+
+    /// The step shown, from 0; `None`: all steps, everything shown as it is.
+    pub fn current_step(&self) -> Option<u32> {
+        self.step
+    }
+
+    /// Shows step `step` (from 0, at most the last) or all steps (`None`). A part
+    /// placed goes into that step (at all steps: into the last).
+    pub fn set_step(&mut self, step: Option<u32>) {
+        let step = step.map(|k| k.min(self.step_count() - 1));
+        if step != self.step {
+            self.go_to_step(step);
+        }
+    }
+
+    /// Makes `step` current, unchecked: the phantoms offered follow it.
+    fn go_to_step(&mut self, step: Option<u32>) {
+        self.step = step;
+        self.doc.set_place_step(step);
+        if let Some(mut p) = self.placing.take() {
+            p.phantoms = self.visible_phantoms(&p.all);
+            p.hovered = None;
+            self.status
+                .set_status(tr!(self.lang, "status-places", n = p.phantoms.len()));
+            self.placing = Some(p);
+        }
+        self.invalidate_render();
+    }
+
+    /// The next step (Page Down): after the last, all steps.
+    pub fn next_step(&mut self) {
+        match self.step {
+            None => {}
+            Some(k) if k + 1 < self.step_count() => self.set_step(Some(k + 1)),
+            Some(_) => self.set_step(None),
+        }
+    }
+
+    /// The step before (Page Up): from all steps, the last.
+    pub fn previous_step(&mut self) {
+        match self.step {
+            None => self.set_step(Some(self.step_count() - 1)),
+            Some(k) => self.set_step(Some(k.saturating_sub(1))),
+        }
+    }
+
+    /// Inserts an empty step after the current one (at all steps: after the last) and
+    /// makes it current; what came after it moves one step later (undoable).
+    pub fn insert_step(&mut self) {
+        let n = self.doc.step_count(None);
+        let at = self.step.map_or(n, |k| k + 1);
+        // A step after the last has nothing to move: it exists once a part is in it.
+        if at < n
+            && self
+                .try_apply(Edit::InsertStep { group: None, at })
+                .is_none()
+        {
+            return;
+        }
+        self.go_to_step(Some(at));
+        self.status
+            .set_status(tr!(self.lang, "status-step-inserted", n = at + 1));
+    }
+
+    /// Whether the current step can be deleted: a step is shown and there is another.
+    pub fn can_delete_step(&self) -> bool {
+        self.step.is_some() && self.step_count() > 1
+    }
+
+    /// Deletes the current step: its parts join the step before (the first step's
+    /// join the next), later steps move one earlier (undoable). The step before
+    /// becomes current.
+    pub fn delete_step(&mut self) {
+        let Some(k) = self.step.filter(|_| self.can_delete_step()) else {
+            return;
+        };
+        if k < self.doc.step_count(None)
+            && self
+                .try_apply(Edit::RemoveStep { group: None, at: k })
+                .is_none()
+        {
+            return;
+        }
+        self.go_to_step(Some(k.saturating_sub(1)));
+        self.status
+            .set_status(tr!(self.lang, "status-step-deleted", n = k + 1));
+    }
+
+    /// Moves the selected part to another step of the model (undoable). A part of a
+    /// sub-assembly moves the whole sub-assembly: the model's steps add
+    /// sub-assemblies whole.
+    pub fn move_selected_to(&mut self, to: StepMove) {
+        let Some(index) = self.selected.and_then(|id| self.doc.scene().part_index(id)) else {
+            return;
+        };
+        let now = self.model_steps().get(index).copied().unwrap_or(0);
+        let target = match to {
+            StepMove::Current => self.step,
+            StepMove::Earlier => now.checked_sub(1),
+            StepMove::Later => Some(now + 1),
+        };
+        let Some(target) = target.filter(|&t| t != now) else {
+            return;
+        };
+        let scene = self.doc.scene();
+        let part = &scene.parts[index];
+        let edit = match crate::instructions::top_group(scene, index) {
+            None => Edit::SetStep(vec![part.id], target),
+            Some(g) => Edit::SetSteps {
+                parts: Vec::new(),
+                groups: vec![(g, target)],
+            },
+        };
+        if self.try_apply(edit).is_some() {
+            self.status
+                .set_status(tr!(self.lang, "status-step-moved", n = target + 1));
+        }
+    }
+
+    /// Gives the model automatic building steps, at most `max_per_step` parts each
+    /// (`konstrukt steps`, one undoable edit); the first step becomes current.
+    pub fn auto_steps(&mut self, max_per_step: u32) {
+        if let Err(e) = self.try_auto_steps(max_per_step.clamp(1, MAX_PER_STEP)) {
+            self.status.set_error(describe(self.lang, &e));
+        }
+    }
+
+    fn try_auto_steps(&mut self, max_per_step: u32) -> Result<()> {
+        if self.doc.scene().parts.is_empty() {
+            anyhow::bail!("{}", self.lang.tr("error-no-parts"));
+        }
+        let _ = self.snapper()?;
+        let (_, snapper) = self.snapper_cache.as_ref().context("snapper")?;
+        let scene = self.doc.scene();
+        let graph = crate::steps_cmds::StepGraph::new(scene, snapper, &mut self.assets);
+        let (edit, _) = crate::steps_cmds::auto_edit(scene, &graph, max_per_step);
+        if self.try_apply(edit).is_some() {
+            self.go_to_step(Some(0));
+            let n = self.doc.step_count(None);
+            self.status
+                .set_status(tr!(self.lang, "status-auto-steps", n = n));
+        }
+        Ok(())
+    }
+
+    /// Starts writing the instruction book of the scene to `path` (what `konstrukt
+    /// instructions SCENE -o PATH` writes) on a background thread; the status bar
+    /// shows its progress, then the pages written or the error.
+    pub fn write_book(&mut self, path: &Path) {
+        if let Err(e) = self.try_write_book(path) {
+            self.status.set_error(describe(self.lang, &e));
+        }
+    }
+
+    fn try_write_book(&mut self, path: &Path) -> Result<()> {
+        if self.book.is_some() {
+            anyhow::bail!("{}", self.lang.tr("error-book-running"));
+        }
+        if self.doc.scene().parts.is_empty() {
+            anyhow::bail!("{}", self.lang.tr("error-no-parts"));
+        }
+        konstrukt_scene::check_writable(path)?;
+        let options = crate::instructions::BookOptions::default();
+        let scene = self.doc.scene().clone();
+        let (scene, _) = crate::instructions::book_scene(scene, &mut self.assets, &options)?;
+        // Steps change no part: the view's snapshot is the book's.
+        let rs = self.render_scene()?.clone();
+        let bom = crate::instructions::bom(&scene, &self.assets);
+        self.book = Some(BookJob::spawn(scene, rs, bom, options, path)?);
+        let path = path.display().to_string();
+        self.status
+            .set_status(tr!(self.lang, "status-book-started", path = path));
+        Ok(())
+    }
+
+    /// The instruction book's progress, pages drawn and in all, while it is made.
+    pub fn book_progress(&self) -> Option<(usize, usize)> {
+        self.book.as_ref().map(BookJob::progress)
+    }
+
+    /// Stops the instruction book being made; its file is not written.
+    pub fn cancel_book(&mut self) {
+        if let Some(book) = &self.book {
+            book.cancel();
+        }
+    }
+
+    /// Reports the instruction book's end; true when it ended now.
+    fn poll_book(&mut self) -> bool {
+        if !self.book.as_ref().is_some_and(BookJob::is_finished) {
+            return false;
+        }
+        let Some(book) = self.book.take() else {
+            return false;
+        };
+        let path = book.path().display().to_string();
+        match book.finish() {
+            Ok(pages) => self.status.set_status(tr!(
+                self.lang,
+                "status-book-written",
+                n = pages,
+                path = path
+            )),
+            Err(e) if e.is::<crate::instructions::Cancelled>() => {
+                self.status
+                    .set_status(self.lang.tr("status-book-cancelled"));
+            }
+            Err(e) => self.status.set_error(describe(self.lang, &e)),
+        }
+        true
     }
 
     /// Adds a white light above and in front of the model.
@@ -1298,5 +1652,219 @@ mod tests {
         ed.turn_next_part(&mut next);
         ed.turn_next_part(&mut next);
         assert_eq!(next.rotation.y, 0.0);
+    }
+
+    /// Places a cube through the first phantom offered (the first one at the origin).
+    fn place_cube(ed: &mut Editor) -> PartId {
+        let before = ed.scene().parts.len();
+        ed.add_part(cube(), &NextPart::default());
+        if ed.placing().is_some() {
+            ed.place_phantom(0);
+        }
+        assert_eq!(ed.scene().parts.len(), before + 1, "{:?}", ed.status());
+        ed.scene().parts[before].id
+    }
+
+    /// Three cubes in steps 1, 2 and 3 (0, 1, 2 from 0), each placed into a step
+    /// inserted after the last.
+    fn three_steps() -> (Editor, [PartId; 3]) {
+        let mut ed = editor(None);
+        let a = place_cube(&mut ed);
+        ed.set_step(Some(0));
+        ed.insert_step();
+        assert_eq!(ed.current_step(), Some(1));
+        let b = place_cube(&mut ed);
+        ed.insert_step();
+        let c = place_cube(&mut ed);
+        let steps: Vec<u32> = ed.scene().parts.iter().map(|p| p.step).collect();
+        assert_eq!(steps, vec![0, 1, 2], "each placed into the current step");
+        (ed, [a, b, c])
+    }
+
+    #[test]
+    fn the_current_step_stays_in_bounds_and_page_keys_walk_it() {
+        let (mut ed, [a, ..]) = three_steps();
+        assert_eq!(ed.step_count(), 3);
+        ed.set_step(Some(10));
+        assert_eq!(ed.current_step(), Some(2), "at most the last");
+        ed.set_step(None);
+        let mut walked = Vec::new();
+        for _ in 0..4 {
+            ed.previous_step();
+            walked.push(ed.current_step());
+        }
+        assert_eq!(walked, vec![Some(2), Some(1), Some(0), Some(0)], "Page Up");
+        walked.clear();
+        for _ in 0..4 {
+            ed.next_step();
+            walked.push(ed.current_step());
+        }
+        assert_eq!(walked, vec![Some(1), Some(2), None, None], "Page Down");
+
+        // At the first step only the first cube shows: phantoms attach to it alone,
+        // and the part placed goes into that step.
+        ed.add_part(cube(), &NextPart::default());
+        let everywhere = ed.placing().expect("placing");
+        ed.set_step(Some(0));
+        let on_first = ed.placing().expect("still placing");
+        assert!(
+            on_first > 0 && on_first < everywhere,
+            "{on_first} of {everywhere}"
+        );
+        let parents: HashSet<PartId> = ed
+            .placing
+            .as_ref()
+            .map(|p| {
+                p.phantoms
+                    .iter()
+                    .flat_map(|ph| ph.attachments.iter().map(|x| x.parent))
+                    .collect()
+            })
+            .unwrap_or_default();
+        assert_eq!(parents, HashSet::from([a]));
+        ed.place_phantom(0);
+        assert_eq!(ed.scene().parts.last().map(|p| p.step), Some(0));
+        // Undoing the parts that made the later steps brings the current one back in
+        // bounds (after the cube of step 3 goes, step 3 stays, empty, while current).
+        ed.set_step(Some(2));
+        for _ in 0..3 {
+            ed.undo();
+        }
+        assert_eq!(ed.current_step(), Some(0), "{:?}", ed.status());
+    }
+
+    #[test]
+    fn parts_move_between_steps_undoably_and_the_steps_are_saved() {
+        let dir = temp_dir("steps");
+        let (mut ed, [a, b, c]) = three_steps();
+        let step_of = |ed: &Editor, id| ed.scene().part(id).map(|p| p.step);
+        ed.select(Some(c));
+        ed.set_step(Some(0));
+        ed.move_selected_to(StepMove::Current);
+        assert_eq!(step_of(&ed, c), Some(0));
+        ed.undo();
+        assert_eq!(step_of(&ed, c), Some(2));
+        ed.redo();
+        assert_eq!(step_of(&ed, c), Some(0));
+        ed.move_selected_to(StepMove::Earlier);
+        assert_eq!(step_of(&ed, c), Some(0), "nothing before the first step");
+        ed.move_selected_to(StepMove::Later);
+        ed.move_selected_to(StepMove::Later);
+        assert_eq!(step_of(&ed, c), Some(2));
+
+        // Deleting step 2 puts its cube into step 1; undo brings the step back.
+        ed.set_step(Some(1));
+        ed.delete_step();
+        assert_eq!(ed.current_step(), Some(0));
+        assert_eq!((step_of(&ed, b), step_of(&ed, c)), (Some(0), Some(1)));
+        ed.undo();
+        assert_eq!((step_of(&ed, b), step_of(&ed, c)), (Some(1), Some(2)));
+
+        let file = dir.join("steps.json");
+        ed.save_as(&file);
+        assert_eq!(ed.status().error(), None);
+        let mut again = editor(None);
+        again.open_file(&file);
+        assert_eq!(again.status().error(), None);
+        let steps: Vec<u32> = again.scene().parts.iter().map(|p| p.step).collect();
+        assert_eq!(steps, vec![0, 1, 2]);
+        assert_eq!((again.current_step(), again.step_count()), (None, 3));
+        assert_eq!(step_of(&again, a), Some(0));
+        std::fs::remove_dir_all(&dir).expect("clean up");
+    }
+
+    #[test]
+    fn automatic_steps_are_one_undoable_edit() {
+        let mut ed = editor(None);
+        for _ in 0..3 {
+            place_cube(&mut ed);
+        }
+        assert_eq!(ed.step_count(), 1, "placed at all steps: into the last");
+        ed.auto_steps(1);
+        assert_eq!(ed.status().error(), None);
+        assert_eq!(ed.step_count(), 3, "one cube a step");
+        assert_eq!(ed.current_step(), Some(0));
+        ed.undo();
+        assert_eq!(ed.step_count(), 1);
+        assert_eq!(ed.current_step(), Some(0));
+        ed.redo();
+        assert_eq!(ed.step_count(), 3);
+    }
+
+    #[test]
+    fn a_step_shows_earlier_parts_faded_hides_later_ones_and_outlines_its_own() {
+        let (mut ed, _) = three_steps();
+        let outlined = |px: &[u8]| {
+            px.chunks_exact(4)
+                .filter(|p| p[..3] == crate::instructions::OUTLINE)
+                .count()
+        };
+        ed.set_step(None);
+        let all = ed.draw(160, 120, None).to_vec();
+        assert_eq!(outlined(&all), 0, "all steps: nothing outlined");
+        ed.set_step(Some(0));
+        let first = ed.draw(160, 120, None).to_vec();
+        ed.set_step(Some(1));
+        let second = ed.draw(160, 120, None).to_vec();
+        assert!(outlined(&first) > 20 && outlined(&second) > 20);
+        let background = |px: &[u8]| px.chunks_exact(4).filter(|p| p[..3] == all[..3]).count();
+        assert!(
+            background(&first) > background(&second) && background(&second) > background(&all),
+            "later steps show more"
+        );
+    }
+
+    #[test]
+    fn the_instruction_book_is_written_in_the_background() {
+        let dir = temp_dir("book");
+        let (mut ed, _) = three_steps();
+        let wait = |ed: &mut Editor| {
+            let start = Instant::now();
+            while !ed.tick() {
+                assert!(
+                    start.elapsed() < Duration::from_secs(300),
+                    "the book never ended"
+                );
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        };
+        let book = dir.join("book.pdf");
+        ed.write_book(&book);
+        assert!(ed.book_progress().is_some());
+        ed.write_book(&book);
+        assert_eq!(
+            ed.status().error(),
+            Some("an instruction book is being written already")
+        );
+        wait(&mut ed);
+        assert_eq!(ed.book_progress(), None);
+        // The cover, a page a step, the bill of materials.
+        let said = format!("instruction book written: 5 pages, {}", book.display());
+        assert_eq!(
+            (ed.status().error(), ed.status().message()),
+            (None, Some(said.as_str()))
+        );
+        let pdf = std::fs::read(&book).expect("the book");
+        assert!(pdf.starts_with(b"%PDF"));
+
+        let cancelled = dir.join("cancelled.pdf");
+        ed.write_book(&cancelled);
+        ed.cancel_book();
+        wait(&mut ed);
+        assert_eq!(
+            ed.status().message(),
+            Some("the instruction book was cancelled; nothing was written")
+        );
+        assert!(!cancelled.exists());
+
+        let nowhere = dir.join("no such folder/book.pdf");
+        ed.write_book(&nowhere);
+        let error = ed.status().error().expect("an error").to_owned();
+        assert!(
+            error.contains("no such folder") && !error.contains('\n'),
+            "{error}"
+        );
+        assert!(ed.book_progress().is_none());
+        std::fs::remove_dir_all(&dir).expect("clean up");
     }
 }

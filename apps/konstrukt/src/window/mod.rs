@@ -8,6 +8,7 @@
 //! owns the status line) knows neither. The plain data they share is in `state`.
 
 mod app;
+mod book;
 mod browser;
 mod camera_keys;
 mod editor;

@@ -10,7 +10,7 @@
 //! typing or choosing, in [`UiState`].
 
 use super::browser::Browser;
-use super::editor::Editor;
+use super::editor::{Editor, MAX_PER_STEP, StepMove};
 use super::i18n::{Lang, tr};
 use super::state::{Mode, NextPart, SWATCH_GROUPS, Swatch, ViewRect};
 use konstrukt_math::Color;
@@ -31,6 +31,10 @@ pub struct UiState {
     pub save_dialog: Option<String>,
     /// The Export dialog's path field, while it is open.
     pub export_dialog: Option<String>,
+    /// The instruction book dialog's path field, while it is open.
+    pub book_dialog: Option<String>,
+    /// The most parts in an automatic step (1 to [`MAX_PER_STEP`]).
+    pub max_per_step: u32,
     /// The "unsaved changes" question before quitting.
     pub confirm_quit: bool,
     /// Set when the user confirmed quitting.
@@ -58,6 +62,8 @@ impl Default for UiState {
             open_dialog: None,
             save_dialog: None,
             export_dialog: None,
+            book_dialog: None,
+            max_per_step: MAX_PER_STEP,
             confirm_quit: false,
             quit_now: false,
             catalog: StandardPart::Cube,
@@ -87,7 +93,7 @@ pub fn save(editor: &mut Editor, state: &mut UiState) {
 /// Lays out every panel and returns the rectangle left for the 3D view, in points.
 pub fn show(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) -> egui::Rect {
     state.layout.clear();
-    status_bar(ui, editor);
+    status_bar(ui, editor, state);
     egui::Panel::left("catalog")
         .default_size(230.0)
         .show_inside(ui, |ui| {
@@ -111,7 +117,7 @@ pub fn show(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) -> egui
     rect
 }
 
-fn status_bar(ui: &mut egui::Ui, editor: &mut Editor) {
+fn status_bar(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
     egui::Panel::bottom("status").show_inside(ui, |ui| {
         ui.horizontal(|ui| {
             let lang = editor.lang();
@@ -130,13 +136,25 @@ fn status_bar(ui: &mut egui::Ui, editor: &mut Editor) {
                 triangles = triangles,
                 ms = ms
             ));
-            if let Some((done, all)) = editor.progress() {
+            // The render's tiles, the instruction book's pages.
+            let bar = |ui: &mut egui::Ui, (done, all): (usize, usize), key| {
                 ui.separator();
                 ui.add(
                     egui::ProgressBar::new(done as f32 / all.max(1) as f32)
-                        .desired_width(120.0)
-                        .text(tr!(lang, "status-tiles", done = done, all = all)),
+                        .desired_width(130.0)
+                        .text(tr!(lang, key, done = done, all = all)),
                 );
+            };
+            if let Some(tiles) = editor.progress() {
+                bar(ui, tiles, "status-tiles");
+            }
+            if let Some(pages) = editor.book_progress() {
+                bar(ui, pages, "book-pages");
+                let cancel = ui.small_button(lang.tr("cancel"));
+                state.record("book_cancel", &cancel);
+                if cancel.clicked() {
+                    editor.cancel_book();
+                }
             }
             ui.separator();
             let status = editor.status();
@@ -398,6 +416,8 @@ fn right_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
         editor.delete_selected();
     }
     ui.separator();
+    steps_section(ui, editor, state);
+    ui.separator();
 
     let Some(id) = editor.selected() else {
         ui.label(lang.tr("select-hint"));
@@ -516,6 +536,100 @@ fn right_panel(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
     }
 }
 
+/// The building steps: the current step (buttons, a slider whose last place is "all
+/// steps"), inserting and deleting a step, moving the selected part, automatic steps
+/// and the instruction book.
+fn steps_section(ui: &mut egui::Ui, editor: &mut Editor, state: &mut UiState) {
+    let lang = editor.lang();
+    ui.heading(lang.tr("steps-heading"));
+    let n = editor.step_count();
+    let current = editor.current_step();
+    ui.horizontal(|ui| {
+        let prev = ui.add_enabled(current != Some(0), egui::Button::new("◀"));
+        state.record("step_prev", &prev);
+        if prev.clicked() {
+            editor.previous_step();
+        }
+        let text = match current {
+            Some(k) => tr!(lang, "step-of", k = k + 1, n = n),
+            None => tr!(lang, "steps-all", n = n),
+        };
+        let label = ui.label(text);
+        state.record("step_label", &label);
+        let next = ui.add_enabled(current.is_some(), egui::Button::new("▶"));
+        state.record("step_next", &next);
+        if next.clicked() {
+            editor.next_step();
+        }
+    });
+    // Places 1..=n are the steps, n + 1 is "all steps".
+    let mut place = current.map_or(n + 1, |k| k + 1);
+    let slider = ui.add(egui::Slider::new(&mut place, 1..=n + 1).show_value(false));
+    state.record("step_slider", &slider);
+    if slider.changed() {
+        editor.set_step((place <= n).then(|| place - 1));
+    }
+    ui.label(lang.tr("steps-keys"));
+    ui.horizontal(|ui| {
+        let insert = ui.button(lang.tr("step-insert"));
+        state.record("step_insert", &insert);
+        if insert.clicked() {
+            editor.insert_step();
+        }
+        let delete = ui.add_enabled(
+            editor.can_delete_step(),
+            egui::Button::new(lang.tr("step-delete")),
+        );
+        state.record("step_delete", &delete);
+        if delete.clicked() {
+            editor.delete_step();
+        }
+    });
+    let selected = editor.selected().is_some();
+    ui.label(lang.tr("step-move"));
+    ui.horizontal_wrapped(|ui| {
+        for (name, key, to, enabled) in [
+            (
+                "step_move_here",
+                "step-move-here",
+                StepMove::Current,
+                current.is_some(),
+            ),
+            (
+                "step_move_earlier",
+                "step-move-earlier",
+                StepMove::Earlier,
+                true,
+            ),
+            ("step_move_later", "step-move-later", StepMove::Later, true),
+        ] {
+            let b = ui.add_enabled(selected && enabled, egui::Button::new(lang.tr(key)));
+            state.record(name, &b);
+            if b.clicked() {
+                editor.move_selected_to(to);
+            }
+        }
+    });
+    ui.horizontal(|ui| {
+        let auto = ui.button(lang.tr("steps-auto"));
+        state.record("auto_steps", &auto);
+        let max = ui.add(egui::DragValue::new(&mut state.max_per_step).range(1..=MAX_PER_STEP));
+        state.record("auto_steps_max", &max);
+        ui.label(lang.tr("steps-auto-max"));
+        if auto.clicked() {
+            editor.auto_steps(state.max_per_step);
+        }
+    });
+    let book = ui.add_enabled(
+        editor.book_progress().is_none(),
+        egui::Button::new(lang.tr("book")),
+    );
+    state.record("book", &book);
+    if book.clicked() {
+        state.book_dialog = Some("book.pdf".into());
+    }
+}
+
 fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
     let lang = editor.lang();
     let dialog = |field, title, action| path_dialog(ctx, lang, title, action, field);
@@ -527,6 +641,9 @@ fn dialogs(ctx: &egui::Context, editor: &mut Editor, state: &mut UiState) {
     }
     if let Some(path) = dialog(&mut state.export_dialog, "export-title", "export") {
         editor.export_png(&path);
+    }
+    if let Some(path) = dialog(&mut state.book_dialog, "book-title", "book-write") {
+        editor.write_book(&path);
     }
     if let Some(offer) = editor.recovery_offer().cloned() {
         // The title is the window's id: it stays the same in every language.
