@@ -1847,6 +1847,35 @@ mod tests {
         let pdf = std::fs::read(&book).expect("the book");
         assert!(pdf.starts_with(b"%PDF"));
 
+        // An LDraw model with steps of its own: the editor's book is the bytes
+        // `konstrukt instructions MODEL -o BOOK.pdf` writes.
+        let model = dir.join("two.ldr");
+        std::fs::write(
+            &model,
+            "0 Two\n1 4 0 0 0 1 0 0 0 1 0 0 0 1 3001.dat\n0 STEP\n1 1 0 -24 0 1 0 0 0 1 0 0 0 1 3001.dat\n",
+        )
+        .expect("written");
+        ed.open_file(&model);
+        let from_editor = dir.join("editor.pdf");
+        ed.write_book(&from_editor);
+        wait(&mut ed);
+        assert_eq!(ed.status().error(), None);
+        let from_cli = dir.join("cli.pdf");
+        let words = ["konstrukt", "instructions"].map(std::ffi::OsString::from);
+        let words = words
+            .into_iter()
+            .chain([model.into(), "-o".into(), from_cli.clone().into()]);
+        let cli = <crate::cli::Cli as clap::Parser>::try_parse_from(words).expect("parses");
+        let Some(crate::cli::Command::Instructions(args)) = cli.command else {
+            panic!("not the instructions command");
+        };
+        crate::instructions::run(&args).expect("the command line's book");
+        assert!(
+            std::fs::read(&from_editor).expect("the editor's book")
+                == std::fs::read(&from_cli).expect("the command line's book"),
+            "the two books differ"
+        );
+
         let cancelled = dir.join("cancelled.pdf");
         ed.write_book(&cancelled);
         ed.cancel_book();
