@@ -6,11 +6,11 @@ use anyhow::{Context, Result};
 use konstrukt_math::Camera;
 use konstrukt_math::glam::Vec3;
 use konstrukt_mesh::{LoadOptions, Mesh, MissingNormals, load_obj_normals};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The protocol's camera file, exactly.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ProtocolCamera {
     /// Eye point.

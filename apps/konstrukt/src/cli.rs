@@ -235,11 +235,25 @@ pub struct BenchArgs {
     /// For `phantoms`: the rotations phantoms are offered in (as `phantoms --orient`).
     #[arg(long, value_enum, default_value_t = OrientArg::Chosen)]
     pub orient: OrientArg,
-    /// The mesh, already in world space (raster and trace).
-    #[arg(long, required_if_eq_any([("task", "raster"), ("task", "trace")]))]
+    /// The mesh, already in world space (raster and trace; raster needs it unless
+    /// --scene is given).
+    #[arg(long, required_if_eq("task", "trace"), conflicts_with = "model")]
     pub obj: Option<PathBuf>,
-    /// The camera file of the protocol (raster and trace).
-    #[arg(long, required_if_eq_any([("task", "raster"), ("task", "trace")]))]
+    /// For `raster`: time the editor's design view instead of the protocol's task, on
+    /// this scene file or LDraw model: its colours and edge lines, with every kind of
+    /// culling (see --no-cull). Without --camera the model is framed at 1280×720, as
+    /// `render` frames it.
+    #[arg(long = "scene", id = "model", value_name = "MODEL")]
+    pub model: Option<PathBuf>,
+    /// With --scene: draw without frustum and occlusion culling.
+    #[arg(long, requires = "model")]
+    pub no_cull: bool,
+    /// With --scene: write the camera the model was drawn with, as a protocol camera
+    /// file, so that a peer can draw the model flattened to OBJ from the same view.
+    #[arg(long, requires = "model", value_name = "FILE")]
+    pub save_camera: Option<PathBuf>,
+    /// The camera file of the protocol (raster and trace; optional with --scene).
+    #[arg(long, required_if_eq("task", "trace"))]
     pub camera: Option<PathBuf>,
     /// Timed frames.
     #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100000))]

@@ -1,5 +1,6 @@
 //! What a frame is drawn with (settings) and what it produces (colour, depth, part ids).
 
+use crate::cull::Culling;
 use konstrukt_math::Color;
 use konstrukt_scene::{PartId, Pick};
 
@@ -50,6 +51,9 @@ pub struct RenderSettings {
     pub edge_lines: bool,
     /// Where nothing is drawn.
     pub background: Color,
+    /// Which meshes may be skipped before their triangles are transformed (all kinds
+    /// by default; see [`Culling`]).
+    pub culling: Culling,
 }
 
 impl RenderSettings {
@@ -65,7 +69,8 @@ impl RenderSettings {
         self.line_width() as f32 * 0.5 + 1.0
     }
 
-    /// `width × height`, no supersampling, Gouraud shading, edge lines, black background.
+    /// `width × height`, no supersampling, Gouraud shading, edge lines, black background,
+    /// every kind of culling.
     pub fn new(width: u32, height: u32) -> Self {
         Self {
             width,
@@ -75,6 +80,7 @@ impl RenderSettings {
             cull_back_faces: false,
             edge_lines: true,
             background: Color::BLACK,
+            culling: Culling::ALL,
         }
     }
 
@@ -93,6 +99,12 @@ impl RenderSettings {
     /// The same settings with edge lines on or off.
     pub fn with_edge_lines(mut self, on: bool) -> Self {
         self.edge_lines = on;
+        self
+    }
+
+    /// The same settings with other culling.
+    pub fn with_culling(mut self, culling: Culling) -> Self {
+        self.culling = culling;
         self
     }
 

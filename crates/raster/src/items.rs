@@ -49,6 +49,8 @@ pub(crate) struct Item<'a> {
     pub texture: Option<&'a Texture>,
     /// Part id, or phantom index for blended items.
     pub id: u32,
+    /// Its mesh's index in the scene's meshes; `None` for a phantom.
+    pub slot: Option<usize>,
     /// A translucent part's or a phantom's coverage (it is blended); `None` for an
     /// opaque part.
     pub alpha: Option<f32>,
@@ -110,6 +112,7 @@ impl<'a> Item<'a> {
             eye: Vec3::ZERO,
             texture,
             id,
+            slot: None,
             alpha: blend.map(|(alpha, _)| alpha),
             phantom: false,
             faces: Faces::All,
@@ -258,7 +261,7 @@ impl Lighting {
 
 /// Opaque parts first, in the scene's order, then translucent parts back to front,
 /// then phantoms: bands draw in this order, so translucent parts and phantoms blend
-/// over every opaque part.
+/// over every opaque part. Not numbered yet ([`number_items`]).
 pub(crate) fn build_items<'a>(
     scene: &'a RenderScene,
     overlay: &'a Overlay,
@@ -285,9 +288,10 @@ pub(crate) fn build_items<'a>(
             texture,
             inst.part,
             blend,
-            settings.cull_back_faces || mesh.cull_back_faces,
+            settings.cull_back_faces || (settings.culling.back_faces && mesh.cull_back_faces),
         );
         item.faces = faces;
+        item.slot = Some(inst.mesh);
         item.glazed = glazed[inst.mesh];
         item.edge_color = inst.edge_color.0;
         item.tinted = tinted[inst.mesh];
@@ -360,8 +364,13 @@ pub(crate) fn build_items<'a>(
         item.phantom = true;
         items.push(item);
     }
+    items
+}
+
+/// Numbers the items' vertices, triangles and lines one after the other, in order.
+pub(crate) fn number_items(items: &mut [Item<'_>]) {
     let (mut v, mut t, mut l) = (0, 0, 0);
-    for it in &mut items {
+    for it in items {
         it.first_vertex = v;
         it.first_tri = t;
         it.first_line = l;
@@ -369,7 +378,6 @@ pub(crate) fn build_items<'a>(
         t = it.tri_end();
         l = it.line_end();
     }
-    items
 }
 
 /// Calls `f(item, lo, hi)` for every item overlapping the global range `start..end`,

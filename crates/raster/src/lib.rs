@@ -57,6 +57,15 @@
 //!   Picking answers with a translucent part where it is the nearest translucent
 //!   thing over the opaque parts or the background, so a pane can be clicked on (see
 //!   [`Frame`]). Scenes without translucent parts draw exactly as before.
+//! - **Only what can be seen.** Before a mesh's vertices are transformed it is tested
+//!   whole ([`Culling`], all on by default): a mesh whose box is outside the view is
+//!   skipped (frustum culling), and so is one whose box lies behind a coarse depth
+//!   buffer of 8×8-sample tiles drawn from the largest faces of every opaque mesh
+//!   (occlusion culling). Both are conservative to the sample: a skipped mesh would
+//!   only have drawn fragments that fail the depth test, so **the picture is the same
+//!   bytes with culling on or off** (`tests/culling.rs` checks it on real models).
+//!   [`Rasterizer::stats`] says what was skipped. The benchmark protocol's task turns
+//!   culling off ([`Culling::NONE`]) and draws every triangle.
 //! - **Overlays last.** Phantoms are blended after every part, opaque and translucent,
 //!   depth-tested against the opaque ones but not writing depth, the highlighted one
 //!   brighter; the selected part gets an outline
@@ -100,6 +109,7 @@
 #![deny(missing_docs)]
 
 mod clip;
+mod cull;
 mod fill;
 mod frame;
 mod items;
@@ -110,5 +120,6 @@ mod post;
 mod setup;
 mod viewport;
 
+pub use cull::{Culling, RenderStats};
 pub use frame::{Frame, MAX_SAMPLES_PER_SIDE, NO_PART, NO_PHANTOM, RenderSettings, Shading};
 pub use pipeline::{Rasterizer, render};

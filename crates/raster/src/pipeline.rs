@@ -9,10 +9,12 @@
 //! each band reads the chunks' bins in chunk order and each bin in the order it was
 //! filled. The picture is therefore the same bytes on one thread or sixteen.
 use crate::clip::{MAX_CORNERS, clip_triangle};
+use crate::cull::{MeshInfo, RenderStats, cull};
 use crate::fill::{Band, Paint, draw_triangle};
 use crate::frame::{Frame, NO_PART, NO_PHANTOM, RenderSettings, Shading};
 use crate::items::{
-    Faces, Item, Lighting, build_items, clip_vertex, face_color, for_items, vertex_job,
+    Faces, Item, Lighting, build_items, clip_vertex, face_color, for_items, number_items,
+    vertex_job,
 };
 use crate::lines::{LINE_CHUNK, LineBins, bin_lines, draw_line, line_width};
 use crate::overlay::{MARKER_RADIUS, OUTLINE_WIDTH};
@@ -72,6 +74,7 @@ pub struct Rasterizer {
     tdepth: Vec<f32>,
     pdepth: Vec<f32>,
     frame: Frame,
+    stats: RenderStats,
 }
 
 impl std::fmt::Debug for Rasterizer {
@@ -94,6 +97,11 @@ impl Rasterizer {
         &self.frame
     }
 
+    /// What the last frame drew and what culling skipped.
+    pub fn stats(&self) -> RenderStats {
+        self.stats
+    }
+
     /// Draws `scene` with `overlay` on top and returns the frame. Runs on the current
     /// rayon pool.
     ///
@@ -113,7 +121,24 @@ impl Rasterizer {
             .camera
             .view_projection(settings.width, settings.height);
         let lighting = Lighting::new(scene);
-        let items = build_items(scene, overlay, settings, view_proj);
+        let mut items = build_items(scene, overlay, settings, view_proj);
+        let mut stats = RenderStats {
+            meshes: items.len(),
+            triangles: items.iter().map(|it| it.mesh.triangle_count()).sum(),
+            ..RenderStats::default()
+        };
+        if settings.culling.frustum || settings.culling.occlusion {
+            let occlusion = settings.culling.occlusion;
+            let infos: Vec<MeshInfo> = scene
+                .meshes
+                .par_iter()
+                .map(|m| MeshInfo::new(m, occlusion))
+                .collect();
+            cull(&mut items, &infos, settings, &vp, &mut stats);
+        }
+        number_items(&mut items);
+        stats.triangles_drawn = items.last().map_or(0, Item::tri_end);
+        self.stats = stats;
         let gouraud = settings.shading == Shading::Gouraud;
         let nverts = items.last().map_or(0, Item::vertex_end);
         let ntris = items.last().map_or(0, Item::tri_end);
@@ -139,6 +164,7 @@ impl Rasterizer {
             tdepth,
             pdepth,
             frame,
+            stats: _,
         } = self;
 
         // Vertex stage.

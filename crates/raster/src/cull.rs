@@ -1,0 +1,486 @@
+//! Culling of whole meshes before their triangles are transformed: those wholly
+//! outside the view (frustum culling) and those wholly behind what is drawn in front of
+//! them (occlusion culling). Both are conservative, so the picture is the same bytes
+//! with culling on or off.
+//!
+//! **Frustum.** A mesh's box (its vertices and the ends of its lines) is tested
+//! against the six planes of the view in clip space, the side planes moved out by a
+//! line's width and two samples: if every corner is outside one plane, so is every
+//! triangle and line of the mesh, and none of them covers a sample.
+//!
+//! **Occlusion.** A coarse depth buffer of [`TILE`]×[`TILE`] sample tiles holds, per
+//! tile, a depth that the finished depth buffer is sure to be at or in front of at
+//! every sample of the tile. It is built from each opaque mesh's largest triangles
+//! ([`OCCLUDER_TRIANGLES`] per mesh, those that will be drawn: facing the camera if the
+//! mesh is culled, inside every clip plane): a tile whose sample centres a triangle
+//! covers by the exact fill rule of `setup` gets at most the triangle's farthest
+//! vertex depth plus its polygon offset. Since the depth test only ever lowers a
+//! sample's depth, the finished buffer is at or in front of it. A mesh whose box lies
+//! wholly in front of the near plane and whose nearest corner is farther than every
+//! tile its screen rectangle touches would only draw fragments that fail the depth test
+//! (`LESS`) against the finished buffer, or that a nearer fragment overwrites: it is
+//! not drawn. Its lines, which are tested against the faces' depth after every opaque
+//! part, fail too. The margins ([`OCCLUDER_SLACK`], [`OCCLUDED_MARGIN`]) cover the
+//! rounding of interpolated depth in `f32` and the lines' bias towards the viewer.
+//!
+//! Phantoms are never culled: they are few and the editor's user is looking at them.
+
+use crate::frame::RenderSettings;
+use crate::items::Item;
+use crate::setup::{Setup, area2, is_drawn, sample_bounds};
+use crate::viewport::{ATTRS, SUB, SUB_BITS, ScreenVertex, Viewport};
+use konstrukt_math::Aabb;
+use konstrukt_math::glam::{Vec3, Vec4};
+use konstrukt_mesh::{Mesh, Paint as MeshPaint};
+use rayon::prelude::*;
+
+/// Samples on a side of a tile of the coarse depth buffer.
+pub(crate) const TILE: usize = 8;
+/// How many of a mesh's largest triangles stand for it in the coarse depth buffer.
+pub(crate) const OCCLUDER_TRIANGLES: usize = 32;
+/// Added to an occluding triangle's farthest depth: more than `f32` rounding of its
+/// depth plane at any sample it covers.
+pub(crate) const OCCLUDER_SLACK: f32 = 2.0e-6;
+/// How much farther than a tile's depth a mesh's nearest corner must be: the lines'
+/// bias towards the viewer (`lines::LINE_DEPTH_BIAS`), plus rounding.
+pub(crate) const OCCLUDED_MARGIN: f32 = 4.0e-6;
+/// Items per job of the coarse depth pass.
+const OCCLUDER_JOB: usize = 64;
+
+/// Which kinds of culling the rasterizer does. All on by default
+/// ([`RenderSettings::new`]); each can be turned off, and with frustum and occlusion
+/// culling off every triangle of the scene goes through the vertex stage, as the
+/// benchmark protocol's raster task asks.
+///
+/// [`RenderSettings::new`]: crate::RenderSettings::new
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Culling {
+    /// Skip meshes whose box is wholly outside the view. Never changes the picture.
+    pub frustum: bool,
+    /// Skip meshes wholly hidden behind the larger faces of opaque parts in front of
+    /// them (see the module docs). Never changes the picture.
+    pub occlusion: bool,
+    /// Skip the back faces of meshes that say they are consistently wound
+    /// ([`Mesh::cull_back_faces`]: LDraw's BFC-certified parts). Turning it off draws
+    /// them two-sided, which shows the faces LDraw says are invisible where a part is
+    /// open (the inside of a brick's walls seen from below).
+    ///
+    /// [`Mesh::cull_back_faces`]: konstrukt_mesh::Mesh::cull_back_faces
+    pub back_faces: bool,
+}
+
+impl Culling {
+    /// Every kind of culling (the design view's default).
+    pub const ALL: Self = Self {
+        frustum: true,
+        occlusion: true,
+        back_faces: true,
+    };
+    /// No frustum or occlusion culling; certified meshes' back faces are still skipped.
+    /// Every mesh of the scene is transformed and every triangle set up.
+    pub const NONE: Self = Self {
+        frustum: false,
+        occlusion: false,
+        back_faces: true,
+    };
+}
+
+impl Default for Culling {
+    fn default() -> Self {
+        Self::ALL
+    }
+}
+
+/// What the last frame drew, and what culling saved (see [`Rasterizer::stats`]).
+///
+/// Counts are of drawn meshes: a part whose mesh has translucent faces is drawn as two
+/// (its opaque faces, then its translucent ones) and counts twice.
+///
+/// [`Rasterizer::stats`]: crate::Rasterizer::stats
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderStats {
+    /// Meshes to draw before culling (parts and phantoms).
+    pub meshes: usize,
+    /// Meshes skipped because their box is outside the view.
+    pub frustum_culled: usize,
+    /// Meshes skipped because they are hidden behind others.
+    pub occlusion_culled: usize,
+    /// Triangles of every mesh before culling.
+    pub triangles: usize,
+    /// Triangles of the meshes drawn (each one set up, unless it faces away or lies
+    /// outside the view).
+    pub triangles_drawn: usize,
+}
+
+impl RenderStats {
+    /// Meshes drawn.
+    pub fn meshes_drawn(&self) -> usize {
+        self.meshes - self.frustum_culled - self.occlusion_culled
+    }
+}
+
+/// What culling needs of a distinct mesh, found once a frame.
+pub(crate) struct MeshInfo {
+    /// Its vertices and the ends of its lines.
+    bounds: Aabb,
+    /// Its largest triangles of an opaque colour.
+    occluders: Vec<[Vec3; 3]>,
+}
+
+impl MeshInfo {
+    /// The box, and with `occluders` the largest triangles, of `mesh`.
+    pub fn new(mesh: &Mesh, occluders: bool) -> Self {
+        let ends = mesh
+            .edges
+            .iter()
+            .flat_map(|e| e.ends)
+            .chain(mesh.conditional_edges.iter().flat_map(|e| e.ends));
+        let bounds = Aabb::from_points(mesh.positions.iter().copied().chain(ends));
+        let occluders = if occluders {
+            largest_triangles(mesh, OCCLUDER_TRIANGLES)
+        } else {
+            Vec::new()
+        };
+        Self { bounds, occluders }
+    }
+}
+
+/// The `k` triangles of `mesh` with the largest area among those of an opaque colour.
+fn largest_triangles(mesh: &Mesh, k: usize) -> Vec<[Vec3; 3]> {
+    let mut areas: Vec<(f32, u32)> = (0..mesh.triangle_count())
+        .filter(|&t| !matches!(mesh.face_paint(t), MeshPaint::Fixed(c) if c.alpha < 1.0))
+        .map(|t| {
+            let [a, b, c] = mesh.triangle(t);
+            ((b - a).cross(c - a).length_squared(), t as u32)
+        })
+        .filter(|(a, _)| *a > 0.0 && a.is_finite())
+        .collect();
+    if areas.len() > k {
+        // Largest first; ties by index, so the choice is the same on every run.
+        areas.select_nth_unstable_by(k - 1, |x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+        areas.truncate(k);
+    }
+    areas.sort_unstable_by_key(|&(_, t)| t);
+    areas
+        .into_iter()
+        .map(|(_, t)| mesh.triangle(t as usize))
+        .collect()
+}
+
+/// Where a mesh's box lies on screen.
+#[derive(Clone, Copy, Debug)]
+struct ScreenBox {
+    /// Smallest and largest sample x and y of the corners.
+    min: [f32; 2],
+    max: [f32; 2],
+    /// The nearest corner's window depth.
+    near: f32,
+}
+
+/// What the frustum test found.
+enum Place {
+    /// Wholly outside one plane.
+    Outside,
+    /// In view; where on screen if the box is wholly in front of the near plane.
+    Inside(Option<ScreenBox>),
+}
+
+/// Where `bounds` of `item` lies; the side planes are moved out by `margin` samples.
+fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
+    if bounds.is_empty() {
+        return Place::Outside; // no vertices, no lines
+    }
+    let kx = 1.0 + 2.0 * margin / vp.width as f32;
+    let ky = 1.0 + 2.0 * margin / vp.height as f32;
+    let mut out = [true; 6];
+    let mut front = true;
+    let mut sb = ScreenBox {
+        min: [f32::INFINITY; 2],
+        max: [f32::NEG_INFINITY; 2],
+        near: f32::INFINITY,
+    };
+    for corner in bounds.corners() {
+        let c: Vec4 = item.to_clip(corner);
+        // Written so that a NaN is outside no plane (it is never culled).
+        out[0] &= c.x < -kx * c.w;
+        out[1] &= c.x > kx * c.w;
+        out[2] &= c.y < -ky * c.w;
+        out[3] &= c.y > ky * c.w;
+        out[4] &= c.z < -c.w;
+        out[5] &= c.z > c.w;
+        if c.w > 0.0 && c.z >= -c.w && c.is_finite() {
+            let p = vp.project_unsnapped(c);
+            sb.min = [sb.min[0].min(p.x), sb.min[1].min(p.y)];
+            sb.max = [sb.max[0].max(p.x), sb.max[1].max(p.y)];
+            sb.near = sb.near.min(p.z);
+        } else {
+            front = false;
+        }
+    }
+    if out.iter().any(|&o| o) {
+        Place::Outside
+    } else {
+        Place::Inside(front.then_some(sb))
+    }
+}
+
+/// The coarse depth buffer: per tile, a depth the finished buffer is at or in front of.
+struct Coarse {
+    cols: usize,
+    rows: usize,
+    depth: Vec<f32>,
+}
+
+/// An occluding triangle on screen and the farthest depth it writes.
+type Occluder = ([ScreenVertex; 3], f32);
+
+/// Rows of samples per job of the coarse depth pass (whole tiles).
+const COARSE_BAND: usize = 8 * TILE;
+
+impl Coarse {
+    /// The coarse buffer of the drawn, unclipped triangles `tris`: each lowers the
+    /// samples it covers (by the fill rule) to its bound, and a tile takes the farthest
+    /// of its samples. Bands of rows are drawn in parallel; each sample keeps the
+    /// nearest bound, so the order of the triangles does not matter.
+    fn new(vp: &Viewport, tris: &[Occluder]) -> Self {
+        let (w, h) = (vp.width as usize, vp.height as usize);
+        let cols = w.div_ceil(TILE);
+        let rows = h.div_ceil(TILE);
+        let mut depth = vec![1.0; cols * rows];
+        depth
+            .par_chunks_mut(cols * (COARSE_BAND / TILE))
+            .enumerate()
+            .for_each(|(band, tiles)| {
+                let y0 = band * COARSE_BAND;
+                let nrows = COARSE_BAND.min(h - y0);
+                let mut samples = vec![1.0f32; w * nrows];
+                let limit = [y0 as i32, (y0 + nrows) as i32 - 1];
+                for (tri, bound) in tris {
+                    let top = tri[0].y.min(tri[1].y).min(tri[2].y) >> SUB_BITS;
+                    let bottom = tri[0].y.max(tri[1].y).max(tri[2].y) >> SUB_BITS;
+                    if bottom < limit[0] || top > limit[1] {
+                        continue;
+                    }
+                    let Some(setup) = Setup::new(tri, vp.width, limit) else {
+                        continue;
+                    };
+                    setup.spans(|r, first, last| {
+                        let row = (r as usize - y0) * w;
+                        for d in &mut samples[row + first as usize..=row + last as usize] {
+                            *d = d.min(*bound);
+                        }
+                    });
+                }
+                for (k, tile) in tiles.iter_mut().enumerate() {
+                    let (ty, tx) = (k / cols, k % cols);
+                    let (r0, c0) = (ty * TILE, tx * TILE);
+                    let (r1, c1) = ((r0 + TILE).min(nrows), (c0 + TILE).min(w));
+                    let mut far = 0.0f32;
+                    for r in r0..r1 {
+                        for &d in &samples[r * w + c0..r * w + c1] {
+                            far = far.max(d);
+                        }
+                    }
+                    *tile = far;
+                }
+            });
+        Self { cols, rows, depth }
+    }
+
+    /// Whether everything inside `sb`, grown by `margin` samples, is farther than the
+    /// coarse buffer.
+    fn hides(&self, sb: &ScreenBox, margin: f32) -> bool {
+        let t = TILE as f32;
+        let x0 = ((sb.min[0] - margin) / t).floor().max(0.0) as usize;
+        let y0 = ((sb.min[1] - margin) / t).floor().max(0.0) as usize;
+        let x1 = (((sb.max[0] + margin) / t).floor().max(0.0) as usize).min(self.cols - 1);
+        let y1 = (((sb.max[1] + margin) / t).floor().max(0.0) as usize).min(self.rows - 1);
+        if x0 > x1 || y0 > y1 || !sb.near.is_finite() {
+            return false;
+        }
+        let limit = sb.near - OCCLUDED_MARGIN;
+        (y0..=y1).all(|y| {
+            self.depth[y * self.cols + x0..=y * self.cols + x1]
+                .iter()
+                .all(|&d| d < limit)
+        })
+    }
+}
+
+/// The triangles of `tris` (of `item`) that will be drawn unclipped, on screen, with
+/// the farthest depth each writes.
+fn occluders(item: &Item<'_>, tris: &[[Vec3; 3]], vp: &Viewport, out: &mut Vec<Occluder>) {
+    for tri in tris {
+        let clip = tri.map(|p| item.to_clip(p));
+        if clip.iter().any(|&c| vp.outcode(c) != 0) {
+            continue; // clipped: left out, which is safe
+        }
+        let mut v = clip.map(|c| vp.project(c, &[0.0; ATTRS]));
+        let mut area = area2(&v);
+        if !is_drawn(area, item.cull, item.mirrored) {
+            continue;
+        }
+        if area < 0 {
+            v.swap(1, 2);
+            area = -area;
+        }
+        if sample_bounds(&v, vp.width, vp.height).is_none() {
+            continue;
+        }
+        out.push((v, depth_bound(&v, area, item.depth_offset)));
+    }
+}
+
+/// The farthest depth a triangle writes (oriented to positive `area`): its farthest
+/// vertex plus the polygon offset the fill loop adds (`fill::fill`), plus slack.
+fn depth_bound(v: &[ScreenVertex; 3], area: i64, depth_offset: f32) -> f32 {
+    let zmax = v[0].z.max(v[1].z).max(v[2].z);
+    let mut offset = 0.0;
+    if depth_offset > 0.0 {
+        let s = 1.0 / SUB as f64;
+        let d = |i: usize| {
+            (
+                (v[i].x - v[0].x) as f64 * s,
+                (v[i].y - v[0].y) as f64 * s,
+                (v[i].z - v[0].z) as f64,
+            )
+        };
+        let ((d1x, d1y, g1), (d2x, d2y, g2)) = (d(1), d(2));
+        let inv_area = 1.0 / (area as f64 * s * s);
+        let ddx = (g1 * d2y - g2 * d1y) * inv_area;
+        let ddy = (g2 * d1x - g1 * d2x) * inv_area;
+        offset = (depth_offset as f64 * ddx.abs().max(ddy.abs()) * 1.01) as f32;
+    }
+    zmax + offset + OCCLUDER_SLACK
+}
+
+/// Drops the items that cannot show, as `settings.culling` asks, and counts them into
+/// `stats`. `infos` are per mesh slot of the scene; phantoms are kept. The order of
+/// the items that stay does not change.
+pub(crate) fn cull(
+    items: &mut Vec<Item<'_>>,
+    infos: &[MeshInfo],
+    settings: &RenderSettings,
+    vp: &Viewport,
+    stats: &mut RenderStats,
+) {
+    let culling = settings.culling;
+    if !culling.frustum && !culling.occlusion {
+        return;
+    }
+    // Lines reach half their width past their ends' projections; and a sample.
+    let margin = settings.line_width() as f32 + 2.0;
+    let places: Vec<Place> = items
+        .par_iter()
+        .map(|item| match item.slot {
+            Some(slot) => place(item, &infos[slot].bounds, vp, margin),
+            None => Place::Inside(None),
+        })
+        .collect();
+    let mut keep: Vec<bool> = places
+        .iter()
+        .map(|p| !culling.frustum || !matches!(p, Place::Outside))
+        .collect();
+    stats.frustum_culled = keep.iter().filter(|k| !**k).count();
+
+    if culling.occlusion {
+        let occluders_of: Vec<usize> = (0..items.len())
+            .filter(|&i| keep[i] && items[i].alpha.is_none() && items[i].slot.is_some())
+            .collect();
+        let tris: Vec<Occluder> = occluders_of
+            .par_chunks(OCCLUDER_JOB)
+            .map(|job| {
+                let mut out = Vec::new();
+                for &i in job {
+                    if let Some(slot) = items[i].slot {
+                        occluders(&items[i], &infos[slot].occluders, vp, &mut out);
+                    }
+                }
+                out
+            })
+            .flatten_iter()
+            .collect();
+        let coarse = Coarse::new(vp, &tris);
+        let hidden: Vec<bool> = items
+            .par_iter()
+            .zip(&places)
+            .zip(&keep)
+            .map(|((item, place), &kept)| {
+                kept && !item.phantom
+                    && matches!(place, Place::Inside(Some(sb)) if coarse.hides(sb, margin))
+            })
+            .collect();
+        for (k, h) in keep.iter_mut().zip(&hidden) {
+            if *h {
+                *k = false;
+                stats.occlusion_culled += 1;
+            }
+        }
+    }
+    let mut flags = keep.iter();
+    items.retain(|_| *flags.next().unwrap_or(&true));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_mesh::StandardPart;
+
+    #[test]
+    fn largest_triangles_are_the_largest_opaque_ones() {
+        // Three separate right triangles of legs 1, 3 and 2; the largest is see-through.
+        let leg = |k: f32| [Vec3::ZERO, Vec3::new(k, 0.0, 0.0), Vec3::new(0.0, k, 0.0)];
+        let positions: Vec<Vec3> = [1.0, 3.0, 2.0].into_iter().flat_map(leg).collect();
+        let glass = konstrukt_mesh::Rgba {
+            rgb: konstrukt_math::Color::WHITE,
+            alpha: 0.5,
+        };
+        let mesh = Mesh {
+            normals: vec![Vec3::Z; positions.len()],
+            positions,
+            indices: vec![[0, 1, 2], [3, 4, 5], [6, 7, 8]],
+            face_colors: vec![
+                MeshPaint::Inherit,
+                MeshPaint::Fixed(glass),
+                MeshPaint::Inherit,
+            ],
+            ..Mesh::default()
+        };
+        assert_eq!(largest_triangles(&mesh, 1), vec![mesh.triangle(2)]);
+        // In the mesh's order, the translucent one left out.
+        assert_eq!(
+            largest_triangles(&mesh, 5),
+            vec![mesh.triangle(0), mesh.triangle(2)]
+        );
+    }
+
+    #[test]
+    fn bounds_hold_the_lines() {
+        let mut mesh = StandardPart::Cube.generate();
+        mesh.edges.push(konstrukt_mesh::EdgeLine {
+            ends: [Vec3::ZERO, Vec3::new(0.0, 5.0, 0.0)],
+            paint: MeshPaint::Inherit,
+        });
+        let info = MeshInfo::new(&mesh, false);
+        assert_eq!(info.bounds.max.y, 5.0);
+        assert!(info.occluders.is_empty());
+    }
+
+    #[test]
+    fn depth_bound_covers_the_offset() {
+        let v = |x: i32, y: i32, z: f32| ScreenVertex {
+            x: x * SUB as i32,
+            y: y * SUB as i32,
+            z,
+            ..ScreenVertex::default()
+        };
+        // Depth grows by 0.01 per sample along x.
+        let tri = [v(0, 0, 0.5), v(10, 0, 0.6), v(0, 10, 0.5)];
+        let area = area2(&tri);
+        assert!(area > 0);
+        let plain = depth_bound(&tri, area, 0.0);
+        assert!(plain >= 0.6 && plain < 0.6 + 1e-5);
+        let pushed = depth_bound(&tri, area, 1.5);
+        assert!(pushed >= 0.6 + 0.015, "{pushed}");
+    }
+}
