@@ -12,16 +12,20 @@
 //! tile, a depth that the finished depth buffer is sure to be at or in front of at
 //! every sample of the tile. It is built from each opaque mesh's largest triangles
 //! ([`OCCLUDER_TRIANGLES`] per mesh, those that will be drawn: facing the camera if the
-//! mesh is culled, inside every clip plane): a tile whose sample centres a triangle
-//! covers by the exact fill rule of `setup` gets at most the triangle's farthest
-//! vertex depth plus its polygon offset. Since the depth test only ever lowers a
-//! sample's depth, the finished buffer is at or in front of it. A mesh whose box lies
-//! wholly in front of the near plane and whose nearest corner is farther than every
-//! tile its screen rectangle touches would only draw fragments that fail the depth test
-//! (`LESS`) against the finished buffer, or that a nearer fragment overwrites: it is
-//! not drawn. Its lines, which are tested against the faces' depth after every opaque
-//! part, fail too. The margins ([`OCCLUDER_SLACK`], [`OCCLUDED_MARGIN`]) cover the
-//! rounding of interpolated depth in `f32` and the lines' bias towards the viewer.
+//! mesh is culled, inside every clip plane): each sample that a triangle covers by the
+//! exact fill rule of `setup` gets at most the triangle's farthest vertex depth plus
+//! its polygon offset, and a tile takes the farthest of its samples. Since the depth
+//! test only ever lowers a sample's depth, the finished buffer is at or in front of
+//! it. A mesh whose box lies wholly in front of the near plane and whose nearest
+//! corner is farther than every tile its screen rectangle touches would only draw
+//! fragments that fail the depth test (`LESS`) against the finished buffer, or that a
+//! nearer fragment overwrites: it is not drawn. Its lines, which are tested against the
+//! faces' depth after every opaque part, fail too, and so would a translucent part's
+//! faces. The margins ([`OCCLUDER_SLACK`], [`OCCLUDED_MARGIN`]) cover the rounding of
+//! interpolated depth in `f32` and the lines' bias towards the viewer.
+//!
+//! The test is per mesh, before any of its vertices is transformed: a part that shows
+//! a little is drawn whole, studs and tubes hidden inside it included.
 //!
 //! Phantoms are never culled: they are few and the editor's user is looking at them.
 
