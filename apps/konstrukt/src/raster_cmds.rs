@@ -93,13 +93,16 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// Frame times in ms, the last frame's RGBA and its stats.
+type Timed = (Vec<f64>, Vec<u8>, RenderStats);
+
 /// Draws `scene` 3 times untimed, then `args.frames` times timed, on `args.threads`
 /// workers: the workers used, the frame times in ms, the last frame and its stats.
 fn time_frames(
     args: &BenchArgs,
     scene: &RenderScene,
     settings: &RenderSettings,
-) -> Result<(usize, (Vec<f64>, Vec<u8>, RenderStats))> {
+) -> Result<(usize, Timed)> {
     let frames = args.frames as usize;
     crate::with_threads(args.threads, || {
         let mut raster = Rasterizer::new();

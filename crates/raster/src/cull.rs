@@ -483,7 +483,7 @@ mod tests {
         let area = area2(&tri);
         assert!(area > 0);
         let plain = depth_bound(&tri, area, 0.0);
-        assert!(plain >= 0.6 && plain < 0.6 + 1e-5);
+        assert!((0.6..0.6 + 1e-5).contains(&plain), "{plain}");
         let pushed = depth_bound(&tri, area, 1.5);
         assert!(pushed >= 0.6 + 0.015, "{pushed}");
     }
