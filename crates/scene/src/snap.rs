@@ -12,8 +12,8 @@ use crate::studs::{Plug, Studs, aligned, world_plugs};
 use konstrukt_ldraw::PartConnectors;
 use konstrukt_math::Transform;
 use konstrukt_math::glam::{Quat, Vec2, Vec3};
-use std::collections::{HashMap, HashSet, VecDeque};
 use rayon::prelude::*;
+use std::collections::{HashMap, HashSet, VecDeque};
 use std::sync::{Arc, OnceLock};
 
 /// Two faces face each other when their normals' dot product is below `-(1 - this)`.
@@ -235,8 +235,10 @@ impl Snapper {
                 continue;
             }
             let (pf, cf) = (c.parent_face as usize, c.child_face as usize);
-            let (Some(a), Some(b)) = (self.placed[pi].faces().get(pf), self.placed[ci].faces().get(cf))
-            else {
+            let (Some(a), Some(b)) = (
+                self.placed[pi].faces().get(pf),
+                self.placed[ci].faces().get(cf),
+            ) else {
                 continue;
             };
             let tol = collide::tolerance(&self.placed[pi].posed, &self.placed[ci].posed);
@@ -552,9 +554,7 @@ impl Snapper {
                     };
                     studs.near(here.position, |s| {
                         let plug = &studs.plugs[s as usize];
-                        if !studs.engaged[s as usize]
-                            && fit(j, plug.class)
-                            && aligned(&here, plug)
+                        if !studs.engaged[s as usize] && fit(j, plug.class) && aligned(&here, plug)
                         {
                             attachments.push((
                                 plug.part,
