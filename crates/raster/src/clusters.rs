@@ -168,8 +168,9 @@ fn runs_of(boxes: &[Aabb]) -> Vec<[u32; 2]> {
 /// Where to split a run of triangles with boxes `boxes`, or `None` to keep it whole.
 fn split(boxes: &[Aabb]) -> Option<usize> {
     let n = boxes.len();
+    const _: () = assert!(2 * MIN_SIDE <= CLUSTER_TRIANGLES);
     if n < 2 * MIN_SIDE {
-        return (n > CLUSTER_TRIANGLES).then_some(n / 2); // only for tiny MIN_SIDE
+        return None; // too short to split, and short enough to keep
     }
     // Boxes of every prefix and suffix.
     let mut suffix = vec![Aabb::EMPTY; n + 1];
