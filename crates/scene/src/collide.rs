@@ -6,6 +6,9 @@
 //! diagonal); parts that only touch (flush faces, an edge on a face) do not overlap. The
 //! test per pair:
 //!
+//! - two LDraw parts: a cell centre of the LDU lattice inside both (`voxels.rs`), for
+//!   parts in quarter turns and for parts turned otherwise (resampled in their pose);
+//!   where a resampled part's cells only neighbour the other's, the mesh test below;
 //! - both convex (every standard part): convex–convex contact, whose depth is the true
 //!   penetration depth (GJK, then EPA);
 //! - otherwise: contact of the shapes with the non-convex ones as triangle meshes,
@@ -24,7 +27,13 @@ use crate::voxels::{self, Turn, Voxels};
 use konstrukt_math::glam::{Quat, Vec3};
 use konstrukt_math::{Aabb, Transform};
 use konstrukt_mesh::Mesh;
-use std::sync::{Arc, OnceLock};
+use rustc_hash::FxHashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// Turned poses (rotation and sub-cell offset) of one collider whose solid is kept
+/// resampled on the world lattice; past this many, further poses keep the mesh test, so
+/// a part turned every which way cannot fill memory.
+const RESAMPLED_POSES: usize = 256;
 
 /// Penetration allowed between touching parts, as a fraction of the smaller part's
 /// bounding-box diagonal ([`PartShape::size`]).
@@ -190,13 +199,32 @@ pub(crate) struct Collider {
     lattice: Lattice,
 }
 
-/// A collider's solid on the LDU lattice ([`Voxels`]) and its quarter turns, each built
-/// once, when a pose first needs it.
+/// A part's solid resampled on the world lattice in a pose that is not a quarter turn,
+/// and that grid grown by a cell ([`Voxels::dilated`]).
+#[derive(Debug, Clone)]
+struct Resampled {
+    grid: Arc<Voxels>,
+    around: Arc<Voxels>,
+}
+
+/// A posed part's solid on the world lattice ([`Posed::on_lattice`]).
+struct OnLattice<'a> {
+    grid: &'a Voxels,
+    /// The grid grown by a cell, for a resampled solid (`None` for a quarter turn).
+    around: Option<&'a Voxels>,
+    /// The grid's offset in cells.
+    cells: Vec3,
+}
+
+/// A collider's solid on the LDU lattice ([`Voxels`]): its quarter turns, and its
+/// solid resampled in other poses, each built once, when a pose first needs it.
 #[derive(Debug)]
 struct Lattice {
     wanted: bool,
     base: OnceLock<Option<Arc<Voxels>>>,
     turned: [OnceLock<Arc<Voxels>>; 48],
+    /// Keyed by the rotation's and the sub-cell offset's bits ([`Collider::resampled`]).
+    resampled: Mutex<FxHashMap<[u32; 7], Arc<OnceLock<Option<Resampled>>>>>,
 }
 
 impl Lattice {
@@ -205,6 +233,7 @@ impl Lattice {
             wanted,
             base: OnceLock::new(),
             turned: std::array::from_fn(|_| OnceLock::new()),
+            resampled: Mutex::new(FxHashMap::default()),
         }
     }
 }
@@ -251,6 +280,65 @@ impl Collider {
                 .get_or_init(|| Arc::new(base.turned(turn)))
                 .clone(),
         )
+    }
+
+    /// The solid posed by `rotation` (not a quarter turn) and `translation`, sampled at
+    /// the world lattice's cell centres, with its offset in whole cells: `None` when
+    /// this collider has no lattice, the grid would be too large, or too many poses are
+    /// kept already. Built once per rotation and sub-cell offset (every instance of a
+    /// part turned alike, every candidate of a new part on one stud grid, shares it).
+    fn resampled(&self, rotation: Quat, translation: Vec3) -> Option<(Resampled, Vec3)> {
+        let Kind::Mesh {
+            positions, tris, ..
+        } = &self.kind
+        else {
+            return None;
+        };
+        if !self.lattice.wanted {
+            return None;
+        }
+        let cells = translation / voxels::CELL;
+        if !cells.is_finite() || cells.abs().max_element() > 1e8 {
+            return None;
+        }
+        // Whole cells apart, and the rest within a cell (float noise rounds to whole).
+        let mut whole = cells.floor();
+        let mut frac = cells - whole;
+        for k in 0..3 {
+            if frac[k] > 1.0 - voxels::SNAP {
+                whole[k] += 1.0;
+                frac[k] = 0.0;
+            } else if frac[k] < voxels::SNAP {
+                frac[k] = 0.0;
+            }
+        }
+        let r = rotation.to_array().map(f32::to_bits);
+        let f = frac.to_array().map(f32::to_bits);
+        let key = [r[0], r[1], r[2], r[3], f[0], f[1], f[2]];
+        let slot = {
+            let mut map = self
+                .lattice
+                .resampled
+                .lock()
+                .unwrap_or_else(|e| e.into_inner());
+            if let Some(slot) = map.get(&key) {
+                slot.clone()
+            } else if map.len() < RESAMPLED_POSES {
+                map.entry(key).or_default().clone()
+            } else {
+                return None;
+            }
+        };
+        let grid = slot.get_or_init(|| {
+            let offset = frac * voxels::CELL;
+            let posed: Vec<Vec3> = positions.iter().map(|&p| rotation * p + offset).collect();
+            let bounds = Aabb::from_points(posed.iter().copied());
+            Voxels::from_mesh(&posed, tris, &bounds).map(|g| Resampled {
+                around: Arc::new(g.dilated()),
+                grid: Arc::new(g),
+            })
+        });
+        grid.clone().map(|g| (g, whole))
     }
 
     fn solid(&self) -> Option<Solid<'_>> {
@@ -368,8 +456,12 @@ pub(crate) struct Posed {
     /// World bounds (of the rotated local bounds: conservative).
     pub(crate) aabb: Aabb,
     /// The solid on the LDU lattice, turned, and the translation in cells, when the
-    /// part has one and the pose is a quarter turn.
+    /// part has one and the pose is a quarter turn (other poses resample the solid when
+    /// a test first needs it: [`Posed::on_lattice`]).
     lattice: Option<(Arc<Voxels>, Vec3)>,
+    /// The solid resampled in this pose and its offset in cells, looked up in the
+    /// collider's cache when a test first needs it.
+    resampled: OnceLock<Option<(Resampled, Vec3)>>,
 }
 
 impl Posed {
@@ -385,12 +477,34 @@ impl Posed {
         };
         Self {
             lattice,
+            resampled: OnceLock::new(),
             pose: Pose::new(t.rotation, t.translation),
             rotation: t.rotation,
             translation: t.translation,
             collider,
             aabb,
         }
+    }
+
+    /// The solid on the world lattice and its offset in cells: turned, for a quarter
+    /// turn; resampled in its pose otherwise ([`Collider::resampled`]).
+    fn on_lattice(&self) -> Option<OnLattice<'_>> {
+        if let Some((grid, cells)) = &self.lattice {
+            return Some(OnLattice {
+                grid,
+                around: None,
+                cells: *cells,
+            });
+        }
+        let (r, cells) = self
+            .resampled
+            .get_or_init(|| self.collider.resampled(self.rotation, self.translation))
+            .as_ref()?;
+        Some(OnLattice {
+            grid: &r.grid,
+            around: Some(&r.around),
+            cells: *cells,
+        })
     }
 
     fn to_local(&self, world: Vec3) -> Vec3 {
@@ -432,15 +546,39 @@ pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
     if !boxes_overlap(&a.aabb, &b.aabb, tol) {
         return false;
     }
-    // Two LDraw parts in quarter turns: some cell centre inside both, at the whole-LDU
-    // offsets that bracket theirs (`voxels.rs`).
-    if let (Some((va, ta)), Some((vb, tb))) = (&a.lattice, &b.lattice)
-        && let Some(offsets) = voxels::offsets(*tb - *ta, tol / voxels::CELL)
+    // Two LDraw parts: some cell centre inside both, at the whole-LDU offsets that
+    // bracket theirs (`voxels.rs`).
+    if a.collider.lattice.wanted
+        && b.collider.lattice.wanted
+        && let Some(la) = a.on_lattice()
+        && let Some(lb) = b.on_lattice()
+        && let Some(offsets) = voxels::offsets(lb.cells - la.cells, tol / voxels::CELL)
     {
-        return offsets
-            .into_iter()
-            .any(|o| voxels::overlap(va, [0; 3], vb, o));
+        let hit =
+            |ga: &Voxels, gb: &Voxels| offsets.iter().any(|&o| voxels::overlap(ga, [0; 3], gb, o));
+        if hit(la.grid, lb.grid) {
+            return true;
+        }
+        // A part off the quarter turns is resampled in its pose, and its surfaces lie
+        // anywhere between cell centres: an interpenetration thinner than a cell can
+        // miss every centre. Where no cell of one is even a neighbour of a cell of
+        // the other the parts are apart; where they are (parts touching, or within a
+        // cell), the mesh test decides.
+        let near = match (&la.around, &lb.around) {
+            (None, None) => return false,
+            (Some(around), _) => hit(around, lb.grid),
+            (None, Some(around)) => hit(la.grid, around),
+        };
+        if !near {
+            return false;
+        }
     }
+    meshes_overlap(a, b, tol)
+}
+
+/// The mesh test of [`overlap`] (boxes already overlap): containment samples, then the
+/// penetration depth of the shapes.
+fn meshes_overlap(a: &Posed, b: &Posed, tol: f32) -> bool {
     let (Some(sa), Some(sb)) = (a.collider.solid(), b.collider.solid()) else {
         return false;
     };
@@ -694,13 +832,113 @@ mod tests {
     /// The lattice solid of real LDraw parts (studs on a brick's top, tubes under it,
     /// slopes, round parts) agrees with the winding-number solid the mesh test uses at
     /// the cell centres not within a tenth of an LDU of the surface.
-    #[test]
-    fn ldraw_lattice_solids_agree_with_the_winding_number() {
+    fn starter_assets() -> crate::Assets {
         let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
         let lib = konstrukt_ldraw::Library::open(std::path::Path::new(&format!("{root}/ldraw")))
             .expect("the starter library");
         let mut assets = crate::Assets::new(format!("{root}/parts"));
         assets.set_library(Arc::new(lib));
+        assets
+    }
+
+    /// A part turned off the quarter turns is resampled on the world lattice, and the
+    /// lattice gives the mesh test's answer wherever the parts are clearly apart,
+    /// clearly sunk into each other, or resting on each other's faces.
+    #[test]
+    fn turned_ldraw_parts_on_the_lattice_agree_with_the_mesh_test() {
+        let mut assets = starter_assets();
+        let ldu = voxels::CELL;
+        let posed = |assets: &mut crate::Assets, name: &str, yaw: f32, at: Vec3| {
+            let c = assets
+                .collider(&crate::PartSource::ldraw(name, 4), Vec3::ONE)
+                .expect(name);
+            let t = Transform::new(at * ldu, Quat::from_rotation_y(yaw.to_radians()), Vec3::ONE);
+            Posed::new(c, &t)
+        };
+        // (lower part, upper part, the upper's yaw, its offset in LDU, overlap?), in
+        // konstrukt's frame (+y up): a brick's body spans y from -24 to 0 LDU, its studs
+        // 0 to 4, a plate's body -8 to 0.
+        let cases: &[(&str, &str, f32, [f32; 3], bool)] = &[
+            // Resting on the studs' tops, turned 45°: touching only.
+            ("3003.dat", "3003.dat", 45.0, [0.0, 28.0, 0.0], false),
+            // Its body on the lower's top face, turned 45°: the studs cut into it.
+            ("3003.dat", "3003.dat", 45.0, [0.0, 24.0, 0.0], true),
+            // Turned 10° and sunk 2 LDU into the lower's studs and body.
+            ("3001.dat", "3001.dat", 10.0, [0.0, 22.0, 0.0], true),
+            // Side by side, turned 30°, 6 LDU clear of each other's corners.
+            ("3003.dat", "3003.dat", 30.0, [54.0, 0.0, 0.0], false),
+            // A slope turned 20° beside a brick, its body 10 LDU into the brick's.
+            ("3001.dat", "3039.dat", 20.0, [30.0, 0.0, 0.0], true),
+            // A plate turned 30°, 1 LDU clear above a brick's studs.
+            ("3001.dat", "3022.dat", 30.0, [0.0, 13.0, 0.0], false),
+            // The same plate inside the brick's hollow underside, among its tubes.
+            ("3001.dat", "3022.dat", 30.0, [0.0, -13.0, 0.0], true),
+        ];
+        for &(lower, upper, yaw, at, want) in cases {
+            let a = posed(&mut assets, lower, 0.0, Vec3::ZERO);
+            let b = posed(&mut assets, upper, yaw, Vec3::from_array(at));
+            assert!(
+                b.lattice.is_none(),
+                "{upper} at {yaw}° is not a quarter turn"
+            );
+            assert!(b.on_lattice().is_some(), "{upper} is resampled");
+            let tol = tolerance(&a, &b);
+            let meshes = meshes_overlap(&a, &b, tol) || meshes_overlap(&b, &a, tol);
+            assert_eq!(meshes, want, "mesh test: {upper} at {yaw}°, {at:?}");
+            assert_eq!(overlap(&a, &b), want, "lattice: {upper} at {yaw}°, {at:?}");
+            assert_eq!(overlap(&b, &a), want, "lattice, swapped: {upper}, {at:?}");
+            // Both turned alike, and both resampled: the same answers.
+            let a2 = posed(&mut assets, lower, 15.0, Vec3::ZERO);
+            let rot = Quat::from_rotation_y(15f32.to_radians());
+            let b2 = {
+                let c = b.collider.clone();
+                let t = Transform::new(
+                    rot * Vec3::from_array(at) * ldu,
+                    rot * Quat::from_rotation_y(yaw.to_radians()),
+                    Vec3::ONE,
+                );
+                Posed::new(c, &t)
+            };
+            assert_eq!(overlap(&a2, &b2), want, "both turned: {upper}, {at:?}");
+        }
+    }
+
+    #[test]
+    fn resampled_poses_are_kept_once_and_capped() {
+        let mut assets = starter_assets();
+        let c = assets
+            .collider(&crate::PartSource::ldraw("3005.dat", 4), Vec3::ONE)
+            .expect("3005");
+        let q = Quat::from_rotation_y(0.3);
+        // The same rotation at whole-LDU offsets shares one grid.
+        let (g1, w1) = c
+            .resampled(q, Vec3::new(20.0, 0.0, 0.0) * voxels::CELL)
+            .expect("grid");
+        let (g2, w2) = c
+            .resampled(q, Vec3::new(-7.0, 24.0, 3.0) * voxels::CELL)
+            .expect("grid");
+        assert!(Arc::ptr_eq(&g1.grid, &g2.grid));
+        assert!(g1.around.count() > g1.grid.count());
+        assert_eq!(
+            (w1, w2),
+            (Vec3::new(20.0, 0.0, 0.0), Vec3::new(-7.0, 24.0, 3.0))
+        );
+        for i in 0..RESAMPLED_POSES {
+            let _ = c.resampled(Quat::from_rotation_y(0.001 * i as f32 + 1.0), Vec3::ZERO);
+        }
+        assert!(
+            c.resampled(Quat::from_rotation_y(2.5), Vec3::ZERO)
+                .is_none()
+        );
+        assert!(
+            c.resampled(q, Vec3::ZERO).is_some(),
+            "a kept pose is still there"
+        );
+    }
+
+    #[test]
+    fn ldraw_lattice_solids_agree_with_the_winding_number() {
+        let mut assets = starter_assets();
         let identity = Turn::of(Quat::IDENTITY).expect("the identity is a quarter turn");
         for name in [
             "3001.dat",

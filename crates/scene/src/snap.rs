@@ -857,30 +857,36 @@ fn placements(target: &AttachFace, face: &AttachFace, tol: f32) -> Vec<Vec3> {
 /// Finds translations within `eps` of one seen before, through a hash grid.
 struct Merger {
     eps: f32,
+    /// Cell edge: four times `eps`, cells centred on multiples of it, so a translation on
+    /// a stud grid looks in one cell, and one near a cell's border in two per axis.
+    cell: f32,
     cells: rustc_hash::FxHashMap<[i64; 3], Vec<(Vec3, usize)>>,
 }
 
 impl Merger {
     fn new(eps: f32) -> Self {
+        let eps = eps.max(f32::MIN_POSITIVE);
         Self {
-            eps: eps.max(f32::MIN_POSITIVE),
+            eps,
+            cell: 4.0 * eps,
             cells: rustc_hash::FxHashMap::default(),
         }
     }
 
     fn key(&self, t: Vec3) -> [i64; 3] {
-        let k = (t / self.eps).floor();
+        let k = (t / self.cell + 0.5).floor();
         [k.x as i64, k.y as i64, k.z as i64]
     }
 
     /// The slot of an earlier translation within `eps` of `t`, or `None` after
     /// recording `t` under `slot`.
     fn find_or_insert(&mut self, t: Vec3, slot: usize) -> Option<usize> {
-        let [x, y, z] = self.key(t);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    if let Some(list) = self.cells.get(&[x + dx, y + dy, z + dz]) {
+        let lo = self.key(t - Vec3::splat(self.eps));
+        let hi = self.key(t + Vec3::splat(self.eps));
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    if let Some(list) = self.cells.get(&[x, y, z]) {
                         for &(p, s) in list {
                             if (p - t).abs().max_element() <= self.eps {
                                 return Some(s);
@@ -890,7 +896,7 @@ impl Merger {
                 }
             }
         }
-        self.cells.entry([x, y, z]).or_default().push((t, slot));
+        self.cells.entry(self.key(t)).or_default().push((t, slot));
         None
     }
 }
@@ -1156,6 +1162,14 @@ mod tests {
         assert_eq!(m.find_or_insert(Vec3::new(0.0099, 0.0, 0.0), 0), None);
         assert_eq!(m.find_or_insert(Vec3::new(0.0101, 0.0, 0.0), 1), Some(0));
         assert_eq!(m.find_or_insert(Vec3::new(0.5, 0.0, 0.0), 2), None);
+        // Either side of a cell border (cells of 0.04 centred on multiples of it).
+        assert_eq!(m.find_or_insert(Vec3::new(0.0, -0.0195, 0.0195), 3), None);
+        assert_eq!(
+            m.find_or_insert(Vec3::new(0.0, -0.0205, 0.0205), 4),
+            Some(3)
+        );
+        assert_eq!(m.find_or_insert(Vec3::new(0.0, -0.0305, 0.0305), 5), None);
+        assert!(m.find_or_insert(Vec3::new(0.0, -0.021, 0.021), 6).is_some());
     }
 
     /// Turned to fit, a cone goes onto every face of a cube base first, pointing

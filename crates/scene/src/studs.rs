@@ -45,7 +45,7 @@ pub(crate) const MODEL_TOL: f32 = 0.075;
 /// to twice that. Two connectors that start at one place that askew can only be one
 /// in the other.
 const TILTED_COS: f32 = 0.94;
-/// The hash's cell edge: one LDU.
+/// The hash's cell edge: one LDU (cells centred on whole LDU: [`cell_of`]).
 const CELL: f32 = 0.05;
 /// The cell edge of the hash of lines (the lines' points nearest the origin): four
 /// LDU, at least twice [`MODEL_TOL`], so a look-up spans two cells per axis at most.
@@ -377,8 +377,10 @@ pub(crate) struct Studs {
     pub(crate) pairs: Vec<(u32, u32)>,
 }
 
+/// The cell of `p`. Cells are centred on whole LDU, where connectors lie, so a look-up
+/// within [`POSITION_TOL`] of one visits one cell, not the eight around a corner.
 fn cell_of(p: Vec3) -> [i32; 3] {
-    let k = (p / CELL).floor();
+    let k = (p / CELL + 0.5).floor();
     [k.x as i32, k.y as i32, k.z as i32]
 }
 

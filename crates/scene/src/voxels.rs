@@ -19,8 +19,14 @@
 //! [`EPS`] of a surface is outside, so touching along a face through cell centres (a
 //! 45° slope's) is not an overlap.
 //!
-//! Poses off the lattice (an arbitrary angle, a fractional LDU) and parts too large for
-//! [`MAX_CELLS`] keep the mesh-based test (`collide.rs`).
+//! A part turned by some other angle (a minifigure's head, a hinged flap, a submodel
+//! tilted by its author) has its solid **resampled** on the world lattice in its pose,
+//! once per rotation and sub-cell offset (`collide.rs`): the same rule, a cell centre
+//! inside both. Its faces now lie anywhere between centres, so an interpenetration
+//! thinner than a cell could miss every centre: where its cells and the other part's
+//! are neighbours (the parts touch, or come within a cell) the mesh test decides, and
+//! only parts whose cells are not even neighbours are apart without it. Parts too large
+//! for [`MAX_CELLS`] keep the mesh test.
 
 use konstrukt_math::Aabb;
 use konstrukt_math::glam::{DVec2, Mat3, Quat, Vec3};
@@ -31,7 +37,7 @@ pub(crate) const CELL: f32 = 1.0 / 20.0;
 const EPS: f64 = 1e-3;
 /// How far (in cells) a pose's translation may be from the lattice and still count as
 /// on it: float noise of a scene's `f32` transforms, far below any real offset.
-const SNAP: f32 = 1e-3;
+pub(crate) const SNAP: f32 = 1e-3;
 /// The largest grid built (cells): 64 M cells are 8 MB of bits, a 48×48 baseplate has
 /// about 11 M. A larger part keeps the mesh test.
 pub(crate) const MAX_CELLS: u64 = 64 << 20;
@@ -279,6 +285,34 @@ impl Voxels {
         out
     }
 
+    /// Every cell of this grid and every cell touching one (its 26 neighbours): the
+    /// grid grown by one cell on each side.
+    pub(crate) fn dilated(&self) -> Self {
+        let dims = self.dims.map(|d| d + 2);
+        let mut out = Self::empty(self.min.map(|m| m - 1), dims);
+        for z in 0..self.dims[2] {
+            for y in 0..self.dims[1] {
+                let r = self.row_start(y, z);
+                for (wi, &word) in self.bits[r..r + self.wpr].iter().enumerate() {
+                    let mut word = word;
+                    while word != 0 {
+                        let x = wi * 64 + word.trailing_zeros() as usize;
+                        word &= word - 1;
+                        // Cell (x, y, z) is (x + 1, y + 1, z + 1) in `out`.
+                        for dz in 0..3 {
+                            for dy in 0..3 {
+                                for dx in 0..3 {
+                                    out.set([x + dx, y + dy, z + dz]);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// `len` (≤ 64) bits of row `r` from bit `start`.
     fn bits_at(&self, r: usize, start: usize, len: usize) -> u64 {
         let w = start / 64;
@@ -473,6 +507,23 @@ mod tests {
     fn grid(lo: Vec3, hi: Vec3) -> Voxels {
         let (p, t) = cuboid(lo, hi);
         Voxels::from_mesh(&p, &t, &Aabb::from_points(p.iter().copied())).expect("small")
+    }
+
+    #[test]
+    fn dilation_adds_the_neighbours_of_every_cell() {
+        let g = grid(Vec3::new(0.0, 0.0, 0.0), Vec3::new(3.0, 2.0, 1.0));
+        let d = g.dilated();
+        assert_eq!(d.count(), 5 * 4 * 3);
+        assert!(d.solid_at([-1, -1, -1]) && d.solid_at([3, 2, 1]));
+        assert!(!d.solid_at([4, 0, 0]) && !d.solid_at([0, -2, 0]));
+        // Flush boxes: not overlapping, but neighbours.
+        let h = grid(Vec3::new(3.0, 0.0, 0.0), Vec3::new(4.0, 1.0, 1.0));
+        assert!(!overlap(&g, [0; 3], &h, [0; 3]));
+        assert!(overlap(&d, [0; 3], &h, [0; 3]));
+        assert!(
+            !overlap(&d, [0; 3], &h, [1, 0, 0]),
+            "one cell of room between"
+        );
     }
 
     #[test]
