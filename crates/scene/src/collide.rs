@@ -199,17 +199,23 @@ pub(crate) struct Collider {
     lattice: Lattice,
 }
 
-/// A part's solid resampled on the world lattice in a pose that is not a quarter turn,
-/// and that grid grown by a cell ([`Voxels::dilated`]).
+/// A part's solid resampled on the world lattice in a pose that is not a quarter turn:
+/// that grid grown by a cell ([`Voxels::dilated`]) and shrunk by one
+/// ([`Voxels::eroded`]).
 #[derive(Debug, Clone)]
 struct Resampled {
-    grid: Arc<Voxels>,
+    full: Arc<Voxels>,
     around: Arc<Voxels>,
+    deep: Arc<Voxels>,
 }
 
 /// A posed part's solid on the world lattice ([`Posed::on_lattice`]).
 struct OnLattice<'a> {
+    /// The cells that are solid, for a quarter turn; for a resampled solid the cells a
+    /// cell or more inside it (see [`quick_overlap`]).
     grid: &'a Voxels,
+    /// Every solid cell (the same as `grid` for a quarter turn).
+    full: &'a Voxels,
     /// The grid grown by a cell, for a resampled solid (`None` for a quarter turn).
     around: Option<&'a Voxels>,
     /// The grid's offset in cells.
@@ -335,7 +341,8 @@ impl Collider {
             let bounds = Aabb::from_points(posed.iter().copied());
             Voxels::from_mesh(&posed, tris, &bounds).map(|g| Resampled {
                 around: Arc::new(g.dilated()),
-                grid: Arc::new(g),
+                deep: Arc::new(g.eroded()),
+                full: Arc::new(g),
             })
         });
         grid.clone().map(|g| (g, whole))
@@ -492,6 +499,7 @@ impl Posed {
         if let Some((grid, cells)) = &self.lattice {
             return Some(OnLattice {
                 grid,
+                full: grid,
                 around: None,
                 cells: *cells,
             });
@@ -501,7 +509,8 @@ impl Posed {
             .get_or_init(|| self.collider.resampled(self.rotation, self.translation))
             .as_ref()?;
         Some(OnLattice {
-            grid: &r.grid,
+            grid: &r.deep,
+            full: &r.full,
             around: Some(&r.around),
             cells: *cells,
         })
@@ -542,9 +551,15 @@ pub(crate) fn tolerance(a: &Posed, b: &Posed) -> f32 {
 
 /// Whether the two posed parts overlap (interpenetrate by more than [`tolerance`]).
 pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
+    quick_overlap(a, b).unwrap_or_else(|| meshes_overlap(a, b, tolerance(a, b)))
+}
+
+/// The answer of [`overlap`] where boxes or lattices give it, `None` where the mesh
+/// test must decide: a caller with many pairs to test settles the cheap ones first.
+pub(crate) fn quick_overlap(a: &Posed, b: &Posed) -> Option<bool> {
     let tol = tolerance(a, b);
     if !boxes_overlap(&a.aabb, &b.aabb, tol) {
-        return false;
+        return Some(false);
     }
     // Two LDraw parts: some cell centre inside both, at the whole-LDU offsets that
     // bracket theirs (`voxels.rs`).
@@ -556,29 +571,79 @@ pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
     {
         let hit =
             |ga: &Voxels, gb: &Voxels| offsets.iter().any(|&o| voxels::overlap(ga, [0; 3], gb, o));
+        // In a quarter turn a part's faces lie on cell borders: a centre inside both is
+        // an overlap and none is none. A part off the quarter turns is resampled in its
+        // pose, its faces anywhere between centres, so a centre can fall into a sliver
+        // thinner than the tolerance, and a sliver can miss every centre: it counts
+        // only its cells a cell deep (the overlap is then at least half a cell deep),
+        // is apart from cells that are not even neighbours of its own, and leaves the
+        // rest (touching, or within a cell) to the mesh test.
         if hit(la.grid, lb.grid) {
-            return true;
+            return Some(true);
         }
-        // A part off the quarter turns is resampled in its pose, and its surfaces lie
-        // anywhere between cell centres: an interpenetration thinner than a cell can
-        // miss every centre. Where no cell of one is even a neighbour of a cell of
-        // the other the parts are apart; where they are (parts touching, or within a
-        // cell), the mesh test decides.
+        if (la.around.is_some() || lb.around.is_some())
+            && deep_in_both(a, &la, b, &lb, &offsets, tol)
+        {
+            return Some(true);
+        }
         let near = match (&la.around, &lb.around) {
-            (None, None) => return false,
-            (Some(around), _) => hit(around, lb.grid),
-            (None, Some(around)) => hit(la.grid, around),
+            (None, None) => return Some(false),
+            (Some(around), _) => hit(around, lb.full),
+            (None, Some(around)) => hit(la.full, around),
         };
         if !near {
-            return false;
+            return Some(false);
         }
     }
-    meshes_overlap(a, b, tol)
+    None
+}
+
+/// Shared solid cells of a resampled pair looked at for a centre deep in both.
+const DEEP_PROBES: usize = 16;
+
+/// Whether a centre of a cell solid in both lies farther than `tol` from both parts'
+/// surfaces (the distance measured on their meshes): a ball of radius `tol` then lies
+/// inside both, which is an overlap. Only offsets that are whole (the two grids' centres
+/// coincide) are probed, and at most [`DEEP_PROBES`] cells.
+fn deep_in_both(
+    a: &Posed,
+    la: &OnLattice<'_>,
+    b: &Posed,
+    lb: &OnLattice<'_>,
+    offsets: &[[i32; 3]],
+    tol: f32,
+) -> bool {
+    let [Some(ma), Some(mb)] = [a, b].map(|p| match &p.collider.kind {
+        Kind::Mesh { mesh, .. } => Some(mesh),
+        _ => None,
+    }) else {
+        return false;
+    };
+    let [o] = offsets else {
+        return false;
+    };
+    let residue = lb.cells - la.cells - Vec3::new(o[0] as f32, o[1] as f32, o[2] as f32);
+    if residue.abs().max_element() > voxels::SNAP {
+        return false;
+    }
+    let far = |p: &Posed, m: &MeshShape, world: Vec3| {
+        let local = p.to_local(world);
+        (m.nearest(local) - local).length() > tol
+    };
+    let (mut probes, mut found) = (0, false);
+    voxels::shared(la.full, [0; 3], lb.full, *o, |c| {
+        probes += 1;
+        let cell = Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) + 0.5 + la.cells;
+        let world = cell * voxels::CELL;
+        found = far(a, ma, world) && far(b, mb, world);
+        found || probes >= DEEP_PROBES
+    });
+    found
 }
 
 /// The mesh test of [`overlap`] (boxes already overlap): containment samples, then the
 /// penetration depth of the shapes.
-fn meshes_overlap(a: &Posed, b: &Posed, tol: f32) -> bool {
+pub(crate) fn meshes_overlap(a: &Posed, b: &Posed, tol: f32) -> bool {
     let (Some(sa), Some(sb)) = (a.collider.solid(), b.collider.solid()) else {
         return false;
     };
@@ -917,8 +982,8 @@ mod tests {
         let (g2, w2) = c
             .resampled(q, Vec3::new(-7.0, 24.0, 3.0) * voxels::CELL)
             .expect("grid");
-        assert!(Arc::ptr_eq(&g1.grid, &g2.grid));
-        assert!(g1.around.count() > g1.grid.count());
+        assert!(Arc::ptr_eq(&g1.deep, &g2.deep));
+        assert!(g1.around.count() > g1.deep.count());
         assert_eq!(
             (w1, w2),
             (Vec3::new(20.0, 0.0, 0.0), Vec3::new(-7.0, 24.0, 3.0))

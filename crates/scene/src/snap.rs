@@ -713,11 +713,25 @@ impl Snapper {
             .collect()
     }
 
-    /// Whether `posed` overlaps any placed part other than `skip`.
+    /// Whether `posed` overlaps any placed part other than `skip`. The pairs that boxes
+    /// and lattices decide go first, so a part sunk into one neighbour is refused
+    /// before the mesh test of another it only touches.
     fn overlaps_any(&self, posed: &Posed, skip: Option<usize>) -> bool {
-        self.tree
-            .intersecting(&posed.aabb)
-            .any(|i| Some(i) != skip && collide::overlap(posed, &self.placed[i].posed))
+        let mut unsure: Vec<usize> = Vec::new();
+        for i in self.tree.intersecting(&posed.aabb) {
+            if Some(i) == skip {
+                continue;
+            }
+            match collide::quick_overlap(posed, &self.placed[i].posed) {
+                Some(true) => return true,
+                Some(false) => {}
+                None => unsure.push(i),
+            }
+        }
+        unsure.into_iter().any(|i| {
+            let other = &self.placed[i].posed;
+            collide::meshes_overlap(posed, other, collide::tolerance(posed, other))
+        })
     }
 
     /// Whether a part made from `source` and placed by `transform` would overlap any

@@ -313,6 +313,35 @@ impl Voxels {
         out
     }
 
+    /// The cells of this grid whose 26 neighbours are all in it too: cells whose centre
+    /// lies a cell's width or more inside the solid (as far as the lattice can tell).
+    pub(crate) fn eroded(&self) -> Self {
+        let mut out = Self::empty(self.min, self.dims);
+        for z in 0..self.dims[2] {
+            for y in 0..self.dims[1] {
+                let r = self.row_start(y, z);
+                for (wi, &word) in self.bits[r..r + self.wpr].iter().enumerate() {
+                    let mut word = word;
+                    while word != 0 {
+                        let x = wi * 64 + word.trailing_zeros() as usize;
+                        word &= word - 1;
+                        let c = [x, y, z].map(|v| v as i32);
+                        let c = [0, 1, 2].map(|k| c[k] + self.min[k]);
+                        let deep = (-1..=1).all(|dz| {
+                            (-1..=1).all(|dy| {
+                                (-1..=1).all(|dx| self.solid_at([c[0] + dx, c[1] + dy, c[2] + dz]))
+                            })
+                        });
+                        if deep {
+                            out.set([x, y, z]);
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// `len` (≤ 64) bits of row `r` from bit `start`.
     fn bits_at(&self, r: usize, start: usize, len: usize) -> u64 {
         let w = start / 64;
@@ -327,6 +356,18 @@ impl Voxels {
 
 /// Whether grid `a` moved by `oa` cells and grid `b` moved by `ob` share a solid cell.
 pub(crate) fn overlap(a: &Voxels, oa: [i32; 3], b: &Voxels, ob: [i32; 3]) -> bool {
+    shared(a, oa, b, ob, |_| true)
+}
+
+/// Visits the solid cells grids `a` (moved by `oa`) and `b` (moved by `ob`) share, as
+/// indices of the common frame, until `f` returns true; whether it did.
+pub(crate) fn shared(
+    a: &Voxels,
+    oa: [i32; 3],
+    b: &Voxels,
+    ob: [i32; 3],
+    mut f: impl FnMut([i64; 3]) -> bool,
+) -> bool {
     let mut lo = [0i64; 3];
     let mut hi = [0i64; 3];
     for k in 0..3 {
@@ -350,8 +391,13 @@ pub(crate) fn overlap(a: &Voxels, oa: [i32; 3], b: &Voxels, ob: [i32; 3]) -> boo
             let mut done = 0;
             while done < n {
                 let len = (n - done).min(64);
-                if a.bits_at(ra, xa + done, len) & b.bits_at(rb, xb + done, len) != 0 {
-                    return true;
+                let mut both = a.bits_at(ra, xa + done, len) & b.bits_at(rb, xb + done, len);
+                while both != 0 {
+                    let x = lo[0] + (done + both.trailing_zeros() as usize) as i64;
+                    both &= both - 1;
+                    if f([x, y, z]) {
+                        return true;
+                    }
                 }
                 done += len;
             }
@@ -524,6 +570,10 @@ mod tests {
             !overlap(&d, [0; 3], &h, [1, 0, 0]),
             "one cell of room between"
         );
+        // Erosion keeps the cells a cell inside: none of a slab two cells thick.
+        assert_eq!(d.eroded().count(), 3 * 2 * 1);
+        assert!(d.eroded().solid_at([0, 0, 0]) && !d.eroded().solid_at([-1, 0, 0]));
+        assert_eq!(g.eroded().count(), 0);
     }
 
     #[test]
