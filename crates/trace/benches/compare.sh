@@ -9,7 +9,9 @@
 #   PEERS_DIR  a built copy of the peer harnesses (trace_embree, imgdiff, gen_spheres.py)
 #   OUT_DIR    where inputs, images and results.jsonl go
 # env: KONSTRUKT (the binary; default target/release/konstrukt), THREADS (default 2),
-#      MESHES (the folder with stanford-bunny.obj and ogre.obj; default tests/data/meshes)
+#      MESHES (the folder with stanford-bunny.obj and ogre.obj; default tests/data/meshes),
+#      SPHERES (the spheres:N inputs; default "16 1"; "16 1 144" adds a 1,019,520-triangle
+#      grid as the big model)
 set -euo pipefail
 peers=$(cd "$1" && pwd)
 out=$2
@@ -24,7 +26,7 @@ results=$out/results.jsonl
 : > "$results"
 
 inputs=()
-for n in 16 1; do
+for n in ${SPHERES:-16 1}; do
     [ -f "$out/s$n.obj" ] || python3 "$peers/gen_spheres.py" "$n" "$out/s$n.obj" "$out/s$n.json" 2>/dev/null
     inputs+=("spheres:$n $out/s$n.obj $out/s$n.json")
 done

@@ -203,6 +203,31 @@ impl MeshBvh {
         kernel.occluded(&self.bvh, &self.tris, ray)
     }
 
+    /// [`Self::closest_with`] for the rays `rays[i]` whose bit `i` is set in `active`,
+    /// traced together where the kernel can.
+    #[inline(always)]
+    pub(crate) fn closest8_with<K: Kernel>(
+        &self,
+        kernel: K,
+        rays: &[Ray; 8],
+        active: u8,
+    ) -> [Option<(f32, u32)>; 8] {
+        if self.tris.is_empty() || active == 0 {
+            return [None; 8];
+        }
+        kernel.closest8(&self.bvh, &self.tris, rays, active)
+    }
+
+    /// [`Self::occluded_with`] for the rays `rays[i]` whose bit `i` is set in `active`:
+    /// bit `i` of the answer is set where `rays[i]` is blocked.
+    #[inline(always)]
+    pub(crate) fn occluded8_with<K: Kernel>(&self, kernel: K, rays: &[Ray; 8], active: u8) -> u8 {
+        if self.tris.is_empty() || active == 0 {
+            return 0;
+        }
+        kernel.occluded8(&self.bvh, &self.tris, rays, active)
+    }
+
     /// Calls `f(t, slot)` for every triangle along `ray` within its range, in no
     /// particular order, until `f` returns `false`.
     pub fn for_each_hit(&self, ray: &Ray, mut f: impl FnMut(f32, u32) -> bool) {

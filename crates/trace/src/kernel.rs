@@ -10,6 +10,8 @@
 //! AVX2 functions, and the work given to `dispatch` is compiled for AVX2 as a whole.
 
 use crate::triangle::RtTri;
+#[cfg(target_arch = "x86_64")]
+mod packet;
 // `obvhs::traverse!` names `UVec2` at its call site.
 use konstrukt_math::glam::UVec2;
 use obvhs::cwbvh::CwBvh;
@@ -24,6 +26,40 @@ use std::mem::MaybeUninit;
 pub(crate) trait Kernel: Copy {
     fn closest(self, bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> Option<(f32, u32)>;
     fn occluded(self, bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> bool;
+
+    /// [`Self::closest`] for each ray `rays[i]` whose bit `i` is set in `active`
+    /// (`None` for the others). The same nearest distance as one ray at a time; a kernel
+    /// may trace the rays together.
+    #[inline(always)]
+    fn closest8(
+        self,
+        bvh: &CwBvh,
+        tris: &[RtTri],
+        rays: &[Ray; 8],
+        active: u8,
+    ) -> [Option<(f32, u32)>; 8] {
+        std::array::from_fn(|i| {
+            if active >> i & 1 == 1 {
+                self.closest(bvh, tris, &rays[i])
+            } else {
+                None
+            }
+        })
+    }
+
+    /// [`Self::occluded`] for each ray `rays[i]` whose bit `i` is set in `active`: bit
+    /// `i` of the answer is set where `rays[i]` is blocked. Exactly the single-ray
+    /// answers; a kernel may trace the rays together.
+    #[inline(always)]
+    fn occluded8(self, bvh: &CwBvh, tris: &[RtTri], rays: &[Ray; 8], active: u8) -> u8 {
+        let mut out = 0;
+        for (i, ray) in rays.iter().enumerate() {
+            if active >> i & 1 == 1 && self.occluded(bvh, tris, ray) {
+                out |= 1 << i;
+            }
+        }
+        out
+    }
 }
 
 /// Work that is generic over the kernel: [`dispatch`] runs it with the fastest kernel
@@ -167,6 +203,24 @@ impl Kernel for Avx2 {
     fn occluded(self, bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> bool {
         // SAFETY: `self` exists, so the CPU has AVX2.
         unsafe { occluded_avx2(&bvh.nodes, tris, ray) }
+    }
+
+    #[inline(always)]
+    fn closest8(
+        self,
+        bvh: &CwBvh,
+        tris: &[RtTri],
+        rays: &[Ray; 8],
+        active: u8,
+    ) -> [Option<(f32, u32)>; 8] {
+        // SAFETY: `self` exists, so the CPU has AVX2.
+        unsafe { packet::closest8_avx2(&bvh.nodes, tris, rays, active) }
+    }
+
+    #[inline(always)]
+    fn occluded8(self, bvh: &CwBvh, tris: &[RtTri], rays: &[Ray; 8], active: u8) -> u8 {
+        // SAFETY: `self` exists, so the CPU has AVX2.
+        unsafe { packet::occluded8_avx2(&bvh.nodes, tris, rays, active) }
     }
 }
 

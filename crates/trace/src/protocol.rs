@@ -39,6 +39,11 @@ const BAND: usize = 8;
 /// Colour `0.8·(ambient + vis·max(0, N·L))` with `L = normalize(light − P)`, written as
 /// `round(c·255)`; background black.
 pub fn protocol_frame(bvh: &MeshBvh, view: &ProtocolView, rgba: &mut [u8]) -> u64 {
+    frame_with(bvh, view, rgba, packets())
+}
+
+/// [`protocol_frame`], traced in packets or one ray at a time.
+fn frame_with(bvh: &MeshBvh, view: &ProtocolView, rgba: &mut [u8], packets: bool) -> u64 {
     let (w, h) = (view.width as usize, view.height as usize);
     assert_eq!(rgba.len(), w * h * 4, "the buffer must hold the image");
     let frame = Frame {
@@ -47,6 +52,7 @@ pub fn protocol_frame(bvh: &MeshBvh, view: &ProtocolView, rgba: &mut [u8]) -> u6
         light: Vec3A::from(view.light),
         ambient: view.ambient,
         width: w,
+        packets,
     };
     rgba.par_chunks_mut(w * 4 * BAND)
         .enumerate()
@@ -82,51 +88,135 @@ struct Frame<'a> {
     light: Vec3A,
     ambient: f32,
     width: usize,
+    /// Whether to trace 4×2-pixel packets rather than one ray at a time.
+    packets: bool,
 }
 
 impl Frame<'_> {
     /// Traces the rows from `y0` into `out`; returns the number of shadow rays.
     #[inline(always)]
     fn band<K: Kernel>(&self, kernel: K, y0: usize, out: &mut [u8]) -> u64 {
+        if self.packets {
+            self.band_packets(kernel, y0, out)
+        } else {
+            self.band_single(kernel, y0, out)
+        }
+    }
+
+    /// The primary ray through the centre of pixel `(x, y)`.
+    #[inline(always)]
+    fn primary(&self, x: usize, y: usize) -> Ray {
+        let r = self.rays.ray(x as f32 + 0.5, y as f32 + 0.5);
+        Ray::new(r.origin.into(), r.dir.into(), 0.0, f32::INFINITY)
+    }
+
+    /// What a hit needs for its colour: the shadow ray, and `N·L` clamped at zero.
+    #[inline(always)]
+    fn at_hit(&self, ray: &Ray, slot: u32) -> (Ray, f32) {
+        let (bvh, mesh) = (self.bvh, self.bvh.mesh());
+        let tri = bvh.triangle(slot);
+        let uv = tri.barycentrics(ray);
+        let p = bvh.position(slot, uv);
+        let [a, b, c] = bvh.vertex_indices(slot);
+        let n = Vec3A::from(
+            mesh.normals[a as usize] * (1.0 - uv.x - uv.y)
+                + mesh.normals[b as usize] * uv.x
+                + mesh.normals[c as usize] * uv.y,
+        )
+        .normalize_or_zero();
+        // `ng` is minus the counter-clockwise normal; either way round, turn it to the
+        // side the ray came from.
+        let ng = tri.ng.normalize_or_zero();
+        let ng = if ng.dot(ray.direction) > 0.0 { -ng } else { ng };
+        let origin = p + ng * offset_scale(p);
+        let to_light = self.light - origin;
+        let dist = to_light.length();
+        let shadow = Ray::new(origin, to_light / dist, 0.0, dist);
+        let l = (self.light - p).normalize_or_zero();
+        (shadow, n.dot(l).max(0.0))
+    }
+
+    /// The protocol's grey for a hit.
+    #[inline(always)]
+    fn grey(&self, lit: bool, n_dot_l: f32) -> [u8; 4] {
+        let diffuse = if lit { n_dot_l } else { 0.0 };
+        let v = ((0.8 * (self.ambient + diffuse)).clamp(0.0, 1.0) * 255.0).round() as u8;
+        [v, v, v, 255]
+    }
+
+    /// [`Self::band`] in 4×2-pixel packets: the eight primary rays traced together,
+    /// then the shadow rays of those that hit, together. The same bytes as
+    /// [`Self::band_single`] (the kernels' packet queries give the single-ray answers).
+    #[inline(always)]
+    fn band_packets<K: Kernel>(&self, kernel: K, y0: usize, out: &mut [u8]) -> u64 {
         let (bvh, w) = (self.bvh, self.width);
-        let mesh = bvh.mesh();
+        let rows = out.len() / (w * 4);
+        let mut shadow_rays = 0u64;
+        for bx in (0..w).step_by(8) {
+            let x_end = (bx + 8).min(w);
+            for j in (0..rows).step_by(2) {
+                for x0 in (bx..x_end).step_by(4) {
+                    // Lane `i` is pixel (x0 + i % 4, j + i / 4); lane 0 always exists.
+                    let at = |i: usize| (x0 + i % 4, j + i / 4);
+                    let first = self.primary(x0, y0 + j);
+                    let mut rays = [first; 8];
+                    let mut active = 1u8;
+                    for (i, ray) in rays.iter_mut().enumerate().skip(1) {
+                        let (x, jj) = at(i);
+                        if x < x_end && jj < rows {
+                            *ray = self.primary(x, y0 + jj);
+                            active |= 1 << i;
+                        }
+                    }
+                    let hits = bvh.closest8_with(kernel, &rays, active);
+                    let mut shadows = [first; 8];
+                    let mut n_dot_l = [0f32; 8];
+                    let mut hit = 0u8;
+                    for i in 0..8 {
+                        if let Some((_, slot)) = hits[i] {
+                            (shadows[i], n_dot_l[i]) = self.at_hit(&rays[i], slot);
+                            hit |= 1 << i;
+                        }
+                    }
+                    shadow_rays += hit.count_ones() as u64;
+                    let blocked = bvh.occluded8_with(kernel, &shadows, hit);
+                    for i in 0..8 {
+                        if active >> i & 1 == 0 {
+                            continue;
+                        }
+                        let (x, jj) = at(i);
+                        let px = if hit >> i & 1 == 1 {
+                            self.grey(blocked >> i & 1 == 0, n_dot_l[i])
+                        } else {
+                            [0, 0, 0, 255]
+                        };
+                        out[(jj * w + x) * 4..(jj * w + x) * 4 + 4].copy_from_slice(&px);
+                    }
+                }
+            }
+        }
+        shadow_rays
+    }
+
+    /// [`Self::band`] one ray at a time, in 8×8-pixel blocks.
+    #[inline(always)]
+    fn band_single<K: Kernel>(&self, kernel: K, y0: usize, out: &mut [u8]) -> u64 {
+        let (bvh, w) = (self.bvh, self.width);
         let rows = out.len() / (w * 4);
         let mut shadow_rays = 0u64;
         for bx in (0..w).step_by(8) {
             for j in 0..rows {
                 for x in bx..(bx + 8).min(w) {
-                    let r = self.rays.ray(x as f32 + 0.5, (y0 + j) as f32 + 0.5);
-                    let ray = Ray::new(r.origin.into(), r.dir.into(), 0.0, f32::INFINITY);
+                    let ray = self.primary(x, y0 + j);
                     let px = &mut out[(j * w + x) * 4..(j * w + x) * 4 + 4];
                     let Some((_, slot)) = bvh.closest_with(kernel, &ray) else {
                         px.copy_from_slice(&[0, 0, 0, 255]);
                         continue;
                     };
-                    let tri = bvh.triangle(slot);
-                    let uv = tri.barycentrics(&ray);
-                    let p = bvh.position(slot, uv);
-                    let [a, b, c] = bvh.vertex_indices(slot);
-                    let n = Vec3A::from(
-                        mesh.normals[a as usize] * (1.0 - uv.x - uv.y)
-                            + mesh.normals[b as usize] * uv.x
-                            + mesh.normals[c as usize] * uv.y,
-                    )
-                    .normalize_or_zero();
-                    // `ng` is minus the counter-clockwise normal; either way round, turn
-                    // it to the side the ray came from.
-                    let ng = tri.ng.normalize_or_zero();
-                    let ng = if ng.dot(ray.direction) > 0.0 { -ng } else { ng };
-                    let origin = p + ng * offset_scale(p);
-                    let to_light = self.light - origin;
-                    let dist = to_light.length();
-                    let shadow = Ray::new(origin, to_light / dist, 0.0, dist);
+                    let (shadow, n_dot_l) = self.at_hit(&ray, slot);
                     shadow_rays += 1;
                     let lit = !bvh.occluded_with(kernel, &shadow);
-                    let l = (self.light - p).normalize_or_zero();
-                    let diffuse = if lit { n.dot(l).max(0.0) } else { 0.0 };
-                    let v =
-                        ((0.8 * (self.ambient + diffuse)).clamp(0.0, 1.0) * 255.0).round() as u8;
-                    px.copy_from_slice(&[v, v, v, 255]);
+                    px.copy_from_slice(&self.grey(lit, n_dot_l));
                 }
             }
         }
@@ -134,11 +224,63 @@ impl Frame<'_> {
     }
 }
 
+/// Whether frames are traced in packets (the default) or one ray at a time
+/// (`KONSTRUKT_TRACE_PACKETS=0`, for comparisons; the pictures are the same).
+fn packets() -> bool {
+    use std::sync::OnceLock;
+    static ON: OnceLock<bool> = OnceLock::new();
+    *ON.get_or_init(|| std::env::var_os("KONSTRUKT_TRACE_PACKETS").is_none_or(|v| v != "0"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use konstrukt_mesh::StandardPart;
     use std::sync::Arc;
+
+    /// Packets and single rays give the same bytes and counts, on a grid of spheres
+    /// that shadow each other, with a partial packet at the right and bottom edges.
+    #[test]
+    fn packets_draw_the_single_ray_picture() {
+        let one = konstrukt_mesh::uv_sphere(1.0, 24, 24);
+        let mut mesh = konstrukt_mesh::Mesh::default();
+        for i in 0..9 {
+            let offset = Vec3::new((i % 3) as f32 - 1.0, 0.0, (i / 3) as f32 - 1.0) * 2.5;
+            let base = mesh.positions.len() as u32;
+            mesh.positions
+                .extend(one.positions.iter().map(|p| *p + offset));
+            mesh.normals.extend_from_slice(&one.normals);
+            mesh.indices
+                .extend(one.indices.iter().map(|t| t.map(|k| k + base)));
+        }
+        let bvh = MeshBvh::build(Arc::new(mesh));
+        let view = ProtocolView {
+            camera: Camera::look_at(
+                Vec3::new(0.0, 4.0, 7.0),
+                Vec3::ZERO,
+                Vec3::Y,
+                60.0,
+                0.1,
+                100.0,
+            ),
+            width: 101,
+            height: 67,
+            light: Vec3::new(-12.0, 5.0, 3.0),
+            ambient: 0.15,
+        };
+        let mut single = vec![0u8; 101 * 67 * 4];
+        let mut packed = vec![1u8; 101 * 67 * 4];
+        let a = frame_with(&bvh, &view, &mut single, false);
+        let b = frame_with(&bvh, &view, &mut packed, true);
+        assert_eq!(a, b);
+        assert!(single == packed, "the pictures differ");
+        // Ambient only: turned away from the light, or in another sphere's shadow.
+        let dark = single
+            .chunks(4)
+            .filter(|p| p[0] > 0 && p[0] <= (0.8f32 * 0.15 * 255.0).round() as u8)
+            .count();
+        assert!(dark > 100, "{dark}");
+    }
 
     #[test]
     fn a_lit_sphere_and_its_counts() {

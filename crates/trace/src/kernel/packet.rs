@@ -1,0 +1,528 @@
+//! Eight rays traced together with AVX2 (a 4×2 pixel block's primary rays, or their
+//! shadow rays): one walk of the BVH for the packet, one decode and one sort per node,
+//! and the triangle test done for all eight rays at once.
+//!
+//! Every ray keeps the arithmetic of the single-ray kernel: each active ray runs the
+//! same 8-wide node test ([`slabs_avx2`]) with its own range, and [`intersect8`] computes
+//! the Möller–Trumbore test of [`RtTri::intersect`] lane by lane with the same operations
+//! in the same order, so it gives the same bits. A node is visited for the rays that
+//! entered it; an entry is skipped for the rays whose nearest hit lies before the
+//! nearest entry of any of them. So an any-hit query gives exactly the single-ray
+//! answer, and a closest-hit query the same nearest distance (the unit tests check
+//! both on every ray of whole frames).
+
+use super::{RayPre, STACK, slabs_avx2};
+use crate::triangle::{EDGE_TOLERANCE, RtTri};
+use obvhs::cwbvh::node::CwBvhNode;
+use obvhs::ray::Ray;
+use std::arch::x86_64::*;
+use std::mem::MaybeUninit;
+
+/// Byte `c` of `SPREAD[m]` is bit `c` of `m`: turns a ray's child mask into its column
+/// of the child × ray bit matrix.
+static SPREAD: [u64; 256] = {
+    let mut table = [0u64; 256];
+    let mut m = 0;
+    while m < 256 {
+        let mut c = 0;
+        while c < 8 {
+            if (m >> c) & 1 == 1 {
+                table[m] |= 1 << (8 * c);
+            }
+            c += 1;
+        }
+        m += 1;
+    }
+    table
+};
+
+/// Up to eight rays in structure-of-arrays form, for [`intersect8`].
+#[derive(Clone, Copy)]
+pub(crate) struct Soa {
+    ox: __m256,
+    oy: __m256,
+    oz: __m256,
+    dx: __m256,
+    dy: __m256,
+    dz: __m256,
+    tmin: __m256,
+}
+
+impl Soa {
+    /// The rays' origins, directions and `tmin`, lane `i` from `rays[i]`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(crate) fn new(rays: &[Ray; 8]) -> Self {
+        let col = |f: fn(&Ray) -> f32| {
+            _mm256_setr_ps(
+                f(&rays[0]),
+                f(&rays[1]),
+                f(&rays[2]),
+                f(&rays[3]),
+                f(&rays[4]),
+                f(&rays[5]),
+                f(&rays[6]),
+                f(&rays[7]),
+            )
+        };
+        Self {
+            ox: col(|r| r.origin.x),
+            oy: col(|r| r.origin.y),
+            oz: col(|r| r.origin.z),
+            dx: col(|r| r.direction.x),
+            dy: col(|r| r.direction.y),
+            dz: col(|r| r.direction.z),
+            tmin: col(|r| r.tmin),
+        }
+    }
+}
+
+/// [`RtTri::intersect`] for eight rays: per lane, whether the ray passes inside the
+/// (widened) triangle at `t >= tmin` (all bits set) or not (zero), and `t`. The caller
+/// compares `t` with its own `tmax`. Bit for bit the scalar test: glam's SSE `cross`
+/// and `dot` (no fused multiply-add, sums left to right) written out per component.
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) fn intersect8(tri: &RtTri, r: &Soa) -> (__m256, __m256) {
+    let s = _mm256_set1_ps;
+    let (mul, add, sub) = (_mm256_mul_ps, _mm256_add_ps, _mm256_sub_ps);
+    // c = v0 − o
+    let cx = sub(s(tri.v0.x), r.ox);
+    let cy = sub(s(tri.v0.y), r.oy);
+    let cz = sub(s(tri.v0.z), r.oz);
+    // d × c, in glam's operand order: x = d.y·c.z − c.y·d.z, and so on.
+    let rx = sub(mul(r.dy, cz), mul(cy, r.dz));
+    let ry = sub(mul(r.dz, cx), mul(cz, r.dx));
+    let rz = sub(mul(r.dx, cy), mul(cx, r.dy));
+    let dot = |ax: __m256, ay: __m256, az: __m256, b: konstrukt_math::glam::Vec3A| {
+        add(add(mul(ax, s(b.x)), mul(ay, s(b.y))), mul(az, s(b.z)))
+    };
+    let inv_det = _mm256_div_ps(s(1.0), dot(r.dx, r.dy, r.dz, tri.ng));
+    let u = mul(dot(rx, ry, rz, tri.e2), inv_det);
+    let v = mul(dot(rx, ry, rz, tri.e1), inv_det);
+    let w = sub(sub(s(1.0), u), v);
+    let tol = s(-EDGE_TOLERANCE);
+    let ge = |a: __m256, b: __m256| _mm256_cmp_ps::<_CMP_GE_OQ>(a, b);
+    let inside = _mm256_and_ps(_mm256_and_ps(ge(u, tol), ge(v, tol)), ge(w, tol));
+    let t = mul(
+        add(
+            add(mul(s(tri.ng.x), cx), mul(s(tri.ng.y), cy)),
+            mul(s(tri.ng.z), cz),
+        ),
+        inv_det,
+    );
+    (_mm256_and_ps(inside, ge(t, r.tmin)), t)
+}
+
+/// All bits set in lane `i` where bit `i` of `lanes` is set.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn lane_mask(lanes: u32) -> __m256 {
+    let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    let set = _mm256_and_si256(_mm256_set1_epi32(lanes as i32), bits);
+    _mm256_castsi256_ps(_mm256_cmpeq_epi32(set, bits))
+}
+
+/// For each ray in `lanes`, the node test of `node`: byte `c` of the result holds the
+/// rays that enter child `c`, and lane `c` of the vector the nearest entry distance
+/// among them (infinity where none).
+#[target_feature(enable = "avx2")]
+#[inline]
+fn test_node(node: &CwBvhNode, pre: &[RayPre; 8], tmax: &[f32; 8], lanes: u32) -> (u64, __m256) {
+    let inf = _mm256_set1_ps(f32::INFINITY);
+    let mut per_child = 0u64;
+    let mut near = inf;
+    let mut m = lanes;
+    while m != 0 {
+        let r = m.trailing_zeros() as usize;
+        m &= m - 1;
+        // SAFETY: AVX2 is enabled for this function.
+        let (hit, tmin) = unsafe { slabs_avx2(node, &pre[r], tmax[r]) };
+        if hit != 0 {
+            per_child |= SPREAD[hit as usize] << r;
+            let entered = lane_mask(hit);
+            near = _mm256_min_ps(near, _mm256_blendv_ps(inf, tmin, entered));
+        }
+    }
+    (per_child, near)
+}
+
+/// The node index of interior child `c` of `node` (`Ok`), or the triangle slots of a
+/// leaf child (`Err`).
+#[inline(always)]
+fn child(node: &CwBvhNode, c: usize) -> Result<u32, std::ops::Range<u32>> {
+    let meta = node.child_meta[c] as u32;
+    let low = meta & 31;
+    if low >= 24 {
+        // Interior children are stored in slot order from `child_base_idx`.
+        let rank = (node.imask as u32 & ((1u32 << (low - 24)) - 1)).count_ones();
+        Ok(node.child_base_idx + rank)
+    } else {
+        let start = node.primitive_base_idx + low;
+        Err(start..start + (meta >> 5).count_ones())
+    }
+}
+
+/// The closest hit of each ray in `active` (bit `i` for `rays[i]`): distance and
+/// triangle slot, as [`super::closest_avx2`] finds it for that ray alone.
+#[target_feature(enable = "avx2")]
+pub(crate) fn closest8_avx2(
+    nodes: &[CwBvhNode],
+    tris: &[RtTri],
+    rays: &[Ray; 8],
+    active: u8,
+) -> [Option<(f32, u32)>; 8] {
+    let pre: [RayPre; 8] = std::array::from_fn(|i| RayPre::new(&rays[i]));
+    let soa = Soa::new(rays);
+    let mut tmax = _mm256_setr_ps(
+        rays[0].tmax,
+        rays[1].tmax,
+        rays[2].tmax,
+        rays[3].tmax,
+        rays[4].tmax,
+        rays[5].tmax,
+        rays[6].tmax,
+        rays[7].tmax,
+    );
+    let mut best = [u32::MAX; 8];
+    // Entries: node, the rays that entered it, their nearest entry distance. Not
+    // zeroed: only entries below `sp` are read.
+    let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; STACK];
+    let mut sp = 0usize;
+    let (mut idx, mut lanes) = (0u32, active as u32);
+    'walk: loop {
+        let node = &nodes[idx as usize];
+        let mut far = [0f32; 8];
+        // SAFETY: `far` holds 8 floats.
+        unsafe { _mm256_storeu_ps(far.as_mut_ptr(), tmax) };
+        let (per_child, near) = test_node(node, &pre, &far, lanes);
+        let mut near_c = [0f32; 8];
+        // SAFETY: `near_c` holds 8 floats.
+        unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
+        let first = sp;
+        let mut cols = per_child;
+        while cols != 0 {
+            let c = cols.trailing_zeros() as usize / 8;
+            let rl = ((per_child >> (8 * c)) & 0xff) as u32;
+            cols &= !(0xffu64 << (8 * c));
+            match child(node, c) {
+                Ok(next) => {
+                    stack[sp] = MaybeUninit::new((next, rl, near_c[c]));
+                    sp += 1;
+                }
+                Err(slots) => {
+                    let lm = lane_mask(rl);
+                    for k in slots {
+                        let (valid, t) = intersect8(&tris[k as usize], &soa);
+                        let upd = _mm256_and_ps(
+                            _mm256_and_ps(valid, lm),
+                            _mm256_cmp_ps::<_CMP_LT_OQ>(t, tmax),
+                        );
+                        let mut bits = _mm256_movemask_ps(upd) as u32;
+                        if bits != 0 {
+                            tmax = _mm256_blendv_ps(tmax, t, upd);
+                            while bits != 0 {
+                                best[bits.trailing_zeros() as usize] = k;
+                                bits &= bits - 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Nearest on top: insertion sort of the (at most 8) new entries.
+        for i in first + 1..sp {
+            // SAFETY: every entry below `sp` was written above.
+            let e = unsafe { stack[i].assume_init() };
+            let mut j = i;
+            // SAFETY: as above; `j - 1 >= first`.
+            while j > first && unsafe { stack[j - 1].assume_init().2 } < e.2 {
+                stack[j] = stack[j - 1];
+                j -= 1;
+            }
+            stack[j] = MaybeUninit::new(e);
+        }
+        loop {
+            if sp == 0 {
+                break 'walk;
+            }
+            sp -= 1;
+            // SAFETY: as above.
+            let (next, rl, t) = unsafe { stack[sp].assume_init() };
+            // The rays whose nearest hit is not before every ray's entry.
+            let keep = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(tmax, _mm256_set1_ps(t)))
+                as u32
+                & rl;
+            if keep != 0 {
+                idx = next;
+                lanes = keep;
+                break;
+            }
+        }
+    }
+    let mut far = [0f32; 8];
+    // SAFETY: `far` holds 8 floats.
+    unsafe { _mm256_storeu_ps(far.as_mut_ptr(), tmax) };
+    std::array::from_fn(|i| {
+        (active >> i & 1 == 1 && best[i] != u32::MAX).then_some((far[i], best[i]))
+    })
+}
+
+/// The rays in `active` that something blocks within their range (bit `i` for
+/// `rays[i]`), exactly as [`super::occluded_avx2`] answers for each alone.
+#[target_feature(enable = "avx2")]
+pub(crate) fn occluded8_avx2(
+    nodes: &[CwBvhNode],
+    tris: &[RtTri],
+    rays: &[Ray; 8],
+    active: u8,
+) -> u8 {
+    let active = active as u32;
+    let pre: [RayPre; 8] = std::array::from_fn(|i| RayPre::new(&rays[i]));
+    let soa = Soa::new(rays);
+    let far: [f32; 8] = std::array::from_fn(|i| rays[i].tmax);
+    // SAFETY: `far` holds 8 floats.
+    let tmax = unsafe { _mm256_loadu_ps(far.as_ptr()) };
+    let mut done = 0u32;
+    let mut stack = [const { MaybeUninit::<(u32, u32)>::uninit() }; STACK];
+    let mut sp = 0usize;
+    let (mut idx, mut lanes) = (0u32, active);
+    loop {
+        let node = &nodes[idx as usize];
+        let (per_child, _) = test_node(node, &pre, &far, lanes);
+        let mut cols = per_child;
+        while cols != 0 {
+            let c = cols.trailing_zeros() as usize / 8;
+            let mut rl = ((per_child >> (8 * c)) & 0xff) as u32 & !done;
+            cols &= !(0xffu64 << (8 * c));
+            if rl == 0 {
+                continue;
+            }
+            match child(node, c) {
+                Ok(next) => {
+                    stack[sp] = MaybeUninit::new((next, rl));
+                    sp += 1;
+                }
+                Err(slots) => {
+                    for k in slots {
+                        let (valid, t) = intersect8(&tris[k as usize], &soa);
+                        let hit = _mm256_and_ps(valid, _mm256_cmp_ps::<_CMP_LE_OQ>(t, tmax));
+                        let bits = _mm256_movemask_ps(hit) as u32 & rl;
+                        done |= bits;
+                        rl &= !bits;
+                        if rl == 0 {
+                            break;
+                        }
+                    }
+                    if active & !done == 0 {
+                        return done as u8;
+                    }
+                }
+            }
+        }
+        loop {
+            if sp == 0 {
+                return done as u8;
+            }
+            sp -= 1;
+            // SAFETY: every entry below the old `sp` was written above.
+            let (next, rl) = unsafe { stack[sp].assume_init() };
+            if rl & !done != 0 {
+                idx = next;
+                lanes = rl & !done;
+                break;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::MeshBvh;
+    use crate::kernel::Avx2;
+    use konstrukt_math::glam::{Vec3, Vec3A};
+    use konstrukt_mesh::{Mesh, StandardPart, load_obj};
+    use std::path::Path;
+    use std::sync::Arc;
+
+    /// A small deterministic generator (an LCG), so failures reproduce.
+    struct Rng(u32);
+
+    impl Rng {
+        fn next(&mut self) -> f32 {
+            self.0 = self.0.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (self.0 >> 8) as f32 / (1u32 << 24) as f32
+        }
+
+        fn vec(&mut self, scale: f32) -> Vec3A {
+            Vec3A::new(self.next() - 0.5, self.next() - 0.5, self.next() - 0.5) * scale
+        }
+    }
+
+    /// `intersect8` of lane `i` as the scalar test reports it: `t` or infinity.
+    fn lanes(tri: &RtTri, rays: &[Ray; 8]) -> [f32; 8] {
+        assert!(Avx2::detect().is_some());
+        // SAFETY: the CPU has AVX2 (asserted).
+        unsafe {
+            let (valid, t) = intersect8(tri, &Soa::new(rays));
+            let mut v = [0f32; 8];
+            let mut ts = [0f32; 8];
+            _mm256_storeu_ps(v.as_mut_ptr(), valid);
+            _mm256_storeu_ps(ts.as_mut_ptr(), t);
+            std::array::from_fn(|i| {
+                let tmax = rays[i].tmax;
+                if v[i].to_bits() != 0 && ts[i] <= tmax {
+                    ts[i]
+                } else {
+                    f32::INFINITY
+                }
+            })
+        }
+    }
+
+    #[test]
+    fn the_eight_wide_triangle_test_is_the_scalar_one_bit_for_bit() {
+        if Avx2::detect().is_none() {
+            return; // nothing to compare on this CPU
+        }
+        let mut rng = Rng(7);
+        let mut hits = 0;
+        let mut check = |tri: &RtTri, rays: &[Ray; 8]| {
+            let got = lanes(tri, rays);
+            for (ray, t) in rays.iter().zip(got) {
+                let want = tri.intersect(ray);
+                assert_eq!(t.to_bits(), want.to_bits(), "{tri:?} {ray:?}");
+                hits += (want < f32::INFINITY) as usize;
+            }
+        };
+        // Random triangles and rays aimed near them.
+        for _ in 0..2000 {
+            let (a, b, c) = (rng.vec(2.0), rng.vec(2.0), rng.vec(2.0));
+            let tri = RtTri::new(a.into(), b.into(), c.into());
+            // Towards points in and just around the triangle.
+            let rays: [Ray; 8] = std::array::from_fn(|_| {
+                let o = rng.vec(8.0);
+                let (u, v) = (rng.next() * 1.2 - 0.1, rng.next() * 1.2 - 0.1);
+                let target = a + (b - a) * u + (c - a) * v * (1.0 - u);
+                let d = (target - o).normalize();
+                Ray::new(o, d, rng.next() * 0.5, 1.0 + rng.next() * 10.0)
+            });
+            check(&tri, &rays);
+        }
+        // Edge cases: through a corner and along edges, in the triangle's plane
+        // (determinant zero), a degenerate triangle, and hits before `tmin`.
+        let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+        let flat = RtTri::new(a, b, c);
+        let line = RtTri::new(a, Vec3::X, Vec3::X * 2.0);
+        let down = Vec3A::NEG_Z;
+        let rays = [
+            Ray::new(Vec3A::new(0.0, 0.0, 1.0), down, 0.0, f32::INFINITY),
+            Ray::new(Vec3A::new(0.5, 0.0, 1.0), down, 0.0, f32::INFINITY),
+            Ray::new(Vec3A::new(0.5, 0.5, 1.0), down, 0.0, f32::INFINITY),
+            Ray::new(Vec3A::new(1.0, 0.0, 1.0), down, 0.0, f32::INFINITY),
+            Ray::new(Vec3A::new(-1.0, 0.25, 0.0), Vec3A::X, 0.0, f32::INFINITY),
+            Ray::new(Vec3A::new(0.2, 0.2, 1.0), down, 2.0, f32::INFINITY),
+            Ray::new(Vec3A::new(0.2, 0.2, 1.0), down, 0.0, 0.5),
+            Ray::new(Vec3A::new(0.2, 0.2, -1.0), Vec3A::Z, 0.0, 1.0),
+        ];
+        check(&flat, &rays);
+        check(&line, &rays);
+        assert!(hits > 5000, "{hits}");
+    }
+
+    fn teapot() -> Arc<Mesh> {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/trace/teapot.obj");
+        Arc::new(load_obj(&path).expect("the teapot loads"))
+    }
+
+    /// The packet queries against the single-ray ones (the oracle), for every ray of a
+    /// pinhole frame in 4×2 blocks, with some lanes switched off, and for the shadow
+    /// rays of the hits; then for packets of unrelated random rays.
+    fn packets_agree_with_single_rays(mesh: Arc<Mesh>) {
+        let Some(avx2) = Avx2::detect() else {
+            return; // nothing to compare on this CPU
+        };
+        let bvh = MeshBvh::build(mesh);
+        let b = bvh.bounds();
+        let (centre, size) = ((b.min + b.max) * 0.5, (b.max - b.min).length());
+        let eye = centre + Vec3A::new(0.3, 0.45, 0.85) * size;
+        let light = centre + Vec3A::new(-0.9, 0.8, 0.2) * size;
+        let forward = (centre - eye).normalize();
+        let right = forward.cross(Vec3A::Y).normalize();
+        let up = right.cross(forward);
+        let (w, h) = (96usize, 64usize);
+        let mut rng = Rng(3);
+        let (mut hits, mut blocked, mut blocks) = (0, 0, 0);
+        let compare = |rays: &[Ray; 8], active: u8, hits: &mut usize, blocked: &mut usize| {
+            let got = bvh.closest8_with(avx2, rays, active);
+            let mut shadows = *rays;
+            let mut lit = 0u8;
+            for i in 0..8 {
+                let want = (active >> i & 1 == 1)
+                    .then(|| bvh.closest_with(avx2, &rays[i]))
+                    .flatten();
+                assert_eq!(got[i], want, "lane {i} of {rays:?}");
+                if let Some((t, _)) = want {
+                    *hits += 1;
+                    let p = rays[i].origin + rays[i].direction * t * 0.999;
+                    let to = light - p;
+                    shadows[i] = Ray::new(p, to.normalize(), 0.0, to.length());
+                    lit |= 1 << i;
+                }
+            }
+            let got = bvh.occluded8_with(avx2, &shadows, lit);
+            for (i, shadow) in shadows.iter().enumerate() {
+                let want = lit >> i & 1 == 1 && bvh.occluded_with(avx2, shadow);
+                assert_eq!(got >> i & 1 == 1, want, "shadow lane {i}: {shadow:?}");
+                *blocked += want as usize;
+            }
+        };
+        for y in (0..h).step_by(2) {
+            for x in (0..w).step_by(4) {
+                let rays: [Ray; 8] = std::array::from_fn(|i| {
+                    let sx = ((x + i % 4) as f32 + 0.5) / w as f32 * 2.0 - 1.0;
+                    let sy = 1.0 - ((y + i / 4) as f32 + 0.5) / h as f32 * 2.0;
+                    let d = (forward + right * sx * 0.6 + up * sy * 0.4).normalize();
+                    Ray::new(eye, d, 0.0, f32::INFINITY)
+                });
+                // Every fourth block has random lanes off.
+                blocks += 1;
+                let active = if blocks % 4 == 0 {
+                    (rng.next() * 256.0) as u8
+                } else {
+                    0xff
+                };
+                compare(&rays, active, &mut hits, &mut blocked);
+            }
+        }
+        for _ in 0..300 {
+            let rays: [Ray; 8] = std::array::from_fn(|_| {
+                let o = centre + rng.vec(size * 1.5);
+                let target = centre + rng.vec(size * 0.5);
+                Ray::new(o, (target - o).normalize(), 0.0, f32::INFINITY)
+            });
+            compare(&rays, 0xff, &mut hits, &mut blocked);
+        }
+        assert!(
+            hits > 1000 && blocked > 50,
+            "{hits} hits, {blocked} blocked"
+        );
+    }
+
+    #[test]
+    fn packets_agree_with_single_rays_on_the_teapot() {
+        packets_agree_with_single_rays(teapot());
+    }
+
+    #[test]
+    fn packets_agree_with_single_rays_on_standard_parts() {
+        for part in [
+            StandardPart::Sphere,
+            StandardPart::Cube,
+            StandardPart::Cylinder,
+        ] {
+            packets_agree_with_single_rays(Arc::new(part.generate()));
+        }
+    }
+}
