@@ -3,7 +3,8 @@
 //! and the triangle test done for all eight rays at once.
 //!
 //! Every ray keeps the arithmetic of the single-ray kernel: each active ray runs the
-//! same 8-wide node test ([`slabs_avx2`]) with its own range, and [`intersect8`] computes
+//! same 8-wide node test as [`super::slabs_avx2`] with its own range (on planes widened
+//! once per node for the packet), and [`intersect8`] computes
 //! the Möller–Trumbore test of [`RtTri::intersect`] lane by lane with the same operations
 //! in the same order, so it gives the same bits. A node is visited for the rays that
 //! entered it; an entry is skipped for the rays whose nearest hit lies before the
@@ -11,7 +12,7 @@
 //! answer, and a closest-hit query the same nearest distance (the unit tests check
 //! both on every ray of whole frames).
 
-use super::{RayPre, STACK, slabs_avx2};
+use super::{NODE_EPSILON, RayPre, STACK};
 use crate::triangle::{EDGE_TOLERANCE, RtTri};
 use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::ray::Ray;
@@ -123,6 +124,73 @@ fn lane_mask(lanes: u32) -> __m256 {
     _mm256_castsi256_ps(_mm256_cmpeq_epi32(set, bits))
 }
 
+/// A node's six arrays of quantised child planes as floats, in field order (`min_x`,
+/// `max_x`, `min_y`, ...), widened once per node for all the rays of a packet, and its
+/// origin and scale.
+struct Planes {
+    q: [__m256; 6],
+    p: __m128,
+    extent: __m128,
+}
+
+impl Planes {
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn new(node: &CwBvhNode) -> Self {
+        const MIN_X: usize = std::mem::offset_of!(CwBvhNode, child_min_x);
+        const _: () = assert!(std::mem::offset_of!(CwBvhNode, child_max_z) == MIN_X + 40);
+        let base = node as *const CwBvhNode as *const u8;
+        // SAFETY: every load lies inside the node (`repr(C)`, 80 bytes): the first 16
+        // bytes are `p`, `e` and `imask`, and the six `[u8; 8]` plane arrays follow each
+        // other from `MIN_X`.
+        unsafe {
+            let head = _mm_loadu_si128(base as *const __m128i);
+            let q = std::array::from_fn(|k| {
+                _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(
+                    base.add(MIN_X + 8 * k) as *const __m128i,
+                )))
+            });
+            Self {
+                q,
+                p: _mm_castsi128_ps(head),
+                extent: _mm_castsi128_ps(_mm_slli_epi32::<23>(_mm_cvtepu8_epi32(
+                    _mm_srli_si128::<12>(head),
+                ))),
+            }
+        }
+    }
+}
+
+/// [`slabs_avx2`] on planes widened beforehand: the same operations in the same order,
+/// so the same mask and entry distances.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn slabs_planes(pl: &Planes, r: &RayPre, tmax: f32) -> (u32, __m256) {
+    let adj_dir = _mm_mul_ps(pl.extent, r.inv);
+    let adj_org = _mm_mul_ps(_mm_sub_ps(pl.p, r.org), r.inv);
+    let lane = |v: __m128, i: usize| match i {
+        0 => _mm256_broadcastss_ps(v),
+        1 => _mm256_broadcastss_ps(_mm_movehdup_ps(v)),
+        _ => _mm256_broadcastss_ps(_mm_unpackhi_ps(v, v)),
+    };
+    let plane = |k: usize, axis: usize| {
+        _mm256_add_ps(
+            _mm256_mul_ps(pl.q[k], lane(adj_dir, axis)),
+            lane(adj_org, axis),
+        )
+    };
+    let tmin = _mm256_max_ps(
+        _mm256_max_ps(plane(r.near_k[0], 0), plane(r.near_k[1], 1)),
+        _mm256_max_ps(plane(r.near_k[2], 2), _mm256_set1_ps(NODE_EPSILON)),
+    );
+    let tfar = _mm256_min_ps(
+        _mm256_min_ps(plane(r.far_k[0], 0), plane(r.far_k[1], 1)),
+        _mm256_min_ps(plane(r.far_k[2], 2), _mm256_set1_ps(tmax)),
+    );
+    let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tfar)) as u32;
+    (mask, tmin)
+}
+
 /// For each ray in `lanes`, the node test of `node`: byte `c` of the result holds the
 /// rays that enter child `c`, and lane `c` of the vector the nearest entry distance
 /// among them (infinity where none).
@@ -130,14 +198,14 @@ fn lane_mask(lanes: u32) -> __m256 {
 #[inline]
 fn test_node(node: &CwBvhNode, pre: &[RayPre; 8], tmax: &[f32; 8], lanes: u32) -> (u64, __m256) {
     let inf = _mm256_set1_ps(f32::INFINITY);
+    let planes = Planes::new(node);
     let mut per_child = 0u64;
     let mut near = inf;
     let mut m = lanes;
     while m != 0 {
         let r = m.trailing_zeros() as usize;
         m &= m - 1;
-        // SAFETY: AVX2 is enabled for this function.
-        let (hit, tmin) = unsafe { slabs_avx2(node, &pre[r], tmax[r]) };
+        let (hit, tmin) = slabs_planes(&planes, &pre[r], tmax[r]);
         if hit != 0 {
             per_child |= SPREAD[hit as usize] << r;
             let entered = lane_mask(hit);
@@ -429,6 +497,36 @@ mod tests {
         check(&flat, &rays);
         check(&line, &rays);
         assert!(hits > 5000, "{hits}");
+    }
+
+    #[test]
+    fn widened_planes_give_the_single_ray_node_test() {
+        if Avx2::detect().is_none() {
+            return; // nothing to compare on this CPU
+        }
+        let bvh = MeshBvh::build(teapot());
+        let mut rng = Rng(11);
+        let mut entered = 0;
+        for _ in 0..200 {
+            let o = rng.vec(20.0);
+            let d = (rng.vec(2.0) - o * 0.05).normalize();
+            let ray = Ray::new(o, d, 0.0, 5.0 + rng.next() * 30.0);
+            let pre = RayPre::new(&ray);
+            for node in bvh.nodes() {
+                // SAFETY: the CPU has AVX2 (checked above).
+                let (a, b) = unsafe {
+                    let (ma, ta) = super::super::slabs_avx2(node, &pre, ray.tmax);
+                    let (mb, tb) = slabs_planes(&Planes::new(node), &pre, ray.tmax);
+                    let (mut xa, mut xb) = ([0f32; 8], [0f32; 8]);
+                    _mm256_storeu_ps(xa.as_mut_ptr(), ta);
+                    _mm256_storeu_ps(xb.as_mut_ptr(), tb);
+                    ((ma, xa.map(f32::to_bits)), (mb, xb.map(f32::to_bits)))
+                };
+                assert_eq!(a, b);
+                entered += (a.0 != 0) as usize;
+            }
+        }
+        assert!(entered > 50, "{entered}");
     }
 
     fn teapot() -> Arc<Mesh> {
