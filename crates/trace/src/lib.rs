@@ -25,6 +25,8 @@
 //!   summed in a fixed order, so the image is byte-identical on any number of threads.
 //! - **The benchmark** ([`protocol_frame`]) traces a frame of the benchmark protocol in
 //!   docs/BENCHMARKS.md (task `trace`) on a single bottom-level BVH, the same kernel the scene tracer's inner loop runs.
+//!   With AVX2 it traces 4×2-pixel packets of eight rays through the BVH together, primary
+//!   rays and then their shadow rays, giving the same bytes as one ray at a time.
 //!
 //! Numeric code here does not return `Result`: a [`RenderScene`] comes from the scene
 //! crate with its inputs already checked, and preconditions (valid transforms, a

@@ -180,13 +180,13 @@ impl Frame<'_> {
                     }
                     shadow_rays += hit.count_ones() as u64;
                     let blocked = bvh.occluded8_with(kernel, &shadows, hit);
-                    for i in 0..8 {
+                    for (i, &n_dot_l) in n_dot_l.iter().enumerate() {
                         if active >> i & 1 == 0 {
                             continue;
                         }
                         let (x, jj) = at(i);
                         let px = if hit >> i & 1 == 1 {
-                            self.grey(blocked >> i & 1 == 0, n_dot_l[i])
+                            self.grey(blocked >> i & 1 == 0, n_dot_l)
                         } else {
                             [0, 0, 0, 255]
                         };
