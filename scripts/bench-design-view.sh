@@ -5,7 +5,8 @@
 #
 #   scripts/bench-design-view.sh KONSTRUKT LDRAW_DIR RASTER_OSMESA OUT_DIR MODEL...
 #
-# env: ROUNDS (3), FRAMES (10). The OBJ and camera of each model are written to OUT_DIR
+# env: ROUNDS (3), FRAMES (10), BEFORE (another konstrukt binary, say the last commit's
+# build: its culling-on run goes into each round too, as "before"). The OBJ and camera of each model are written to OUT_DIR
 # once (`konstrukt export`, `--save-camera`); one line per run goes to standard output,
 # prefixed with the round, the model's name and the run.
 set -euo pipefail
@@ -24,6 +25,7 @@ for r in $(seq 1 "${ROUNDS:-3}"); do
     run=(bench raster --scene "$m" --ldraw "$LIB" --camera "$OUT/$n.json" --threads 2
       --frames "${FRAMES:-10}")
     echo "$r $n on $("$B" "${run[@]}")"
+    if [ -n "${BEFORE:-}" ]; then echo "$r $n before $("$BEFORE" "${run[@]}")"; fi
     echo "$r $n off $("$B" "${run[@]}" --no-cull)"
     echo "$r $n llvmpipe $(LP_NUM_THREADS=2 "$PEER" --obj "$OUT/$n.obj" \
       --camera "$OUT/$n.json" --frames "${FRAMES:-10}" 2>/dev/null)"

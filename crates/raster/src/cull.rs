@@ -38,9 +38,9 @@ use crate::clusters::Clustered;
 use crate::frame::RenderSettings;
 use crate::items::Item;
 use crate::setup::{Setup, area2, is_drawn, sample_bounds};
-use crate::viewport::{ATTRS, SUB, SUB_BITS, ScreenVertex, Viewport};
+use crate::viewport::{ATTRS, SUB, SUB_BITS, ScreenVertex, Viewport, floor_i32};
 use konstrukt_math::Aabb;
-use konstrukt_math::glam::{Vec3, Vec4};
+use konstrukt_math::glam::Vec3;
 use konstrukt_mesh::{Mesh, Paint as MeshPaint};
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -58,6 +58,9 @@ pub(crate) const OCCLUDED_MARGIN: f32 = 4.0e-6;
 /// How far out of a cluster's projected box its triangles may cover a sample: the
 /// rounding of the projection and of the snapped vertices, with room to spare.
 const CLUSTER_MARGIN: f32 = 1.0;
+/// How far (relative to `w`) past the near or far plane a box's corner must be for
+/// the box to be outside it: far more than the rounding of `Item::clip_corners`.
+const NEAR_FAR_TOLERANCE: f32 = 1.0e-5;
 /// Items per job of the coarse depth pass.
 const OCCLUDER_JOB: usize = 64;
 
@@ -220,15 +223,17 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
         max: [f32::NEG_INFINITY; 2],
         near: f32::INFINITY,
     };
-    for corner in bounds.corners() {
-        let c: Vec4 = item.to_clip(corner);
-        // Written so that a NaN is outside no plane (it is never culled).
+    for c in item.clip_corners(bounds) {
+        // Written so that a NaN is outside no plane (it is never culled). The corners
+        // are found with a few more roundings than a vertex (`Item::clip_corners`):
+        // the side planes' margin covers them, the near and far planes get their own.
+        let tol = NEAR_FAR_TOLERANCE * c.w.abs();
         out[0] &= c.x < -kx * c.w;
         out[1] &= c.x > kx * c.w;
         out[2] &= c.y < -ky * c.w;
         out[3] &= c.y > ky * c.w;
-        out[4] &= c.z < -c.w;
-        out[5] &= c.z > c.w;
+        out[4] &= c.z < -c.w - tol;
+        out[5] &= c.z > c.w + tol;
         if c.w > 0.0 && c.z >= -c.w && c.is_finite() {
             let p = vp.project_unsnapped(c);
             sb.min = [sb.min[0].min(p.x), sb.min[1].min(p.y)];
@@ -344,8 +349,8 @@ impl Coarse {
         }
         let height = self.samples.len() / self.width;
         // The samples whose centres may lie inside: sample k's centre is at k + 0.5.
-        let first = |v: f32| (v - margin).floor().max(0.0) as usize;
-        let last = |v: f32, n: usize| ((v + margin).floor().max(0.0) as usize).min(n - 1);
+        let first = |v: f32| floor_i32(v - margin).max(0) as usize;
+        let last = |v: f32, n: usize| (floor_i32(v + margin).max(0) as usize).min(n - 1);
         let (sx0, sy0) = (first(sb.min[0]), first(sb.min[1]));
         let (sx1, sy1) = (last(sb.max[0], self.width), last(sb.max[1], height));
         if sx0 > sx1 || sy0 > sy1 {
@@ -481,8 +486,11 @@ pub(crate) fn cull<'a>(
     if !culling.frustum && !culling.occlusion {
         return;
     }
-    // Lines reach half their width past their ends' projections; and a sample.
-    let margin = settings.line_width() as f32 + 2.0;
+    // A line's samples have centres within half its width and half a sample of its
+    // projection (`lines::draw_line`); half a sample more covers the rounding of the
+    // projection, and is at least the triangles' `CLUSTER_MARGIN`.
+    let margin = settings.line_width() as f32 * 0.5 + 1.0;
+    const _: () = assert!(CLUSTER_MARGIN <= 1.0);
     let places: Vec<Place> = items
         .par_iter()
         .map(|item| match item.slot {

@@ -152,6 +152,24 @@ impl<'a> Item<'a> {
         self.mvp * p.extend(1.0)
     }
 
+    /// The corners of `b` (a box in the mesh's frame) in clip space, in the order of
+    /// `Aabb::corners`: one corner transformed, the others reached from it by the
+    /// box's edges. Each may differ from [`Item::to_clip`] of the corner by the
+    /// rounding of those few additions, a few units in the last place.
+    #[inline]
+    pub fn clip_corners(&self, b: &konstrukt_math::Aabb) -> [Vec4; 8] {
+        let c0 = self.to_clip(b.min);
+        let d = b.max - b.min;
+        let (dx, dy, dz) = (
+            self.mvp.x_axis * d.x,
+            self.mvp.y_axis * d.y,
+            self.mvp.z_axis * d.z,
+        );
+        let (c1, c2, c4) = (c0 + dx, c0 + dy, c0 + dz);
+        let (c3, c5, c6) = (c1 + dy, c1 + dz, c2 + dz);
+        [c0, c1, c2, c3, c4, c5, c6, c3 + dz]
+    }
+
     /// The colour `paint` stands for on this item (unlit).
     #[inline]
     pub fn paint_rgb(&self, paint: MeshPaint) -> Vec3 {

@@ -21,7 +21,7 @@ use crate::clip::clip_line;
 use crate::fill::{Band, quantize};
 use crate::frame::RenderSettings;
 use crate::items::{Item, for_items};
-use crate::viewport::Viewport;
+use crate::viewport::{Viewport, ceil_i32, floor_i32};
 use konstrukt_math::glam::Vec3;
 use konstrukt_mesh::Paint as MeshPaint;
 
@@ -53,31 +53,65 @@ pub(crate) struct ScreenLine {
 }
 
 impl ScreenLine {
-    /// The line `ends` (in the mesh's frame) of `item` in the colour `paint` stands for,
-    /// clipped; `None` if none of it is in the frustum.
-    fn new(item: &Item<'_>, ends: [Vec3; 2], paint: MeshPaint, vp: &Viewport) -> Option<Self> {
+    /// The line `ends` (in the mesh's frame) of `item` in `color`, clipped; `None` if
+    /// none of it is in the frustum.
+    #[inline]
+    fn new(item: &Item<'_>, ends: [Vec3; 2], color: [u8; 4], vp: &Viewport) -> Option<Self> {
         let (p, q) = clip_line(item.to_clip(ends[0]), item.to_clip(ends[1]), vp)?;
-        let [r, g, b] = item.paint_rgb(paint).to_array().map(quantize);
         Some(Self {
             a: vp.project_unsnapped(p),
             b: vp.project_unsnapped(q),
-            color: [r, g, b, 255],
+            color,
             id: item.id,
         })
     }
 
-    /// The sample rows the line may cover when `width` samples wide, in a frame of
-    /// `vp`'s size; `None` if it is off the frame.
+    /// The sample rows the line covers when `width` samples wide, in a frame of
+    /// `vp`'s size; `None` if it covers no sample. A line with no sample centre in the
+    /// span between its ends along its major axis (a line shorter than a sample, seen
+    /// end-on) covers none, in any band: it is not set up (see [`draw_line`]). A
+    /// y-major line covers the rows of that span exactly; an x-major one may reach
+    /// half its width and a sample past its ends.
     fn rows(&self, width: u32, vp: &Viewport) -> Option<[usize; 2]> {
-        let reach = width as f32 * 0.5 + 1.0;
-        let lo = self.a.min(self.b) - Vec3::splat(reach);
-        let hi = self.a.max(self.b) + Vec3::splat(reach);
         let (w, h) = (vp.width as f32, vp.height as f32);
+        let d = self.b - self.a;
+        let (lo, hi) = (self.a.min(self.b), self.a.max(self.b));
+        if d.x.abs() >= d.y.abs() {
+            if d.x == 0.0 {
+                return None;
+            }
+            let [c0, c1] = centres(lo.x, hi.x);
+            if c0.max(0) > c1.min(vp.width as i32 - 1) {
+                return None;
+            }
+        } else {
+            let [r0, r1] = centres(lo.y, hi.y);
+            let (r0, r1) = (r0.max(0), r1.min(vp.height as i32 - 1));
+            if r0 > r1 {
+                return None;
+            }
+            // Each row of the span gets a run of columns; none if all are off the frame.
+            let reach = width as f32 * 0.5 + 1.0;
+            if hi.x + reach < 0.0 || lo.x - reach >= w {
+                return None;
+            }
+            return Some([r0 as usize, r1 as usize]);
+        }
+        let reach = width as f32 * 0.5 + 1.0;
+        let lo = lo - Vec3::splat(reach);
+        let hi = hi + Vec3::splat(reach);
         if hi.x < 0.0 || hi.y < 0.0 || lo.x >= w || lo.y >= h {
             return None;
         }
         Some([lo.y.max(0.0) as usize, (hi.y.min(h - 1.0)) as usize])
     }
+}
+
+/// The first and last sample (column or row) whose centre lies in the half-open span
+/// `[lo, hi)`, unclamped (the first is past the last if there is none).
+#[inline]
+fn centres(lo: f32, hi: f32) -> [i32; 2] {
+    [ceil_i32(lo - 0.5), ceil_i32(hi - 0.5) - 1]
 }
 
 /// The lines one chunk set up, and per band the indices of those that reach it, in
@@ -113,6 +147,17 @@ pub(crate) fn bin_lines(
     for_items(items, start, end, Item::line_span, |item, lo, hi| {
         let mesh = item.mesh;
         let plain = mesh.edges.len();
+        // The item's own colours, quantized once; a fixed colour per line.
+        let rgba = |paint: MeshPaint| {
+            let [r, g, b] = item.paint_rgb(paint).to_array().map(quantize);
+            [r, g, b, 255]
+        };
+        let (main, edge) = (rgba(MeshPaint::Inherit), rgba(MeshPaint::InheritEdge));
+        let color = |paint: MeshPaint| match paint {
+            MeshPaint::Inherit => main,
+            MeshPaint::InheritEdge => edge,
+            fixed => rgba(fixed),
+        };
         for k in item.line_base + lo..item.line_base + hi {
             let (ends, paint) = match mesh.edges.get(k) {
                 Some(e) => (e.ends, e.paint),
@@ -124,7 +169,7 @@ pub(crate) fn bin_lines(
                     (c.ends, c.paint)
                 }
             };
-            let Some(line) = ScreenLine::new(item, ends, paint, vp) else {
+            let Some(line) = ScreenLine::new(item, ends, color(paint), vp) else {
                 continue;
             };
             let Some([r0, r1]) = line.rows(width, vp) else {
@@ -163,9 +208,8 @@ pub(crate) fn draw_line(band: &mut Band<'_>, line: &ScreenLine, width: u32) {
             return; // seen end-on
         }
         let inv = 1.0 / d.x;
-        let (xlo, xhi) = (a.x.min(b.x), a.x.max(b.x));
-        let mut c0 = ((xlo - 0.5).ceil() as i32).max(0);
-        let mut c1 = ((xhi - 0.5).ceil() as i32 - 1).min(last_col);
+        let [c0, c1] = centres(a.x.min(b.x), a.x.max(b.x));
+        let (mut c0, mut c1) = (c0.max(0), c1.min(last_col));
         // Only the columns whose run can reach the band's rows; a column more on
         // either side covers the rounding. The test per sample below decides.
         let slope = d.y * inv;
@@ -177,14 +221,14 @@ pub(crate) fn draw_line(band: &mut Band<'_>, line: &ScreenLine, width: u32) {
         } else {
             let xa = a.x + (ylo - a.y) / slope;
             let xb = a.x + (yhi - a.y) / slope;
-            c0 = c0.max(xa.min(xb).floor() as i32 - 1);
-            c1 = c1.min(xa.max(xb).ceil() as i32 + 1);
+            c0 = c0.max(floor_i32(xa.min(xb)) - 1);
+            c1 = c1.min(ceil_i32(xa.max(xb)) + 1);
         }
         for c in c0..=c1 {
             let t = (c as f32 + 0.5 - a.x) * inv;
             let y = a.y + t * d.y;
             let z = a.z + t * d.z;
-            let r0 = (y - half - 0.5).ceil() as i32;
+            let r0 = ceil_i32(y - half - 0.5);
             for r in r0.max(top)..=(r0 + thick - 1).min(bottom) {
                 put(c, r, z);
             }
@@ -192,14 +236,13 @@ pub(crate) fn draw_line(band: &mut Band<'_>, line: &ScreenLine, width: u32) {
     } else {
         // y-major: rows with centres in [min y, max y), a run of columns in each.
         let inv = 1.0 / d.y;
-        let (ylo, yhi) = (a.y.min(b.y), a.y.max(b.y));
-        let r0 = ((ylo - 0.5).ceil() as i32).max(top);
-        let r1 = ((yhi - 0.5).ceil() as i32 - 1).min(bottom);
+        let [r0, r1] = centres(a.y.min(b.y), a.y.max(b.y));
+        let (r0, r1) = (r0.max(top), r1.min(bottom));
         for r in r0..=r1 {
             let t = (r as f32 + 0.5 - a.y) * inv;
             let x = a.x + t * d.x;
             let z = a.z + t * d.z;
-            let c0 = (x - half - 0.5).ceil() as i32;
+            let c0 = ceil_i32(x - half - 0.5);
             for c in c0.max(0)..=(c0 + thick - 1).min(last_col) {
                 put(c, r, z);
             }
@@ -296,6 +339,54 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_line_draws_only_in_the_rows_it_is_binned_to() {
+        // The oracle: each line drawn alone into the whole buffer covers only rows
+        // inside `rows`, and nothing where `rows` is `None` (most lines shorter than a
+        // sample, some long ones off the frame).
+        let mut seed = 0x2545_f491u32;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        let (w, h) = (24usize, 20usize);
+        let vp = Viewport::new(w as u32, h as u32);
+        let (mut none, mut some) = (0, 0);
+        for k in 0..4000 {
+            let mut coord = |span: f32| (next() % 10_000) as f32 / 10_000.0 * span;
+            let a = [coord(32.0) - 4.0, coord(28.0) - 4.0];
+            let reach = if k % 2 == 0 { 1.5 } else { 30.0 };
+            let b = [
+                a[0] + coord(2.0 * reach) - reach,
+                a[1] + coord(2.0 * reach) - reach,
+            ];
+            let l = line(a, b);
+            for width in [1, 2, 4] {
+                let got = draw_banded(w, h, h, &[l], width);
+                let drawn: Vec<usize> = (0..h)
+                    .filter(|&r| got[r * w..(r + 1) * w].contains(&255))
+                    .collect();
+                match l.rows(width, &vp) {
+                    None => {
+                        none += 1;
+                        assert!(drawn.is_empty(), "{l:?} width {width}: {drawn:?}");
+                    }
+                    Some([r0, r1]) => {
+                        some += 1;
+                        assert!(r0 <= r1 && r1 < h, "{l:?}");
+                        assert!(
+                            drawn.iter().all(|r| (r0..=r1).contains(r)),
+                            "{l:?} width {width}: {drawn:?} outside {r0}..={r1}"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(none > 1000 && some > 1000, "{none} {some}");
     }
 
     #[test]

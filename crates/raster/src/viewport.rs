@@ -144,9 +144,61 @@ pub(crate) fn to_fixed(v: f32) -> i32 {
     t - ((t as f32) > s) as i32
 }
 
+/// `v.ceil() as i32`, without `f32::ceil` (a library call on baseline x86-64): the
+/// same value for every `v`, NaN and infinities included.
+#[inline]
+pub(crate) fn ceil_i32(v: f32) -> i32 {
+    let t = v as i32;
+    t.saturating_add(((t as f32) < v) as i32)
+}
+
+/// `v.floor() as i32`, without `f32::floor`: the same value for every `v`.
+#[inline]
+pub(crate) fn floor_i32(v: f32) -> i32 {
+    let t = v as i32;
+    t.saturating_sub(((t as f32) > v) as i32)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn integer_ceil_and_floor_are_the_librarys() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.5e9,
+            -2.5e9,
+            2_147_483_648.0,
+            -2_147_483_648.0,
+            16_777_217.0,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::EPSILON,
+            -f32::EPSILON,
+        ];
+        let mut seed = 0x1234_5678u32;
+        for _ in 0..100_000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            // Random bit patterns, and values near small integers.
+            values.push(f32::from_bits(seed));
+            values.push((seed % 20_000) as f32 / 64.0 - 150.0);
+        }
+        for v in values {
+            assert_eq!(ceil_i32(v), v.ceil() as i32, "ceil {v:e}");
+            assert_eq!(floor_i32(v), v.floor() as i32, "floor {v:e}");
+        }
+    }
 
     #[test]
     fn fixed_point_rounds_to_nearest() {

@@ -451,3 +451,55 @@ fn a_brick_seen_from_above_hides_its_tubes_and_from_below_shows_them() {
         "{under:?} {stats:?}"
     );
 }
+
+/// A staggered wall of 2×4 bricks, `cols` wide and `rows` high, with a second wall of
+/// them behind it, as LDraw text.
+fn brick_walls(cols: i32, rows: i32) -> String {
+    let mut text = String::new();
+    for (wall, z) in [(0, 0), (1, 60)] {
+        for r in 0..rows {
+            for c in 0..cols {
+                let x = c * 80 + (r % 2) * 40;
+                let color = [4, 1, 14, 2][((r + c + wall) % 4) as usize];
+                text.push_str(&format!(
+                    "1 {color} {x} {} {z} 1 0 0 0 1 0 0 0 1 3001.dat\n",
+                    -24 * r
+                ));
+            }
+        }
+    }
+    text
+}
+
+#[test]
+fn a_wall_of_small_bricks_is_the_same_and_culls_lines() {
+    // Bricks some 12 samples long, as in the benchmark's view of a brick model: the
+    // studs are a sample or two, the lines of the wall behind are hidden, and runs of
+    // lines are tested with a margin of half a line's width and a sample.
+    let mut scene = ldraw_text(&brick_walls(6, 6));
+    let bounds = scene.bounds();
+    let centre = bounds.center();
+    let size = bounds.size().length();
+    for (k, dir) in [Vec3::new(0.3, 0.5, -1.0), Vec3::new(-0.2, 0.8, -0.6)]
+        .into_iter()
+        .enumerate()
+    {
+        scene.camera = Camera::look_at(
+            centre + dir.normalize() * size * 1.6,
+            centre,
+            Vec3::Y,
+            40.0,
+            size * 0.01,
+            size * 10.0,
+        );
+        let stats = same(&format!("walls {k}"), &scene, &Overlay::none(), settings());
+        assert!(stats.lines_drawn * 2 < stats.lines, "view {k}: {stats:?}");
+        assert!(stats.clusters_culled > 0, "view {k}: {stats:?}");
+        same(
+            &format!("walls {k} ssaa 2"),
+            &scene,
+            &Overlay::none(),
+            settings().with_ssaa(2),
+        );
+    }
+}

@@ -80,6 +80,11 @@ struct Trace {
 /// view's size.
 type TraceKey = (u64, u64, (Option<u32>, Option<u32>), u32, u32);
 
+/// What a design-view frame shows when no part is being placed and no edit previewed:
+/// the trace's key, the selection, the shading and the supersampling. A frame whose
+/// key is that of the last one is not drawn again.
+type DesignKey = (TraceKey, Option<PartId>, Shading, u32);
+
 /// The open document and everything the panels show about it.
 pub struct Editor {
     doc: Document,
@@ -95,6 +100,11 @@ pub struct Editor {
     raster: Rasterizer,
     /// What the view showed last, RGBA8 (for the PNG export).
     pixels: Vec<u8>,
+    /// The key of the design view in `pixels`, if they hold one that can be shown
+    /// again as it is (see [`DesignKey`]).
+    design_key: Option<DesignKey>,
+    /// Design-view frames rasterized (the others were shown again as they were).
+    design_draws: u64,
     placing: Option<Placing>,
     hover: Option<(f32, f32)>,
     selected: Option<PartId>,
@@ -203,6 +213,8 @@ impl Editor {
             snapper_cache: None,
             raster: Rasterizer::new(),
             pixels: Vec::new(),
+            design_key: None,
+            design_draws: 0,
             placing: None,
             hover: None,
             selected: None,
@@ -365,6 +377,7 @@ impl Editor {
     /// one waits until the view has been still for a moment again.
     fn invalidate_render(&mut self) {
         self.last_change = Instant::now();
+        self.design_key = None;
         if let Some(t) = self.trace.take()
             && let Some(job) = t.job
         {
@@ -923,6 +936,7 @@ impl Editor {
         self.view_size = (w, h);
         if let Err(e) = self.draw_inner(w, h, preview) {
             // A broken file under the scene (deleted texture, say): show the message.
+            self.design_key = None;
             self.pixels.clear();
             self.pixels.resize(w as usize * h as usize * 4, 40);
             self.status.set_error(describe(self.lang, &e));
@@ -956,6 +970,27 @@ impl Editor {
     }
 
     fn draw_design(&mut self, w: u32, h: u32, preview: Option<&Edit>) -> Result<()> {
+        // Nothing changed since the last frame (the window asked for a redraw for the
+        // panels or the cursor): the pixels are still right. Only in the design view,
+        // where nothing else writes them, and without phantoms, which follow the cursor.
+        let key = (self.mode == Mode::Design && self.placing.is_none() && preview.is_none())
+            .then_some((
+                (
+                    self.revision,
+                    self.camera_revision,
+                    (self.level, self.step),
+                    w,
+                    h,
+                ),
+                self.selected,
+                self.shading,
+                self.ssaa,
+            ));
+        if key.is_some() && key == self.design_key {
+            return Ok(());
+        }
+        self.design_key = None;
+        self.design_draws += 1;
         // Highlight the phantom under the cursor in the previous frame.
         let hover_phantom = {
             let pick: &dyn Pick = self.raster.frame();
@@ -1013,6 +1048,7 @@ impl Editor {
                 crate::instructions::OUTLINE,
             );
         }
+        self.design_key = key;
         Ok(())
     }
 
@@ -1877,6 +1913,42 @@ mod tests {
         assert_eq!(ed.current_step(), Some(0));
         ed.redo();
         assert_eq!(ed.step_count(), 3);
+    }
+
+    #[test]
+    fn the_design_view_is_drawn_again_only_when_something_changed() {
+        let mut ed = editor(None);
+        let a = place_cube(&mut ed);
+        place_cube(&mut ed);
+        let first = ed.draw(160, 120, None).to_vec();
+        assert_eq!(ed.design_draws, 1);
+        assert_eq!(ed.draw(160, 120, None), &first[..], "shown again as it was");
+        assert_eq!(ed.design_draws, 1, "not rasterized again");
+        // Each change draws once more, and the picture is what a fresh editor draws.
+        ed.select(Some(a));
+        let selected = ed.draw(160, 120, None).to_vec();
+        assert_eq!(ed.design_draws, 2);
+        assert_ne!(selected, first, "the selection is outlined");
+        ed.move_camera(|c| {
+            c.turn(0.3, 0.0);
+            true
+        });
+        ed.draw(160, 120, None);
+        ed.draw(160, 120, None);
+        assert_eq!(ed.design_draws, 3);
+        ed.draw(80, 60, None);
+        assert_eq!(ed.design_draws, 4, "a new size");
+        place_cube(&mut ed);
+        let edited = ed.draw(80, 60, None).to_vec();
+        assert_eq!(ed.design_draws, 5, "an edit");
+        ed.design_key = None;
+        assert_eq!(ed.draw(80, 60, None), &edited[..], "the same as drawn anew");
+        // While a part is being placed its phantoms follow the cursor: every frame.
+        ed.add_part(cube(), &NextPart::default());
+        assert!(ed.placing().is_some());
+        ed.draw(80, 60, None);
+        ed.draw(80, 60, None);
+        assert_eq!(ed.design_draws, 8);
     }
 
     #[test]
