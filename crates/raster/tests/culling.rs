@@ -494,7 +494,10 @@ fn a_wall_of_small_bricks_is_the_same_and_culls_lines() {
         );
         let stats = same(&format!("walls {k}"), &scene, &Overlay::none(), settings());
         // The back wall's lines and the hidden studs': a third of the lines or more.
-        assert!(stats.lines_drawn * 3 < stats.lines * 2, "view {k}: {stats:?}");
+        assert!(
+            stats.lines_drawn * 3 < stats.lines * 2,
+            "view {k}: {stats:?}"
+        );
         assert!(stats.clusters_culled > 0, "view {k}: {stats:?}");
         same(
             &format!("walls {k} ssaa 2"),
