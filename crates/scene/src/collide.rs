@@ -209,6 +209,9 @@ struct Resampled {
     deep: Arc<Voxels>,
 }
 
+/// One pose's resampled solid, built by the first test that needs it (`None`: too large).
+type ResampledSlot = Arc<OnceLock<Option<Resampled>>>;
+
 /// A posed part's solid on the world lattice ([`Posed::on_lattice`]).
 struct OnLattice<'a> {
     /// The cells that are solid, for a quarter turn; for a resampled solid the cells a
@@ -230,7 +233,7 @@ struct Lattice {
     base: OnceLock<Option<Arc<Voxels>>>,
     turned: [OnceLock<Arc<Voxels>>; 48],
     /// Keyed by the rotation's and the sub-cell offset's bits ([`Collider::resampled`]).
-    resampled: Mutex<FxHashMap<[u32; 7], Arc<OnceLock<Option<Resampled>>>>>,
+    resampled: Mutex<FxHashMap<[u32; 7], ResampledSlot>>,
 }
 
 impl Lattice {

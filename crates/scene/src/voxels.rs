@@ -571,7 +571,7 @@ mod tests {
             "one cell of room between"
         );
         // Erosion keeps the cells a cell inside: none of a slab two cells thick.
-        assert_eq!(d.eroded().count(), 3 * 2 * 1);
+        assert_eq!(d.eroded().count(), 3 * 2);
         assert!(d.eroded().solid_at([0, 0, 0]) && !d.eroded().solid_at([-1, 0, 0]));
         assert_eq!(g.eroded().count(), 0);
     }
