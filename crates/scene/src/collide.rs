@@ -209,6 +209,28 @@ struct Resampled {
     deep: Arc<Voxels>,
 }
 
+/// Cells that resampled solids may take in all, over every collider (a bit each: 192 MiB).
+/// Past it, further poses keep the mesh test, so a model of many large parts each
+/// turned its own way cannot fill memory.
+const RESAMPLED_CELLS: u64 = 3 << 29;
+
+/// Cells taken by resampled solids so far (they live as long as their colliders).
+static RESAMPLED_TAKEN: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Takes `cells` of [`RESAMPLED_CELLS`], or nothing and `false` when they do not fit.
+fn reserve_resampled(cells: f64) -> bool {
+    use std::sync::atomic::Ordering;
+    if !(cells.is_finite() && cells <= RESAMPLED_CELLS as f64) {
+        return false;
+    }
+    let cells = cells as u64;
+    RESAMPLED_TAKEN
+        .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |taken| {
+            (taken + cells <= RESAMPLED_CELLS).then_some(taken + cells)
+        })
+        .is_ok()
+}
+
 /// One pose's resampled solid, built by the first test that needs it (`None`: too large).
 type ResampledSlot = Arc<OnceLock<Option<Resampled>>>;
 
@@ -342,6 +364,14 @@ impl Collider {
             let offset = frac * voxels::CELL;
             let posed: Vec<Vec3> = positions.iter().map(|&p| rotation * p + offset).collect();
             let bounds = Aabb::from_points(posed.iter().copied());
+            // Three grids of about this many cells (the grown one a little more).
+            let cells = ((bounds.max - bounds.min) / voxels::CELL + 3.0)
+                .to_array()
+                .iter()
+                .fold(3.0f64, |n, &d| n * f64::from(d.max(1.0)));
+            if !reserve_resampled(cells) {
+                return None;
+            }
             Voxels::from_mesh(&posed, tris, &bounds).map(|g| Resampled {
                 around: Arc::new(g.dilated()),
                 deep: Arc::new(g.eroded()),
@@ -969,6 +999,14 @@ mod tests {
             };
             assert_eq!(overlap(&a2, &b2), want, "both turned: {upper}, {at:?}");
         }
+    }
+
+    #[test]
+    fn the_resampled_budget_refuses_what_does_not_fit() {
+        assert!(!reserve_resampled(f64::NAN));
+        assert!(!reserve_resampled(f64::INFINITY));
+        assert!(!reserve_resampled(RESAMPLED_CELLS as f64 + 1.0));
+        assert!(reserve_resampled(0.0));
     }
 
     #[test]
