@@ -4,16 +4,11 @@
 //! --release -p konstrukt-trace --example frame -- FILE.obj CAMERA.json [FRAMES]
 //! [OUT.rgba]`; `RAYON_NUM_THREADS` sets the threads.
 
-use konstrukt_math::Camera;
-use konstrukt_math::glam::Vec3;
-use konstrukt_trace::{MeshBvh, ProtocolView, protocol_frame};
-use std::sync::Arc;
-use std::time::Instant;
+mod common;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
+use common::median;
+use konstrukt_trace::{MeshBvh, protocol_frame};
+use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -22,31 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         _ => return Err("usage: frame FILE.obj CAMERA.json [FRAMES] [OUT.rgba]".into()),
     };
     let frames: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(10);
-    let mesh = Arc::new(konstrukt_mesh::load_obj(obj.as_ref())?);
-    let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(cam)?)?;
-    let v3 = |k: &str| -> Vec3 {
-        let a = &c[k];
-        Vec3::new(
-            a[0].as_f64().unwrap_or(0.0) as f32,
-            a[1].as_f64().unwrap_or(0.0) as f32,
-            a[2].as_f64().unwrap_or(0.0) as f32,
-        )
-    };
-    let num = |k: &str| c[k].as_f64().unwrap_or(0.0) as f32;
-    let view = ProtocolView {
-        camera: Camera::look_at(
-            v3("eye"),
-            v3("target"),
-            v3("up"),
-            num("vfov_deg"),
-            num("near"),
-            num("far"),
-        ),
-        width: num("width") as u32,
-        height: num("height") as u32,
-        light: v3("light"),
-        ambient: num("ambient"),
-    };
+    let (mesh, view) = common::input(obj, cam)?;
     let mut builds = Vec::new();
     let mut bvh = None;
     for _ in 0..5 {
