@@ -181,7 +181,12 @@ impl Voxels {
         if !k.is_finite() || k.abs().max_element() > 1.0e8 {
             return Some(false);
         }
-        let c = [k.x as i32, k.y as i32, k.z as i32];
+        self.uniform_around([k.x as i32, k.y as i32, k.z as i32])
+    }
+
+    /// Whether cell `c` (lattice index) and its 26 neighbours are all solid
+    /// (`Some(true)`), all empty (`Some(false)`), or mixed (`None`).
+    fn uniform_around(&self, c: [i32; 3]) -> Option<bool> {
         let first = self.solid_at(c);
         for dz in -1..=1 {
             for dy in -1..=1 {
@@ -260,6 +265,22 @@ impl Voxels {
             };
         }
         let mut out = Self::empty(min, dims);
+        self.each_solid(|c| {
+            let d = std::array::from_fn(|k| {
+                let j = turn.axis[k];
+                if turn.neg[k] {
+                    self.dims[j] - 1 - c[j]
+                } else {
+                    c[j]
+                }
+            });
+            out.set(d);
+        });
+        out
+    }
+
+    /// Calls `f` with the grid coordinates of every solid cell, row by row.
+    fn each_solid(&self, mut f: impl FnMut([usize; 3])) {
         for z in 0..self.dims[2] {
             for y in 0..self.dims[1] {
                 let r = self.row_start(y, z);
@@ -268,21 +289,11 @@ impl Voxels {
                     while word != 0 {
                         let x = wi * 64 + word.trailing_zeros() as usize;
                         word &= word - 1;
-                        let c = [x, y, z];
-                        let d = std::array::from_fn(|k| {
-                            let j = turn.axis[k];
-                            if turn.neg[k] {
-                                self.dims[j] - 1 - c[j]
-                            } else {
-                                c[j]
-                            }
-                        });
-                        out.set(d);
+                        f([x, y, z]);
                     }
                 }
             }
         }
-        out
     }
 
     /// Every cell of this grid and every cell touching one (its 26 neighbours): the
@@ -290,26 +301,16 @@ impl Voxels {
     pub(crate) fn dilated(&self) -> Self {
         let dims = self.dims.map(|d| d + 2);
         let mut out = Self::empty(self.min.map(|m| m - 1), dims);
-        for z in 0..self.dims[2] {
-            for y in 0..self.dims[1] {
-                let r = self.row_start(y, z);
-                for (wi, &word) in self.bits[r..r + self.wpr].iter().enumerate() {
-                    let mut word = word;
-                    while word != 0 {
-                        let x = wi * 64 + word.trailing_zeros() as usize;
-                        word &= word - 1;
-                        // Cell (x, y, z) is (x + 1, y + 1, z + 1) in `out`.
-                        for dz in 0..3 {
-                            for dy in 0..3 {
-                                for dx in 0..3 {
-                                    out.set([x + dx, y + dy, z + dz]);
-                                }
-                            }
-                        }
+        self.each_solid(|[x, y, z]| {
+            // Cell (x, y, z) is (x + 1, y + 1, z + 1) in `out`.
+            for dz in 0..3 {
+                for dy in 0..3 {
+                    for dx in 0..3 {
+                        out.set([x + dx, y + dy, z + dz]);
                     }
                 }
             }
-        }
+        });
         out
     }
 
@@ -317,28 +318,12 @@ impl Voxels {
     /// lies a cell's width or more inside the solid (as far as the lattice can tell).
     pub(crate) fn eroded(&self) -> Self {
         let mut out = Self::empty(self.min, self.dims);
-        for z in 0..self.dims[2] {
-            for y in 0..self.dims[1] {
-                let r = self.row_start(y, z);
-                for (wi, &word) in self.bits[r..r + self.wpr].iter().enumerate() {
-                    let mut word = word;
-                    while word != 0 {
-                        let x = wi * 64 + word.trailing_zeros() as usize;
-                        word &= word - 1;
-                        let c = [x, y, z].map(|v| v as i32);
-                        let c = [0, 1, 2].map(|k| c[k] + self.min[k]);
-                        let deep = (-1..=1).all(|dz| {
-                            (-1..=1).all(|dy| {
-                                (-1..=1).all(|dx| self.solid_at([c[0] + dx, c[1] + dy, c[2] + dz]))
-                            })
-                        });
-                        if deep {
-                            out.set([x, y, z]);
-                        }
-                    }
-                }
+        self.each_solid(|u| {
+            let c = std::array::from_fn(|k| u[k] as i32 + self.min[k]);
+            if self.uniform_around(c) == Some(true) {
+                out.set(u);
             }
-        }
+        });
         out
     }
 
