@@ -26,6 +26,15 @@ pub const MAX_GRID_STEPS: usize = 32;
 /// search); the 24 quarter turns of a part on a stud grid fit well inside.
 pub const MAX_ORIENTATIONS: usize = 96;
 
+/// A stud phantom keeps the rotation the user chose, so one of its connectors mates a
+/// free one only when their axes agree to this (`1 - cos`, about 0.26°): float noise
+/// and the rounding of a model file's matrices are far smaller. A part upright on a
+/// stud tilted further (the Kings Castle's drawbridge, 2°) would sink an edge into
+/// the tilted part: such a candidate was always refused, after a mesh test that cost
+/// more than all the other candidates together. The turned rotations of `--orient
+/// any` line the part up with a tilted stud instead.
+const PHANTOM_AXIS_TOL: f32 = 1e-5;
+
 /// Which rotations of the new part its phantoms are offered in.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Orient {
@@ -478,7 +487,7 @@ impl Snapper {
         fn distinct(dirs: impl Iterator<Item = Vec3>) -> Vec<Vec3> {
             let mut out: Vec<Vec3> = Vec::new();
             for d in dirs.filter_map(Vec3::try_normalize) {
-                if !out.iter().any(|o| o.dot(d) > 1.0 - 1e-3) {
+                if !out.iter().any(|o| o.dot(d) > 1.0 - PHANTOM_AXIS_TOL) {
                     out.push(d);
                 }
             }
@@ -568,7 +577,7 @@ impl Snapper {
             for (j, m) in mine.iter().enumerate() {
                 if m.gender == plug.gender
                     || !fit(j, plug.class)
-                    || m.axis.dot(plug.axis) < 1.0 - 1e-3
+                    || m.axis.dot(plug.axis) < 1.0 - PHANTOM_AXIS_TOL
                 {
                     continue;
                 }
@@ -584,6 +593,14 @@ impl Snapper {
         let found: Vec<Option<(Transform, Vec<Attachment>)>> = translations
             .par_iter()
             .map(|&translation| {
+                // The overlap test first: most candidates fail it, and the pair that
+                // made the candidate is always among its attachments, so the list is
+                // only worth building for the ones that stay.
+                let transform = new.transform_at(translation);
+                let posed = Posed::new(collider.clone(), &transform);
+                if self.overlaps_any(&posed, None) {
+                    return None;
+                }
                 let mut attachments = Vec::new();
                 for (j, m) in mine.iter().enumerate() {
                     let here = Plug {
@@ -614,11 +631,6 @@ impl Snapper {
                 }
                 attachments.sort_by_key(|(part, a)| (*part, a.parent_face, a.child_face));
                 attachments.dedup();
-                let transform = new.transform_at(translation);
-                let posed = Posed::new(collider.clone(), &transform);
-                if self.overlaps_any(&posed, None) {
-                    return None;
-                }
                 Some((transform, attachments.into_iter().map(|(_, a)| a).collect()))
             })
             .collect();

@@ -450,3 +450,50 @@ fn turned_to_fit_a_plate_goes_onto_a_side_stud() {
         );
     }
 }
+
+/// A brick tilted 2° (as the Kings Castle's drawbridge is) offers no stud to an
+/// upright brick: its studs' axes are not the new brick's, and upright on them the
+/// new brick would sink an end into it (what is left are the faces: its two ends,
+/// which a tilt about x leaves square). Turned to fit, the new brick takes the tilt
+/// and finds every place it finds on an untilted brick, each touching and not
+/// overlapping the tilted one in the tilted frame (by the sampled oracle).
+#[test]
+fn a_tilted_brick_offers_phantoms_only_to_a_brick_tilted_alike() {
+    let mut a = assets();
+    let tilt = Quat::from_rotation_x(2f32.to_radians());
+    let mut doc = Document::new(Scene::default());
+    let lower = NewPart {
+        rotation: tilt,
+        ..NewPart::new(PartSource::ldraw("3001.dat", 4))
+    };
+    doc.apply(Edit::place(&lower, None, Material::default()), &mut a)
+        .expect("the tilted brick");
+    let scene = doc.into_scene();
+    let snapper = Snapper::new(&scene, &mut a).expect("snapper");
+    let new = new_part("3001.dat", false);
+    let chosen = snapper
+        .phantoms_in(&mut a, &new, Orient::Chosen)
+        .expect("phantoms");
+    assert!(
+        chosen.iter().all(|p| p
+            .attachments
+            .iter()
+            .all(|a| a.kind != ConnectionKind::Connector)),
+        "upright on tilted studs: {chosen:?}"
+    );
+    let any = snapper
+        .phantoms_in(&mut a, &new, Orient::Any)
+        .expect("phantoms");
+    // The phantoms tilted alike and not turned about the brick's own vertical.
+    let tilted: BTreeSet<[i32; 3]> = any
+        .iter()
+        .filter(|p| p.transform.rotation.dot(tilt).abs() > 1.0 - 1e-6)
+        .map(|p| {
+            let t = tilt.inverse() * p.transform.translation;
+            let b = body("3001.dat", false, t);
+            assert!(touch(body("3001.dat", false, Vec3::ZERO), b), "{t}");
+            key(t)
+        })
+        .collect();
+    assert_eq!(tilted, by_hand("3001.dat", "3001.dat", false));
+}
