@@ -584,12 +584,38 @@ pub(crate) fn tolerance(a: &Posed, b: &Posed) -> f32 {
 
 /// Whether the two posed parts overlap (interpenetrate by more than [`tolerance`]).
 pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
-    quick_overlap(a, b).unwrap_or_else(|| meshes_overlap(a, b, tolerance(a, b)))
+    quick_overlap(a, b, None).unwrap_or_else(|| meshes_overlap(a, b, tolerance(a, b)))
+}
+
+/// The lattice ANDs one search has made, by the two grids and their offset: a model
+/// repeats a few parts in a few relative places (a 2×4 brick on the studs of every
+/// 1×2 of a wall), so a phantom search asks about half its ANDs more than once. The
+/// grids are keyed by address, so a memo must not outlive the colliders whose grids
+/// it saw (each search makes its own); the answers are the ANDs' own, so the result
+/// does not depend on which thread asked first.
+#[derive(Default)]
+pub(crate) struct LatticeMemo(Mutex<FxHashMap<(usize, usize, [i32; 3]), bool>>);
+
+impl LatticeMemo {
+    fn overlap(&self, a: &Voxels, b: &Voxels, offset: [i32; 3]) -> bool {
+        let key = (
+            std::ptr::from_ref(a) as usize,
+            std::ptr::from_ref(b) as usize,
+            offset,
+        );
+        let lock = || self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(&known) = lock().get(&key) {
+            return known;
+        }
+        let answer = voxels::overlap(a, [0; 3], b, offset);
+        lock().insert(key, answer);
+        answer
+    }
 }
 
 /// The answer of [`overlap`] where boxes or lattices give it, `None` where the mesh
 /// test must decide: a caller with many pairs to test settles the cheap ones first.
-pub(crate) fn quick_overlap(a: &Posed, b: &Posed) -> Option<bool> {
+pub(crate) fn quick_overlap(a: &Posed, b: &Posed, memo: Option<&LatticeMemo>) -> Option<bool> {
     let tol = tolerance(a, b);
     if !boxes_overlap(&a.aabb, &b.aabb, tol) {
         return Some(false);
@@ -602,8 +628,12 @@ pub(crate) fn quick_overlap(a: &Posed, b: &Posed) -> Option<bool> {
         && let Some(lb) = b.on_lattice()
         && let Some(offsets) = voxels::offsets(lb.cells - la.cells, tol / voxels::CELL)
     {
-        let hit =
-            |ga: &Voxels, gb: &Voxels| offsets.iter().any(|&o| voxels::overlap(ga, [0; 3], gb, o));
+        let hit = |ga: &Voxels, gb: &Voxels| {
+            offsets.iter().any(|&o| match memo {
+                Some(m) => m.overlap(ga, gb, o),
+                None => voxels::overlap(ga, [0; 3], gb, o),
+            })
+        };
         // In a quarter turn a part's faces lie on cell borders: a centre inside both is
         // an overlap and none is none. A part off the quarter turns is resampled in its
         // pose, its faces anywhere between centres, so a centre can fall into a sliver
@@ -937,6 +967,50 @@ mod tests {
         let mut assets = crate::Assets::new(format!("{root}/parts"));
         assets.set_library(Arc::new(lib));
         assets
+    }
+
+    /// A memo of lattice ANDs gives the ANDs' own answers, the first time and again:
+    /// a 1×2 brick at every whole offset of a box around a 2×4, upright and turned.
+    #[test]
+    fn the_lattice_memo_answers_as_the_ands_do() {
+        let mut assets = starter_assets();
+        let ldu = voxels::CELL;
+        let collider = |assets: &mut crate::Assets, name: &str| {
+            assets
+                .collider(&crate::PartSource::ldraw(name, 4), Vec3::ONE)
+                .expect(name)
+        };
+        let lower = Posed::new(collider(&mut assets, "3001.dat"), &Transform::IDENTITY);
+        let upper = collider(&mut assets, "3004.dat");
+        let memo = LatticeMemo::default();
+        let (mut settled, mut overlapping) = (0, 0);
+        for yaw in [0.0f32, 90.0, 30.0] {
+            for x in (-50..=50).step_by(10) {
+                for y in (-32..=32).step_by(4) {
+                    for z in (-30..=30).step_by(10) {
+                        let at = Vec3::new(x as f32, y as f32, z as f32) * ldu;
+                        let t =
+                            Transform::new(at, Quat::from_rotation_y(yaw.to_radians()), Vec3::ONE);
+                        let b = Posed::new(upper.clone(), &t);
+                        let plain = quick_overlap(&lower, &b, None);
+                        for _ in 0..2 {
+                            assert_eq!(
+                                quick_overlap(&lower, &b, Some(&memo)),
+                                plain,
+                                "{yaw}° {at}"
+                            );
+                        }
+                        settled += usize::from(plain.is_some());
+                        overlapping += usize::from(plain == Some(true));
+                    }
+                }
+            }
+        }
+        // The box covers parts sunk in, resting on and clear of the brick.
+        assert!(
+            overlapping > 100 && settled > overlapping + 100,
+            "{settled} {overlapping}"
+        );
     }
 
     /// A part turned off the quarter turns is resampled on the world lattice, and the

@@ -388,7 +388,7 @@ impl Snapper {
         for (translation, attachments) in candidates {
             let transform = new.transform_at(translation);
             let posed = Posed::new(collider.clone(), &transform);
-            if self.overlaps_any(&posed, None) {
+            if self.overlaps_any(&posed, None, None) {
                 continue;
             }
             out.push(Phantom {
@@ -590,6 +590,7 @@ impl Snapper {
 
         // Each candidate is tested on its own (on every core; the list keeps the
         // candidates' order, so the result does not depend on the thread count).
+        let memo = collide::LatticeMemo::default();
         let found: Vec<Option<(Transform, Vec<Attachment>)>> = translations
             .par_iter()
             .map(|&translation| {
@@ -598,7 +599,7 @@ impl Snapper {
                 // only worth building for the ones that stay.
                 let transform = new.transform_at(translation);
                 let posed = Posed::new(collider.clone(), &transform);
-                if self.overlaps_any(&posed, None) {
+                if self.overlaps_any(&posed, None, Some(&memo)) {
                     return None;
                 }
                 let mut attachments = Vec::new();
@@ -728,13 +729,18 @@ impl Snapper {
     /// Whether `posed` overlaps any placed part other than `skip`. The pairs that boxes
     /// and lattices decide go first, so a part sunk into one neighbour is refused
     /// before the mesh test of another it only touches.
-    fn overlaps_any(&self, posed: &Posed, skip: Option<usize>) -> bool {
+    fn overlaps_any(
+        &self,
+        posed: &Posed,
+        skip: Option<usize>,
+        memo: Option<&collide::LatticeMemo>,
+    ) -> bool {
         let mut unsure: Vec<usize> = Vec::new();
         for i in self.tree.intersecting(&posed.aabb) {
             if Some(i) == skip {
                 continue;
             }
-            match collide::quick_overlap(posed, &self.placed[i].posed) {
+            match collide::quick_overlap(posed, &self.placed[i].posed, memo) {
                 Some(true) => return true,
                 Some(false) => {}
                 None => unsure.push(i),
@@ -759,7 +765,11 @@ impl Snapper {
             .collider(source, transform.scale)
             .map_err(SnapError::NewPart)?;
         let posed = Posed::new(collider, transform);
-        Ok(self.overlaps_any(&posed, skip.and_then(|id| self.index.get(&id).copied())))
+        Ok(self.overlaps_any(
+            &posed,
+            skip.and_then(|id| self.index.get(&id).copied()),
+            None,
+        ))
     }
 
     /// Pairs of parts that overlap (edits may make them; that is allowed, and reported),
