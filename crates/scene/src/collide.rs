@@ -594,7 +594,10 @@ pub(crate) fn overlap(a: &Posed, b: &Posed) -> bool {
 /// it saw (each search makes its own); the answers are the ANDs' own, so the result
 /// does not depend on which thread asked first.
 #[derive(Default)]
-pub(crate) struct LatticeMemo(Mutex<FxHashMap<(usize, usize, [i32; 3]), bool>>);
+pub(crate) struct LatticeMemo(Mutex<FxHashMap<AndKey, bool>>);
+
+/// The addresses of two grids and the second's offset in cells.
+type AndKey = (usize, usize, [i32; 3]);
 
 impl LatticeMemo {
     fn overlap(&self, a: &Voxels, b: &Voxels, offset: [i32; 3]) -> bool {
