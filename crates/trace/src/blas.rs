@@ -5,6 +5,7 @@ use crate::triangle::RtTri;
 use konstrukt_math::glam::{UVec2, Vec2, Vec3, Vec3A};
 use konstrukt_mesh::{Mesh, Paint};
 use obvhs::BvhBuildParams;
+use obvhs::aabb::Aabb;
 use obvhs::cwbvh::CwBvh;
 use obvhs::ray::Ray;
 use std::sync::Arc;
@@ -79,27 +80,30 @@ impl MeshBvh {
         // Spatial splits would put a triangle in several leaves; shadow rays through
         // glass count every crossing, so each triangle must appear once.
         params.pre_split = false;
-        // obvhs's `build_cwbvh`, except that children are ordered for octant traversal
-        // only where the baseline kernel will run: the AVX2 kernel orders them by
-        // distance per ray, and the ordering pass is a third of the conversion's time.
-        let mut bvh2 = obvhs::ploc::PlocBuilder::with_capacity(input.len()).build(
-            params.ploc_search_distance,
-            &input,
-            (0..input.len() as u32).collect(),
-            params.sort_precision,
-            params.search_depth_threshold,
-        );
-        obvhs::bvh2::reinsertion::ReinsertionOptimizer::default().run(
-            &mut bvh2,
-            params.reinsertion_batch_ratio,
-            None,
-        );
-        let bvh = obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(
-            &bvh2,
-            params.max_prims_per_leaf.clamp(1, 3),
-            !kernel::orders_children_per_ray(),
-            false,
-        );
+        let leaf = params.max_prims_per_leaf.clamp(1, 3);
+        let bvh = if kernel::orders_children_per_ray() {
+            // The AVX2 kernel orders children by distance per ray, so the conversion's
+            // ordering pass for octant traversal (a third of its time) is skipped, and
+            // large meshes are built in parts in parallel (see `build.rs`).
+            let boxes: Vec<Aabb> = input.iter().map(RtTri::aabb).collect();
+            crate::convert::tree_to_cwbvh(&crate::build::build(&boxes, &params), leaf)
+        } else {
+            // obvhs's `build_cwbvh`, children ordered for the baseline kernel's octant
+            // traversal.
+            let mut bvh2 = obvhs::ploc::PlocBuilder::with_capacity(input.len()).build(
+                params.ploc_search_distance,
+                &input,
+                (0..input.len() as u32).collect(),
+                params.sort_precision,
+                params.search_depth_threshold,
+            );
+            obvhs::bvh2::reinsertion::ReinsertionOptimizer::default().run(
+                &mut bvh2,
+                params.reinsertion_batch_ratio,
+                None,
+            );
+            obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, true, false)
+        };
         // obvhs's own checks (bounds, every node and primitive reached, depth < 32),
         // as its builder runs them in debug builds.
         #[cfg(debug_assertions)]
@@ -356,6 +360,35 @@ mod tests {
             true
         });
         assert_eq!(n, 2, "front and back face");
+    }
+
+    /// The same BVH on one thread and on three: the parts of a large mesh do not
+    /// depend on the pool.
+    #[test]
+    fn build_does_not_depend_on_the_threads() {
+        let one = konstrukt_mesh::uv_sphere(1.0, 60, 60);
+        let mut mesh = Mesh::default();
+        for i in 0..10 {
+            let offset = Vec3::new((i % 4) as f32, 0.0, (i / 4) as f32) * 2.5;
+            let base = mesh.positions.len() as u32;
+            mesh.positions
+                .extend(one.positions.iter().map(|p| *p + offset));
+            mesh.normals.extend_from_slice(&one.normals);
+            mesh.indices
+                .extend(one.indices.iter().map(|t| t.map(|k| k + base)));
+        }
+        assert!(mesh.triangle_count() > 4 * crate::build::MIN_PART);
+        let mesh = Arc::new(mesh);
+        let on = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool");
+            pool.install(|| MeshBvh::build(mesh.clone()))
+        };
+        let (a, b) = (on(1), on(3));
+        assert!(a.nodes() == b.nodes(), "the nodes differ");
+        assert_eq!(a.bvh.primitive_indices, b.bvh.primitive_indices);
     }
 
     #[test]

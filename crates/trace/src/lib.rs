@@ -73,6 +73,8 @@
 
 mod accel;
 mod blas;
+mod build;
+mod convert;
 mod kernel;
 mod protocol;
 mod render;

@@ -49,10 +49,43 @@ fn rays(n: usize, min: Vec3, max: Vec3, seed: u64) -> Vec<(Vec3, Vec3)> {
 fn mesh_bvh_closest_hit_equals_brute_force() {
     let mesh = teapot();
     assert_eq!(mesh.triangle_count(), 6320);
+    closest_hits_equal_brute_force(mesh, 4000);
+}
+
+/// A mesh large enough to be built in four parts (see `build.rs`): eleven teapots,
+/// overlapping, on a line.
+#[test]
+fn mesh_built_in_parts_equals_brute_force() {
+    let one = teapot();
+    let mut mesh = Mesh::default();
+    for i in 0..11 {
+        let offset = Vec3::new(i as f32 * 1.5, (i % 3) as f32 * 0.5, 0.0);
+        let base = mesh.positions.len() as u32;
+        mesh.positions
+            .extend(one.positions.iter().map(|p| *p + offset));
+        mesh.normals.extend_from_slice(&one.normals);
+        mesh.indices
+            .extend(one.indices.iter().map(|t| t.map(|k| k + base)));
+    }
+    assert!(mesh.triangle_count() > 65_536);
+    let mesh = Arc::new(mesh);
+    closest_hits_equal_brute_force(mesh.clone(), 600);
+    // Every triangle in exactly one slot.
+    let bvh = MeshBvh::build(mesh.clone());
+    let mut seen = vec![false; mesh.triangle_count()];
+    for slot in 0..bvh.triangle_count() as u32 {
+        let k = bvh.original_index(slot);
+        assert!(!seen[k], "triangle {k} in two slots");
+        seen[k] = true;
+    }
+    assert!(seen.iter().all(|&s| s));
+}
+
+fn closest_hits_equal_brute_force(mesh: Arc<Mesh>, n: usize) {
     let bvh = MeshBvh::build(mesh.clone());
     let b = mesh.bounds();
     let mut hits = 0;
-    for (o, d) in rays(4000, b.min, b.max, 7) {
+    for (o, d) in rays(n, b.min, b.max, 7) {
         let ray = Ray::new(o.into(), d.into(), 0.0, f32::INFINITY);
         // The same triangle test over every triangle: the BVH must find the same t.
         let brute = (0..bvh.triangle_count() as u32)
@@ -93,7 +126,10 @@ fn mesh_bvh_closest_hit_equals_brute_force() {
             assert!(!bvh.occluded(&ray));
         }
     }
-    assert!(hits > 1500, "the rays are aimed at the mesh: {hits} hits");
+    assert!(
+        hits > n * 3 / 8,
+        "the rays are aimed at the mesh: {hits} hits"
+    );
 }
 
 /// The nearest hit on each part hit, by Möller–Trumbore over world-space triangles.

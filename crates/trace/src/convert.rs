@@ -1,0 +1,535 @@
+//! The binary BVH made into obvhs's compressed 8-wide BVH: on a single PLOC part the
+//! same nodes, bit for bit, as obvhs's `bvh2_to_cwbvh` without child ordering, in
+//! fewer and more local passes; on a tree built in parts (`build.rs`) the parts' cost
+//! tables are filled in parallel.
+//!
+//! obvhs's converter recurses over the binary tree three times (the cost table, the
+//! children of each wide node, the primitives of each leaf) and keeps a 56-byte cost
+//! record for each of the seven child budgets of every node, which after reinsertion
+//! are scattered in memory: on the benchmark meshes it took as long as the PLOC build
+//! itself, on one core. Here the tree is first laid out in depth-first order (a node's
+//! left child follows it, its subtree is a run of positions), so the cost table is one
+//! backward sweep with the costs on a stack, the choices kept are 3 bytes per budget,
+//! and the emission walks memory almost in order.
+
+use crate::build::Tree;
+use konstrukt_math::glam::{UVec3, Vec3A};
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::Bvh2;
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::node::CwBvhNode;
+
+/// obvhs's cost of a primitive relative to a node in the CWBVH paper's cost model.
+const PRIM_COST: f32 = 0.3;
+/// obvhs's `1 / 255`: a child's planes are quantised to 8 bits of the node's extent.
+const DENOM: f32 = 1.0 / 255.0;
+/// The mark of a leaf in [`Flat::links`].
+const LEAF: u32 = 1 << 31;
+/// An unset child index in [`Choice`].
+const INVALID: u8 = u8::MAX;
+
+/// What the cost model chose for a node given a budget of `i + 1` wide-node slots.
+#[derive(Clone, Copy, Default)]
+struct Choice {
+    kind: Kind,
+    /// The budgets passed to the left and right child where the node distributes.
+    left: u8,
+    right: u8,
+}
+
+#[derive(Clone, Copy, Default, PartialEq, Eq)]
+enum Kind {
+    Leaf,
+    Internal,
+    #[default]
+    Distribute,
+}
+
+/// The binary tree in depth-first order: node `p`'s left child is `p + 1`, and a
+/// subtree is a run of positions. `choices` runs backwards: position `p`'s are at
+/// `len - 1 - p`, so a subtree's are a run too.
+struct Flat {
+    aabbs: Vec<Aabb>,
+    /// For an inner node the position of its right child; for a leaf `LEAF` with its
+    /// primitive index.
+    links: Vec<u32>,
+    choices: Vec<[Choice; 7]>,
+}
+
+/// One subtree's share of a [`Flat`]: its runs of positions and of choices, and the
+/// position of its first node.
+struct Span<'a> {
+    aabbs: &'a mut [Aabb],
+    links: &'a mut [u32],
+    choices: &'a mut [[Choice; 7]],
+    base: u32,
+}
+
+/// A finished subtree's costs for each budget and its number of primitives.
+type Costs = ([f32; 7], u32);
+
+impl Flat {
+    /// Lays out `tree` (of `nodes` binary nodes) and fills in the cost model's choices;
+    /// the parts of a split tree in parallel.
+    fn new(tree: &Tree, nodes: usize, max_prims_per_leaf: u32) -> Self {
+        let mut aabbs = vec![Aabb::empty(); nodes];
+        let mut links = vec![0u32; nodes];
+        let mut choices = vec![[Choice::default(); 7]; nodes];
+        let span = Span {
+            aabbs: &mut aabbs,
+            links: &mut links,
+            choices: &mut choices,
+            base: 0,
+        };
+        fill(tree, span, max_prims_per_leaf);
+        Self {
+            aabbs,
+            links,
+            choices,
+        }
+    }
+
+    #[inline(always)]
+    fn is_leaf(&self, p: u32) -> bool {
+        self.links[p as usize] & LEAF != 0
+    }
+}
+
+/// Lays out and chooses for `tree` in `span`; returns the tree's costs.
+fn fill(tree: &Tree, span: Span<'_>, max_prims_per_leaf: u32) -> Costs {
+    match tree {
+        Tree::Part(bvh2) => {
+            lay_out(bvh2, span.aabbs, span.links, span.base);
+            choose(span.aabbs, span.links, span.choices, max_prims_per_leaf)
+        }
+        Tree::Split(aabb, left, right) => {
+            let Span {
+                aabbs,
+                links,
+                choices,
+                base,
+            } = span;
+            let n_left = tree_size(left).0;
+            let (root_aabb, aabbs) = aabbs.split_at_mut(1);
+            let (root_link, links) = links.split_at_mut(1);
+            let (l_aabbs, r_aabbs) = aabbs.split_at_mut(n_left);
+            let (l_links, r_links) = links.split_at_mut(n_left);
+            // Backwards: the right subtree's choices, the left's, the root's.
+            let (choices, root_choice) = choices.split_at_mut(choices.len() - 1);
+            let (r_choices, l_choices) = choices.split_at_mut(choices.len() - n_left);
+            root_aabb[0] = *aabb;
+            root_link[0] = base + 1 + n_left as u32;
+            let (l, r) = rayon::join(
+                || {
+                    let span = Span {
+                        aabbs: l_aabbs,
+                        links: l_links,
+                        choices: l_choices,
+                        base: base + 1,
+                    };
+                    fill(left, span, max_prims_per_leaf)
+                },
+                || {
+                    let span = Span {
+                        aabbs: r_aabbs,
+                        links: r_links,
+                        choices: r_choices,
+                        base: root_link[0],
+                    };
+                    fill(right, span, max_prims_per_leaf)
+                },
+            );
+            let (costs, choice) = decide(aabb.half_area(), l, r, max_prims_per_leaf);
+            root_choice[0] = choice;
+            costs
+        }
+    }
+}
+
+/// Writes the nodes of `bvh2` in depth-first order into `aabbs` and `links`, the
+/// first at position `base`.
+fn lay_out(bvh2: &Bvh2, aabbs: &mut [Aabb], links: &mut [u32], base: u32) {
+    assert_eq!(aabbs.len(), bvh2.nodes.len());
+    let mut next = 0usize;
+    // (binary node, the local position whose right link it is, or u32::MAX).
+    let mut stack: Vec<(u32, u32)> = Vec::with_capacity(64);
+    stack.push((0, u32::MAX));
+    while let Some((index, parent)) = stack.pop() {
+        let p = next;
+        next += 1;
+        if parent != u32::MAX {
+            links[parent as usize] = base + p as u32;
+        }
+        let node = &bvh2.nodes[index as usize];
+        aabbs[p] = *node.aabb();
+        if node.is_leaf() {
+            assert_eq!(
+                node.prim_count, 1,
+                "the CWBVH conversion takes single-primitive leaves"
+            );
+            let prim = bvh2.primitive_indices[node.first_index as usize];
+            assert!(prim < LEAF, "primitive index out of range");
+            links[p] = LEAF | prim;
+        } else {
+            stack.push((node.first_index + 1, p as u32));
+            stack.push((node.first_index, u32::MAX));
+        }
+    }
+    assert_eq!(next, aabbs.len(), "every binary node is reached once");
+}
+
+/// The CWBVH of `tree` (leaves of one primitive, as PLOC builds them) with at most
+/// `max_prims_per_leaf` (1..=3) primitives a wide leaf. On a single part this is
+/// obvhs's `bvh2_to_cwbvh(bvh2, max_prims_per_leaf, false, false)`, node for node.
+pub(crate) fn tree_to_cwbvh(tree: &Tree, max_prims_per_leaf: u32) -> CwBvh {
+    assert!((1..=3).contains(&max_prims_per_leaf));
+    let (nodes, prims) = tree_size(tree);
+    let flat = Flat::new(tree, nodes, max_prims_per_leaf);
+    let mut out = Emitter {
+        flat: &flat,
+        nodes: Vec::with_capacity(prims / 2 + 1),
+        primitive_indices: Vec::with_capacity(prims),
+    };
+    out.nodes.push(CwBvhNode::default());
+    out.emit(0, 0);
+    CwBvh {
+        nodes: out.nodes,
+        primitive_indices: out.primitive_indices,
+        total_aabb: tree.aabb(),
+        exact_node_aabbs: None,
+        uses_spatial_splits: false,
+    }
+}
+
+/// The binary nodes and primitives of `tree`.
+fn tree_size(tree: &Tree) -> (usize, usize) {
+    match tree {
+        Tree::Part(b) => {
+            assert!(!b.nodes.is_empty(), "a part has a node");
+            assert!(!b.uses_spatial_splits, "each triangle must be in one leaf");
+            (b.nodes.len(), b.primitive_indices.len())
+        }
+        Tree::Split(_, l, r) => {
+            let (a, b) = (tree_size(l), tree_size(r));
+            (a.0 + b.0 + 1, a.1 + b.1)
+        }
+    }
+}
+
+/// The cost table of the CWBVH paper over one laid-out part, swept from its last
+/// position to its first so that both children are done before their parent; the
+/// choices are written backwards (`choices[len - 1 - p]`). Returns the part's costs.
+fn choose(
+    aabbs: &[Aabb],
+    links: &[u32],
+    choices: &mut [[Choice; 7]],
+    max_prims_per_leaf: u32,
+) -> Costs {
+    let n = aabbs.len();
+    assert!(links.len() == n && choices.len() == n);
+    // Costs of finished subtrees not yet claimed by their parent: the left child's on
+    // top of the right one's.
+    let mut stack: Vec<Costs> = Vec::with_capacity(64);
+    for (p, slot) in (0..n).rev().zip(choices.iter_mut()) {
+        let half_area = aabbs[p].half_area();
+        if links[p] & LEAF != 0 {
+            *slot = [Choice {
+                kind: Kind::Leaf,
+                left: 0,
+                right: 0,
+            }; 7];
+            stack.push(([half_area * 1.0 * PRIM_COST; 7], 1));
+            continue;
+        }
+        let left = stack.pop().expect("left child's costs");
+        let right = stack.pop().expect("right child's costs");
+        let (costs, choice) = decide(half_area, left, right, max_prims_per_leaf);
+        *slot = choice;
+        stack.push(costs);
+    }
+    assert_eq!(stack.len(), 1, "one tree");
+    stack[0]
+}
+
+/// The choices of an inner node from its children's costs: obvhs's
+/// `calculate_cost_impl`, the same arithmetic in the same order.
+#[inline(always)]
+fn decide(
+    half_area: f32,
+    (left, nl): Costs,
+    (right, nr): Costs,
+    max_prims_per_leaf: u32,
+) -> (Costs, [Choice; 7]) {
+    let num = nl + nr;
+    let mut cost = [0f32; 7];
+    let mut choice = [Choice::default(); 7];
+    let cost_leaf = if num <= max_prims_per_leaf {
+        (num as f32) * half_area * PRIM_COST
+    } else {
+        f32::INFINITY
+    };
+    // The best split of each budget `i + 1` between the children, as the left
+    // child's share `k` (the first of equal minima), found for every budget on
+    // its own: obvhs's loop runs each search from the previous budget's cost, a
+    // chain of 28 dependent additions and comparisons a node; this takes the
+    // earlier budget's cost only afterwards, with the same outcome (a split is
+    // taken where it is strictly cheaper, the first of equal ones).
+    let mut m = [f32::INFINITY; 7];
+    let mut best = [INVALID; 7];
+    for k in 0..7 {
+        let c = left[k] + right[6 - k];
+        let better = c < m[0];
+        m[0] = if better { c } else { m[0] };
+        best[0] = if better { k as u8 } else { best[0] };
+    }
+    for i in 1..7 {
+        for k in 0..i {
+            let c = left[k] + right[i - k - 1];
+            let better = c < m[i];
+            m[i] = if better { c } else { m[i] };
+            best[i] = if better { k as u8 } else { best[i] };
+        }
+    }
+    let cost_internal = m[0] + half_area;
+    (choice[0].kind, cost[0]) = if cost_leaf < cost_internal {
+        (Kind::Leaf, cost_leaf)
+    } else {
+        (Kind::Internal, cost_internal)
+    };
+    (choice[0].left, choice[0].right) = if best[0] == INVALID {
+        (INVALID, INVALID)
+    } else {
+        (best[0], 6 - best[0])
+    };
+    for i in 1..7 {
+        if m[i] < cost[i - 1] {
+            cost[i] = m[i];
+            choice[i] = Choice {
+                kind: Kind::Distribute,
+                left: best[i],
+                right: i as u8 - best[i] - 1,
+            };
+        } else {
+            cost[i] = cost[i - 1];
+            choice[i] = choice[i - 1];
+        }
+    }
+    ((cost, num), choice)
+}
+
+/// The wide nodes, written in obvhs's order: a node's internal children next to each
+/// other, each subtree depth-first in child order.
+struct Emitter<'a> {
+    flat: &'a Flat,
+    nodes: Vec<CwBvhNode>,
+    primitive_indices: Vec<u32>,
+}
+
+impl Emitter<'_> {
+    /// obvhs's `convert_to_cwbvh_impl` for the wide node `wide` over position `p`.
+    fn emit(&mut self, wide: usize, p: u32) {
+        let aabb = self.flat.aabbs[p as usize];
+        let mut node = self.nodes[wide];
+        let node_p = aabb.min;
+        node.p = node_p.into();
+        let e: Vec3A = ((aabb.max - aabb.min).max(Vec3A::splat(1e-20)) * DENOM)
+            .log2()
+            .ceil()
+            .exp2();
+        debug_assert!(e.cmpgt(Vec3A::ZERO).all(), "aabb: {aabb:?} e: {e}");
+        let rcp_e: Vec3A = 1.0 / e;
+        let bits = UVec3::new(e.x.to_bits(), e.y.to_bits(), e.z.to_bits()) >> 23u32;
+        node.e = [bits.x as u8, bits.y as u8, bits.z as u8];
+
+        let mut children = [u32::MAX; 8];
+        let mut count = 0;
+        self.children(p, 0, &mut children, &mut count);
+
+        node.imask = 0;
+        node.primitive_base_idx = self.primitive_indices.len() as u32;
+        node.child_base_idx = self.nodes.len() as u32;
+        let mut internal = 0;
+        let mut prims = 0u32;
+        for (i, &child) in children.iter().enumerate() {
+            if child == u32::MAX {
+                continue;
+            }
+            let b = self.flat.aabbs[child as usize];
+            let lo = ((b.min - node_p) * rcp_e)
+                .floor()
+                .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
+            let hi = ((b.max - node_p) * rcp_e)
+                .ceil()
+                .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
+            node.child_min_x[i] = lo.x as u8;
+            node.child_min_y[i] = lo.y as u8;
+            node.child_min_z[i] = lo.z as u8;
+            node.child_max_x[i] = hi.x as u8;
+            node.child_max_y[i] = hi.y as u8;
+            node.child_max_z[i] = hi.z as u8;
+            if self.choice(child, 0).kind == Kind::Internal {
+                node.imask |= 1 << i;
+                node.child_meta[i] = (24 + i as u8) | 0b0010_0000;
+                internal += 1;
+            } else {
+                let n = self.leaf_primitives(child);
+                debug_assert!((1..=3).contains(&n));
+                node.child_meta[i] = prims as u8
+                    | match n {
+                        1 => 0b0010_0000,
+                        2 => 0b0110_0000,
+                        _ => 0b1110_0000,
+                    };
+                prims += n;
+            }
+        }
+        let base = node.child_base_idx;
+        self.nodes
+            .resize(self.nodes.len() + internal, CwBvhNode::default());
+        self.nodes[wide] = node;
+        let mut offset = 0;
+        for (i, &child) in children.iter().enumerate() {
+            if child != u32::MAX && node.imask & (1 << i) != 0 {
+                self.emit((base + offset) as usize, child);
+                offset += 1;
+            }
+        }
+    }
+
+    /// The choice at position `p` for `budget + 1` slots.
+    #[inline(always)]
+    fn choice(&self, p: u32, budget: usize) -> Choice {
+        let choices = &self.flat.choices;
+        choices[choices.len() - 1 - p as usize][budget]
+    }
+
+    /// obvhs's `get_children`: the positions that become the wide node's children
+    /// when `p` has `budget + 1` slots.
+    fn children(&self, p: u32, budget: usize, out: &mut [u32; 8], count: &mut usize) {
+        if self.flat.is_leaf(p) {
+            out[*count] = p;
+            *count += 1;
+            return;
+        }
+        let c = self.choice(p, budget);
+        let (left, right) = (p + 1, self.flat.links[p as usize]);
+        for (child, budget) in [(left, c.left), (right, c.right)] {
+            debug_assert!(budget < 7);
+            if self.choice(child, budget as usize).kind == Kind::Distribute {
+                self.children(child, budget as usize, out, count);
+            } else {
+                out[*count] = child;
+                *count += 1;
+            }
+        }
+    }
+
+    /// Appends the primitives under `p`, left to right (its leaves in position order),
+    /// and returns their number.
+    fn leaf_primitives(&mut self, p: u32) -> u32 {
+        let link = self.flat.links[p as usize];
+        if link & LEAF != 0 {
+            self.primitive_indices.push(link & !LEAF);
+            return 1;
+        }
+        self.leaf_primitives(p + 1) + self.leaf_primitives(link)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::triangle::RtTri;
+    use konstrukt_math::glam::Vec3;
+
+    fn bvh2_of(tris: &[RtTri], reinsert: bool) -> Bvh2 {
+        let mut bvh2 = obvhs::ploc::PlocBuilder::with_capacity(tris.len()).build(
+            obvhs::ploc::PlocSearchDistance::Minimum,
+            tris,
+            (0..tris.len() as u32).collect(),
+            obvhs::ploc::SortPrecision::U64,
+            0,
+        );
+        if reinsert {
+            obvhs::bvh2::reinsertion::ReinsertionOptimizer::default().run(&mut bvh2, 0.05, None);
+        }
+        bvh2
+    }
+
+    fn same(a: &CwBvh, b: &CwBvh) {
+        assert_eq!(a.nodes.len(), b.nodes.len());
+        for (i, (x, y)) in a.nodes.iter().zip(&b.nodes).enumerate() {
+            assert!(bytemuck_eq(x, y), "node {i} differs:\n{x:?}\nobvhs:\n{y:?}");
+        }
+        assert_eq!(a.primitive_indices, b.primitive_indices);
+        assert_eq!(a.total_aabb.min, b.total_aabb.min);
+        assert_eq!(a.total_aabb.max, b.total_aabb.max);
+    }
+
+    /// Bit equality of two nodes (their floats compared as bits).
+    fn bytemuck_eq(x: &CwBvhNode, y: &CwBvhNode) -> bool {
+        x.p.to_array().map(f32::to_bits) == y.p.to_array().map(f32::to_bits)
+            && x.e == y.e
+            && x.imask == y.imask
+            && x.child_base_idx == y.child_base_idx
+            && x.primitive_base_idx == y.primitive_base_idx
+            && x.child_meta == y.child_meta
+            && x.child_min_x == y.child_min_x
+            && x.child_max_x == y.child_max_x
+            && x.child_min_y == y.child_min_y
+            && x.child_max_y == y.child_max_y
+            && x.child_min_z == y.child_min_z
+            && x.child_max_z == y.child_max_z
+    }
+
+    /// Oracle: obvhs's converter, on meshes of every size from one triangle up, with
+    /// and without reinsertion (which scatters the binary nodes), at every leaf size.
+    #[test]
+    fn equals_obvhs_conversion() {
+        let mut meshes: Vec<Vec<RtTri>> = Vec::new();
+        for part in [
+            konstrukt_mesh::StandardPart::Cube,
+            konstrukt_mesh::StandardPart::Sphere,
+            konstrukt_mesh::StandardPart::Cone,
+        ] {
+            let m = part.generate();
+            meshes.push(
+                (0..m.triangle_count())
+                    .map(|k| {
+                        let [a, b, c] = m.triangle(k);
+                        RtTri::new(a, b, c)
+                    })
+                    .collect(),
+            );
+        }
+        // Random triangles, including slivers and duplicates.
+        let mut s = 12345u32;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s as f32 / u32::MAX as f32
+        };
+        for n in [1usize, 2, 3, 5, 17, 1000] {
+            let mut tris = Vec::new();
+            for _ in 0..n {
+                let c = Vec3::new(rnd(), rnd(), rnd()) * 10.0;
+                let d = |r: &mut dyn FnMut() -> f32| Vec3::new(r(), r(), r()) * 0.5;
+                tris.push(RtTri::new(c, c + d(&mut rnd), c + d(&mut rnd)));
+            }
+            tris.push(tris[0]);
+            meshes.push(tris);
+        }
+        for tris in &meshes {
+            for reinsert in [false, true] {
+                let bvh2 = bvh2_of(tris, reinsert);
+                for leaf in 1..=3 {
+                    let want =
+                        obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, false, false);
+                    let tree = Tree::Part(bvh2.clone());
+                    same(&tree_to_cwbvh(&tree, leaf), &want);
+                }
+            }
+        }
+    }
+}
