@@ -11,7 +11,8 @@
 # env: KONSTRUKT (the binary; default target/release/konstrukt), THREADS (default 2),
 #      MESHES (the folder with stanford-bunny.obj and ogre.obj; default tests/data/meshes),
 #      SPHERES (the spheres:N inputs; default "16 1"; "16 1 144" adds a 1,019,520-triangle
-#      grid as the big model)
+#      grid as the big model), BEFORE (an earlier konstrukt binary, run right after the
+#      current one in each round, recorded as who "before")
 set -euo pipefail
 peers=$(cd "$1" && pwd)
 out=$2
@@ -42,12 +43,18 @@ for round in $(seq 1 "$rounds"); do
         ours=$("$bin" bench trace --obj "$obj" --camera "$cam" --frames "$frames" \
             --threads "$threads" --out "$out/ours_$tag.png")
         echo "{\"input\":\"$name\",\"round\":$round,\"who\":\"konstrukt\",\"result\":$ours}" >> "$results"
-        line="$name round $round: konstrukt $(field mrays_per_s "$ours") Mrays/s"
+        line="$name round $round: konstrukt $(field mrays_per_s "$ours") Mrays/s build $(field build_ms "$ours") ms"
+        if [ -n "${BEFORE:-}" ]; then
+            old=$("$BEFORE" bench trace --obj "$obj" --camera "$cam" --frames "$frames" \
+                --threads "$threads" --out "$out/before_$tag.png")
+            echo "{\"input\":\"$name\",\"round\":$round,\"who\":\"before\",\"result\":$old}" >> "$results"
+            line="$line, before $(field mrays_per_s "$old") build $(field build_ms "$old")"
+        fi
         for v in single packet8; do
             peer=$("$peers/trace_embree" --obj "$obj" --camera "$cam" --frames "$frames" \
                 --threads "$threads" --variant "$v" --out "$out/embree_${v}_$tag.png" 2>/dev/null)
             echo "{\"input\":\"$name\",\"round\":$round,\"who\":\"embree_$v\",\"result\":$peer}" >> "$results"
-            line="$line, embree $v $(field mrays_per_s "$peer")"
+            line="$line, embree $v $(field mrays_per_s "$peer") build $(field build_ms "$peer")"
         done
         echo "$line (load $(cut -d' ' -f1 /proc/loadavg))" >&2
     done
