@@ -37,10 +37,11 @@ pub struct MeshBvh {
 }
 
 /// The build settings used for every mesh: obvhs's "very fast" preset (PLOC with the
-/// shortest search radius, 1% reinsertion, leaves of up to 3 triangles). On the
-/// benchmark meshes it builds in about 1.5× Embree's MEDIUM time, where the "fast" and
-/// "medium" presets take 2–3×, and traces within the run-to-run noise of them with the
-/// AVX2 kernel's nearest-first traversal (docs/PERFORMANCE.md has the measurements).
+/// shortest search radius, 1% reinsertion, leaves of up to 3 triangles). With the
+/// "fast" and "medium" presets obvhs built in 2–3× Embree's MEDIUM time and traced within
+/// the run-to-run noise of this one with the AVX2 kernel's nearest-first traversal;
+/// with our conversion and the parts of `build.rs` this one builds in about 0.7–0.95×
+/// Embree's time (docs/PERFORMANCE.md has the measurements).
 pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::very_fast_build();
 
 impl MeshBvh {

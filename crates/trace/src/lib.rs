@@ -5,7 +5,9 @@
 //! - **Two levels.** A construction set is many copies of a few meshes, moved one at a
 //!   time. Each distinct mesh gets a bottom-level BVH in its own object space (an
 //!   obvhs [`CwBvh`](obvhs::cwbvh::CwBvh): a [PLOC] build converted to the 8-wide
-//!   compressed nodes of [Ylitie et al. 2017][cwbvh]); a top-level BVH over the
+//!   compressed nodes of [Ylitie et al. 2017][cwbvh], by our own conversion, and for
+//!   meshes of 32,768 triangles or more from four parts built in parallel, split by
+//!   the mesh alone so the BVH is the same on any number of threads); a top-level BVH over the
 //!   parts' world-space boxes points at them. Rays are moved into a part's object space
 //!   (without renormalising, so `t` still measures world distance), which is also what
 //!   lets a standard sphere be intersected as an exact sphere
