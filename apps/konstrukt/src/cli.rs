@@ -245,9 +245,19 @@ pub struct BenchArgs {
     /// `render` frames it.
     #[arg(long = "scene", id = "model", value_name = "MODEL")]
     pub model: Option<PathBuf>,
-    /// With --scene: draw without frustum and occlusion culling.
+    /// With --scene: draw without frustum and occlusion culling (and so without the
+    /// studs' level of detail, which is part of culling).
     #[arg(long, requires = "model")]
     pub no_cull: bool,
+    /// With --scene: draw every stud in full detail (by default a stud less than 8
+    /// pixels across is drawn with 8 sides instead of 16, as the design view draws it).
+    #[arg(long, requires = "model")]
+    pub no_lod: bool,
+    /// With --scene: the diameter in pixels below which a stud is drawn with 8 sides
+    /// (default 8; 0 is --no-lod).
+    #[arg(long, requires = "model", conflicts_with = "no_lod", value_name = "PIXELS",
+          value_parser = parse_lod_pixels)]
+    pub lod_pixels: Option<f32>,
     /// With --scene: write the camera the model was drawn with, as a protocol camera
     /// file, so that a peer can draw the model flattened to OBJ from the same view.
     #[arg(long, requires = "model", value_name = "FILE")]
@@ -337,4 +347,14 @@ pub struct PlaceArgs {
     /// Where to write the scene (may be the input file).
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
+}
+
+/// A stud size in pixels for `--lod-pixels`: finite, 0 or more.
+fn parse_lod_pixels(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "{text:?} is not a size in pixels (a number, 0 or more)"
+        )),
+    }
 }

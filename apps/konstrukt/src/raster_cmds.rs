@@ -8,7 +8,8 @@ use anyhow::{Context, Result};
 use konstrukt_math::Color;
 use konstrukt_math::glam::Vec3;
 use konstrukt_raster::{
-    Culling, MAX_SAMPLES_PER_SIDE, Rasterizer, RenderSettings, RenderStats, Shading,
+    Culling, MAX_SAMPLES_PER_SIDE, Rasterizer, RenderSettings, RenderStats, STUD_LOD_PIXELS,
+    Shading,
 };
 use konstrukt_scene::{Light, Material, Overlay, RenderScene};
 use std::path::Path;
@@ -156,9 +157,16 @@ fn bench_scene(args: &BenchArgs, model: &Path) -> Result<()> {
     } else {
         Culling::ALL
     };
+    let lod = match (args.no_lod, args.lod_pixels) {
+        (true, _) => 0.0,
+        (false, Some(px)) => px,
+        (false, None) => STUD_LOD_PIXELS,
+    };
     let settings = RenderSettings {
         background: scene.background,
-        ..RenderSettings::new(width, height).with_culling(culling)
+        ..RenderSettings::new(width, height)
+            .with_culling(culling)
+            .with_stud_lod(lod)
     };
     let (threads, (times, rgba, stats)) = time_frames(args, &scene, &settings)?;
     let (median, min) = median_min(&times);
@@ -177,6 +185,8 @@ fn bench_scene(args: &BenchArgs, model: &Path) -> Result<()> {
         "clusters_culled": stats.clusters_culled,
         "lines": stats.lines,
         "lines_drawn": stats.lines_drawn,
+        "stud_lod_px": if args.no_cull { 0.0 } else { lod },
+        "studs_low": stats.studs_low,
         "width": width,
         "height": height,
         "frames": times.len(),

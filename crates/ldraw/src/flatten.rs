@@ -11,12 +11,19 @@
 //! that follows `0 BFC INVERTNEXT` reverses its child's triangles (both: no change).
 //! The result may be back-face culled only when every file down the tree is certified
 //! and none of it is under `0 BFC NOCLIP`; otherwise the mesh is two-sided.
+//!
+//! **Studs.** What a reference to a stud primitive (`stud.dat`, `stud2.dat`, ...; see
+//! [`stud_kind`]) adds is remembered as one run with the stud's placement, carried up
+//! through every parent and into [`Mesh::studs`], so a renderer may draw a stud that
+//! is a pixel wide with fewer triangles. A stud inside a stud is part of the outer run.
 
 use crate::colors::ColorTable;
 use crate::coords::vec_to_konstrukt;
 use crate::parse::{Bfc, ColorCode, Command, EDGE_COLOR, MAIN_COLOR, Section, Winding};
-use konstrukt_math::glam::{Mat3, Vec3};
-use konstrukt_mesh::{ConditionalLine, DEFAULT_CREASE_DEGREES, EdgeLine, Mesh, Paint};
+use konstrukt_math::glam::{Affine3A, Mat3, Vec3};
+use konstrukt_mesh::{
+    ConditionalLine, DEFAULT_CREASE_DEGREES, EdgeLine, Mesh, Paint, StudKind, StudRun,
+};
 
 /// Where an element's colour comes from, relative to the file it is in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,10 +80,74 @@ pub(crate) struct Flat {
     pub cond_cols: Vec<Col>,
     /// Every triangle is wound counter-clockwise seen from outside.
     pub certified: bool,
+    /// The runs that came from stud primitives, in order.
+    pub studs: Vec<FlatStud>,
+}
+
+/// What one placed stud primitive added to a [`Flat`]: ranges of its `tris`, `edges`
+/// and `conds`, and the stud's placement in the flat's frame (LDU).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct FlatStud {
+    pub kind: StudKind,
+    pub tris: [u32; 2],
+    pub edges: [u32; 2],
+    pub conds: [u32; 2],
+    pub matrix: Mat3,
+    pub translation: Vec3,
+}
+
+/// The kind of stud primitive a reference names (`stud.dat`, `8\stud.dat`,
+/// `STUD2A.DAT`, ...), or `None` for any other file.
+pub(crate) fn stud_kind(name: &str) -> Option<StudKind> {
+    let name = name.to_ascii_lowercase().replace('\\', "/");
+    let name = name.strip_prefix("p/").unwrap_or(&name);
+    let name = name
+        .strip_prefix("8/")
+        .or_else(|| name.strip_prefix("48/"))
+        .unwrap_or(name);
+    let stem = name.strip_suffix(".dat")?;
+    match stem {
+        "stud" => Some(StudKind::Solid),
+        s if s.starts_with("stud-logo") => Some(StudKind::Solid),
+        "stud2" | "stud2a" => Some(StudKind::Hollow),
+        s if s.starts_with("stud2-logo") => Some(StudKind::Hollow),
+        "stud4" | "stud4a" => Some(StudKind::Tube),
+        "stud3" | "stud3a" => Some(StudKind::Post),
+        _ => None,
+    }
 }
 
 impl Flat {
-    fn add(&mut self, child: &Flat, color: Col, m: Mat3, t: Vec3, reverse: bool) {
+    /// Adds `child` placed with `m` and `t` in `color`; `stud` when the child is a stud
+    /// primitive (all it adds becomes one run of that kind).
+    fn add(
+        &mut self,
+        child: &Flat,
+        color: Col,
+        m: Mat3,
+        t: Vec3,
+        reverse: bool,
+        stud: Option<StudKind>,
+    ) {
+        let base = [self.tris.len(), self.edges.len(), self.conds.len()].map(|n| n as u32);
+        match stud {
+            Some(kind) => self.studs.push(FlatStud {
+                kind,
+                tris: [base[0], base[0] + child.tris.len() as u32],
+                edges: [base[1], base[1] + child.edges.len() as u32],
+                conds: [base[2], base[2] + child.conds.len() as u32],
+                matrix: m,
+                translation: t,
+            }),
+            None => self.studs.extend(child.studs.iter().map(|s| FlatStud {
+                kind: s.kind,
+                tris: s.tris.map(|i| i + base[0]),
+                edges: s.edges.map(|i| i + base[1]),
+                conds: s.conds.map(|i| i + base[2]),
+                matrix: m * s.matrix,
+                translation: m * s.translation + t,
+            })),
+        }
         let p = |v: Vec3| m * v + t;
         self.tris.extend(child.tris.iter().map(|[a, b, c]| {
             if reverse {
@@ -132,12 +203,16 @@ pub(crate) fn flatten_section(section: &Section, children: &[Option<&Flat>]) -> 
                 if let Some(child) = child {
                     let m = r.placement.matrix;
                     let mirrored = m.determinant() < 0.0;
+                    // An inverted stud is inside out: not a stud a renderer may
+                    // redraw.
+                    let stud = stud_kind(&r.name).filter(|_| !invert_next);
                     out.add(
                         child,
                         Col::of(r.color),
                         m.as_mat3(),
                         r.placement.translation.as_vec3(),
                         mirrored != invert_next,
+                        stud,
                     );
                     all_children_certified &= child.certified || child.tris.is_empty();
                     two_sided |= !clip && !child.tris.is_empty();
@@ -206,7 +281,36 @@ pub(crate) fn to_mesh(flat: &Flat, colors: &ColorTable) -> Mesh {
         flat.tri_cols.iter().map(|c| c.paint(colors)).collect()
     };
     let hard: Vec<[Vec3; 2]> = flat.edges.iter().map(|e| e.map(vec_to_konstrukt)).collect();
-    let mut mesh = Mesh::from_triangles(&tris, &paints, &hard, DEFAULT_CREASE_DEGREES, WELD);
+    let (mut mesh, kept) =
+        Mesh::from_triangles_kept(&tris, &paints, &hard, DEFAULT_CREASE_DEGREES, WELD);
+    // How many of the flat's first i lines are kept (those of non-zero length).
+    let kept_before = |ends: &mut dyn Iterator<Item = bool>| -> Vec<u32> {
+        let mut out = vec![0u32];
+        for keep in ends {
+            out.push(out[out.len() - 1] + keep as u32);
+        }
+        out
+    };
+    let edges_before = kept_before(&mut hard.iter().map(|e| e[0] != e[1]));
+    let conds_before = kept_before(
+        &mut flat
+            .conds
+            .iter()
+            .map(|p| vec_to_konstrukt(p[0]) != vec_to_konstrukt(p[1])),
+    );
+    let tris_before = |i: u32| kept.partition_point(|&t| t < i as usize) as u32;
+    mesh.studs = flat
+        .studs
+        .iter()
+        .map(|s| StudRun {
+            kind: s.kind,
+            triangles: s.tris.map(tris_before),
+            edges: s.edges.map(|i| edges_before[i as usize]),
+            conditional_edges: s.conds.map(|i| conds_before[i as usize]),
+            placement: placement_to_konstrukt(s.matrix, s.translation),
+        })
+        .filter(|r| !r.is_empty() && r.placement.is_finite())
+        .collect();
     mesh.edges = hard
         .iter()
         .zip(&flat.edge_cols)
@@ -230,6 +334,16 @@ pub(crate) fn to_mesh(flat: &Flat, colors: &ColorTable) -> Mesh {
         .collect();
     mesh.cull_back_faces = flat.certified && !mesh.indices.is_empty();
     mesh
+}
+
+/// A placement in LDU and LDraw's frame as an affine map into konstrukt's frame:
+/// `p ↦ S·(m·p + t)/20`, the primitive's own coordinates staying LDraw's.
+fn placement_to_konstrukt(m: Mat3, t: Vec3) -> Affine3A {
+    let to = |v: Vec3| vec_to_konstrukt(v);
+    Affine3A::from_mat3_translation(
+        Mat3::from_cols(to(m.x_axis), to(m.y_axis), to(m.z_axis)),
+        to(t),
+    )
 }
 
 #[cfg(test)]
@@ -301,5 +415,85 @@ mod tests {
             &[],
         );
         assert!(!noclip.certified);
+    }
+
+    #[test]
+    fn stud_primitives_are_named_in_any_spelling() {
+        assert_eq!(stud_kind("stud.dat"), Some(StudKind::Solid));
+        assert_eq!(stud_kind("STUD.DAT"), Some(StudKind::Solid));
+        assert_eq!(stud_kind("8\\stud.dat"), Some(StudKind::Solid));
+        assert_eq!(stud_kind("p\\48\\stud-logo4.dat"), Some(StudKind::Solid));
+        assert_eq!(stud_kind("stud2a.dat"), Some(StudKind::Hollow));
+        assert_eq!(stud_kind("stud4.dat"), Some(StudKind::Tube));
+        assert_eq!(stud_kind("stud3.dat"), Some(StudKind::Post));
+        for other in [
+            "stud10.dat",
+            "studline.dat",
+            "stud",
+            "3001.dat",
+            "s\\stud.dat.ldr",
+            "",
+        ] {
+            assert_eq!(stud_kind(other), None, "{other}");
+        }
+    }
+
+    /// A stud-like primitive: two triangles, an edge and a conditional line.
+    const STUD: &str = "0 BFC CERTIFY CCW\n3 16 0 0 0 1 0 0 0 0 1\n3 16 1 0 0 1 0 1 0 0 1\n\
+                        2 24 0 0 0 1 0 0\n5 24 0 0 0 0 1 0 1 0 0 1 0 1\n";
+
+    #[test]
+    fn studs_are_runs_carried_through_parents_with_their_placement() {
+        let stud = flat(STUD, &[]);
+        assert!(stud.studs.is_empty(), "a file does not tag itself");
+        // A subpart with a triangle, then two studs (the second at x = 20).
+        let sub_text = "0 BFC CERTIFY CCW\n3 16 0 0 0 0 0 1 0 1 0\n\
+                        1 16 0 0 0 1 0 0 0 1 0 0 0 1 stud.dat\n\
+                        1 16 20 0 0 1 0 0 0 1 0 0 0 1 STUD.DAT\n";
+        let sub = flat(sub_text, &[Some(&stud), Some(&stud)]);
+        assert_eq!(sub.tris.len(), 5);
+        assert_eq!(sub.studs.len(), 2);
+        assert_eq!(sub.studs[1].tris, [3, 5]);
+        assert_eq!(sub.studs[1].edges, [1, 2]);
+        assert_eq!(sub.studs[1].conds, [1, 2]);
+        assert_eq!(sub.studs[1].translation, Vec3::new(20.0, 0.0, 0.0));
+        // The part places the subpart turned a quarter about Y and moved up 24.
+        let part = flat(
+            "0 BFC CERTIFY CCW\n1 16 0 -24 0 0 0 1 0 1 0 -1 0 0 s\\sub.dat\n\
+             0 BFC INVERTNEXT\n1 16 0 0 0 1 0 0 0 1 0 0 0 1 stud.dat\n",
+            &[Some(&sub), Some(&stud)],
+        );
+        assert_eq!(part.studs.len(), 2, "an inverted stud is not tagged");
+        let s = part.studs[1];
+        assert_eq!(s.tris, [3, 5]);
+        assert_eq!(s.kind, StudKind::Solid);
+        let at = s.matrix * Vec3::ZERO + s.translation;
+        assert!((at - Vec3::new(0.0, -24.0, -20.0)).length() < 1e-5, "{at}");
+        // Each run's triangles are the stud's, placed as the run says.
+        for run in &part.studs {
+            let placed = stud.tris[0].map(|p| run.matrix * p + run.translation);
+            assert_eq!(part.tris[run.tris[0] as usize], placed);
+        }
+
+        // Into the mesh: a dropped degenerate triangle and a zero-length line before
+        // a stud move its runs, and the placement is in konstrukt's frame.
+        let model = flat(
+            "0 BFC CERTIFY CCW\n3 16 0 0 0 1 0 0 2 0 0\n2 24 1 1 1 1 1 1\n\
+             1 16 0 0 0 1 0 0 0 1 0 0 0 1 s\\sub.dat\n",
+            &[Some(&sub)],
+        );
+        let mesh = to_mesh(&model, &ColorTable::default());
+        assert_eq!(mesh.triangle_count(), 5);
+        assert!(mesh.is_consistent());
+        assert_eq!(mesh.studs.len(), 2);
+        let run = mesh.studs[1];
+        assert_eq!(run.triangles, [3, 5]);
+        assert_eq!(run.edges, [1, 2]);
+        assert_eq!(run.conditional_edges, [1, 2]);
+        let corner = run.placement.transform_point3(Vec3::new(0.0, 0.0, 1.0));
+        assert!((corner - vec_to_konstrukt(Vec3::new(20.0, 0.0, 1.0))).length() < 1e-6);
+        let [a, _, _] = mesh.triangle(3);
+        let ldraw_corners = stud.tris[0].map(|p| run.placement.transform_point3(p));
+        assert!(ldraw_corners.iter().any(|c| (*c - a).length() < 1e-6));
     }
 }

@@ -35,7 +35,9 @@ mod primitives;
 mod texture;
 
 pub use error::{MeshError, one_line};
-pub use mesh::{ConditionalLine, DEFAULT_CREASE_DEGREES, EdgeLine, Mesh, Paint, Rgba};
+pub use mesh::{
+    ConditionalLine, DEFAULT_CREASE_DEGREES, EdgeLine, Mesh, Paint, Rgba, StudKind, StudRun,
+};
 pub use obj::{
     LoadOptions, MissingNormals, load_obj, load_obj_normals, load_obj_with, parse_obj,
     parse_obj_normals,

@@ -1,6 +1,6 @@
 //! The indexed triangle mesh every part is made of.
 
-use konstrukt_math::glam::{Vec2, Vec3};
+use konstrukt_math::glam::{Affine3A, Vec2, Vec3};
 use konstrukt_math::{Aabb, Color};
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -71,6 +71,48 @@ impl ConditionalLine {
     }
 }
 
+/// Which stud primitive a [`StudRun`] was made from. Each kind has one shape in its own
+/// frame (LDraw units, −Y up, as in its file), so a renderer that knows the kind and the
+/// run's [`StudRun::placement`] can draw the same stud with fewer triangles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum StudKind {
+    /// A solid stud, LDraw's `stud.dat` and its logo variants (`stud-logo*.dat`): a
+    /// cylinder of radius 6 from y = 0 to y = −4, closed by a disc at y = −4.
+    Solid,
+    /// A hollow stud (`stud2.dat`, `stud2a.dat`, `stud2-logo*.dat`): a ring between
+    /// radii 4 and 6 from y = 0 to y = −4.
+    Hollow,
+    /// A tube under a brick (`stud4.dat`, `stud4a.dat`): a ring between radii 6 and 8,
+    /// usually hidden inside the brick.
+    Tube,
+    /// A post under a narrow brick (`stud3.dat`, `stud3a.dat`), usually hidden.
+    Post,
+}
+
+/// Consecutive triangles and lines of a mesh that came from one placed stud primitive
+/// (see [`Mesh::studs`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StudRun {
+    /// The primitive it was made from.
+    pub kind: StudKind,
+    /// First triangle and one past the last, in [`Mesh::indices`].
+    pub triangles: [u32; 2],
+    /// First edge line and one past the last, in [`Mesh::edges`].
+    pub edges: [u32; 2],
+    /// First conditional line and one past the last, in [`Mesh::conditional_edges`].
+    pub conditional_edges: [u32; 2],
+    /// From the primitive's own frame (LDraw units, as in its file) to the mesh's.
+    pub placement: Affine3A,
+}
+
+impl StudRun {
+    /// Whether the run holds no triangle and no line.
+    pub fn is_empty(&self) -> bool {
+        let empty = |[a, b]: [u32; 2]| a >= b;
+        empty(self.triangles) && empty(self.edges) && empty(self.conditional_edges)
+    }
+}
+
 /// The crease angle used by [`Mesh::from_triangles`] when asked for the default: two
 /// triangles that share an edge and meet at less than this many degrees are smoothed
 /// across it. 50° keeps the corners of boxes (90°) and of most slopes sharp, while the
@@ -104,6 +146,11 @@ pub struct Mesh {
     /// renderer may skip the triangles it sees from behind. `false` (the default, and
     /// every OBJ file) means the mesh must be drawn two-sided.
     pub cull_back_faces: bool,
+    /// Runs of triangles and lines that came from stud primitives, in the order of
+    /// their triangles and not overlapping (empty: none known). Only a renderer's
+    /// level of detail reads them; a function that reorders or merges triangles or
+    /// lines must keep them right or clear them.
+    pub studs: Vec<StudRun>,
 }
 
 impl Mesh {
@@ -369,6 +416,25 @@ impl Mesh {
                 .conditional_edges
                 .iter()
                 .all(|e| e.ends.iter().chain(&e.controls).all(|p| p.is_finite()))
+            && self.studs_are_consistent()
+    }
+
+    /// Whether [`Mesh::studs`] are in range, in order and not overlapping, with finite
+    /// placements.
+    fn studs_are_consistent(&self) -> bool {
+        let within = |[a, b]: [u32; 2], n: usize| a <= b && b as usize <= n;
+        let lines = |r: &StudRun| {
+            within(r.triangles, self.indices.len())
+                && within(r.edges, self.edges.len())
+                && within(r.conditional_edges, self.conditional_edges.len())
+                && r.placement.is_finite()
+        };
+        self.studs.iter().all(lines)
+            && self.studs.windows(2).all(|w| {
+                w[0].triangles[1] <= w[1].triangles[0]
+                    && w[0].edges[1] <= w[1].edges[0]
+                    && w[0].conditional_edges[1] <= w[1].conditional_edges[0]
+            })
     }
 
     /// Builds an indexed mesh from a triangle soup, with normals that are smooth across
@@ -390,6 +456,19 @@ impl Mesh {
         crease_degrees: f32,
         weld: f32,
     ) -> Mesh {
+        Self::from_triangles_kept(triangles, face_colors, hard_edges, crease_degrees, weld).0
+    }
+
+    /// [`Mesh::from_triangles`], and for each triangle of the mesh the index in
+    /// `triangles` it was made from (increasing: the kept triangles keep their order),
+    /// so that a caller can carry ranges of the soup, such as [`Mesh::studs`], over.
+    pub fn from_triangles_kept(
+        triangles: &[[Vec3; 3]],
+        face_colors: &[Paint],
+        hard_edges: &[[Vec3; 2]],
+        crease_degrees: f32,
+        weld: f32,
+    ) -> (Mesh, Vec<usize>) {
         assert!(
             face_colors.is_empty() || face_colors.len() == triangles.len(),
             "face_colors must be empty or one per triangle"
@@ -536,7 +615,7 @@ impl Mesh {
         if !face_colors.is_empty() {
             mesh.face_colors = kept.iter().map(|&t| face_colors[t]).collect();
         }
-        mesh
+        (mesh, kept)
     }
 
     /// The mesh as OBJ text: `v`, `vt` (if any), `vn` and `f` lines, numbers in Rust's
@@ -727,5 +806,41 @@ mod tests {
             line.is_visible_from(Vec3::new(0.5, 0.0, 5.0)),
             "seen from the side"
         );
+    }
+
+    #[test]
+    fn stud_runs_are_checked_and_kept_triangles_are_told() {
+        let red = Paint::Fixed(Rgba::opaque(Color::rgb(1.0, 0.0, 0.0)));
+        let soup = [
+            [Vec3::ZERO, Vec3::X, Vec3::X * 2.0], // no area: dropped
+            [Vec3::ZERO, Vec3::X, Vec3::Y],
+            [Vec3::Z, Vec3::X, Vec3::Y],
+        ];
+        let (mut m, kept) =
+            Mesh::from_triangles_kept(&soup, &[red; 3], &[], DEFAULT_CREASE_DEGREES, 1e-4);
+        assert_eq!(kept, vec![1, 2]);
+        assert!(m.studs.is_empty() && m.is_consistent());
+        let run = StudRun {
+            kind: StudKind::Solid,
+            triangles: [0, 2],
+            edges: [0, 0],
+            conditional_edges: [0, 0],
+            placement: Affine3A::IDENTITY,
+        };
+        assert!(!run.is_empty());
+        m.studs = vec![run];
+        assert!(m.is_consistent());
+        m.studs = vec![StudRun {
+            triangles: [1, 3],
+            ..run
+        }];
+        assert!(!m.is_consistent(), "past the last triangle");
+        m.studs = vec![run, run];
+        assert!(!m.is_consistent(), "overlapping runs");
+        m.studs = vec![StudRun {
+            placement: Affine3A::from_translation(Vec3::NAN),
+            ..run
+        }];
+        assert!(!m.is_consistent(), "a placement that is not finite");
     }
 }

@@ -17,9 +17,15 @@
 //! the triangles are the same in the same order, so drawing the copy gives the same
 //! bytes as drawing the original.
 //!
+//! Clusters and runs of lines begin and end where the mesh's stud runs
+//! ([`Mesh::studs`]) do, so a stud is a whole number of clusters and runs of lines; a
+//! solid stud also gets low-detail geometry of its own ([`Clustered::low`], see `lod`)
+//! that a frame may draw in its place.
+//!
 //! Built once per distinct mesh and kept between frames by [`ClusterCache`].
 
 use crate::cull::MeshInfo;
+use crate::lod::{LodStud, lod_paints, push_low_stud, stud_sphere};
 use konstrukt_math::Aabb;
 use konstrukt_mesh::Mesh;
 use rayon::prelude::*;
@@ -65,9 +71,23 @@ pub(crate) struct Clustered {
     /// Runs of consecutive lines (edges, then conditional edges, counted on) with the
     /// box of their ends, in order; together they hold every line.
     pub line_runs: Vec<LineRun>,
-    /// The whole mesh's box and largest triangles.
+    /// The whole mesh's box and largest triangles (none of a stud that may be drawn
+    /// with less detail: the coarse depth buffer may only hold what is drawn).
     pub info: MeshInfo,
+    /// The low-detail geometry of the solid studs, one after the other in the order of
+    /// [`Clustered::studs`], in the mesh's frame and colours (see `lod`).
+    pub low: Mesh,
+    /// The studs that may be drawn with less detail, in the order of their triangles.
+    pub studs: Vec<LodStud>,
+    /// Per cluster, the index in [`Clustered::studs`] of the stud it belongs to, or
+    /// [`NO_STUD`].
+    pub cluster_stud: Vec<u32>,
+    /// Per run of lines, likewise.
+    pub run_stud: Vec<u32>,
 }
+
+/// In [`Clustered::cluster_stud`] and [`Clustered::run_stud`]: no stud.
+pub(crate) const NO_STUD: u32 = u32::MAX;
 
 impl Clustered {
     /// Cuts `mesh` into clusters.
@@ -75,12 +95,29 @@ impl Clustered {
         let boxes: Vec<Aabb> = (0..mesh.triangle_count())
             .map(|t| Aabb::from_points(mesh.triangle(t)))
             .collect();
-        let runs = runs_of(&boxes);
+        // Every stud run is cut apart from what is around it.
+        let n_edges = mesh.edges.len() as u32;
+        let valid = |r: &&konstrukt_mesh::StudRun| {
+            let within = |[a, b]: [u32; 2], n: usize| a <= b && b as usize <= n;
+            within(r.triangles, mesh.indices.len())
+                && within(r.edges, mesh.edges.len())
+                && within(r.conditional_edges, mesh.conditional_edges.len())
+        };
+        let studs: Vec<&konstrukt_mesh::StudRun> = mesh.studs.iter().filter(valid).collect();
+        let tri_cuts: Vec<u32> = studs.iter().flat_map(|r| r.triangles).collect();
+        let line_cuts: Vec<u32> = studs
+            .iter()
+            .flat_map(|r| {
+                let [c0, c1] = r.conditional_edges;
+                [r.edges[0], r.edges[1], n_edges + c0, n_edges + c1]
+            })
+            .collect();
+        let runs = runs_of(&boxes, &tri_cuts);
         let line_boxes: Vec<Aabb> = (mesh.edges.iter().map(|e| e.ends))
             .chain(mesh.conditional_edges.iter().map(|e| e.ends))
             .map(Aabb::from_points)
             .collect();
-        let line_runs = runs_of(&line_boxes)
+        let line_runs: Vec<LineRun> = runs_of(&line_boxes, &line_cuts)
             .into_iter()
             .map(|[a, b]| LineRun {
                 lines: [a, b],
@@ -99,6 +136,7 @@ impl Clustered {
             edges: mesh.edges.clone(),
             conditional_edges: mesh.conditional_edges.clone(),
             cull_back_faces: mesh.cull_back_faces,
+            studs: mesh.studs.clone(),
         };
         // The copy of each original vertex in the current cluster, marked by cluster.
         let mut copy = vec![(u32::MAX, 0u32); mesh.positions.len()];
@@ -128,11 +166,69 @@ impl Clustered {
                 bounds,
             });
         }
+        // The solid studs that may be drawn with less detail, and their low geometry.
+        let mut low = Mesh {
+            cull_back_faces: mesh.cull_back_faces,
+            ..Mesh::default()
+        };
+        let tinted = !mesh.face_colors.is_empty();
+        let mut lod: Vec<LodStud> = Vec::new();
+        let mut cluster_stud = vec![NO_STUD; clusters.len()];
+        let mut run_stud = vec![NO_STUD; line_runs.len()];
+        let first_cluster = |t: u32| clusters.partition_point(|c| c.tris[0] < t) as u32;
+        let first_run = |l: u32| line_runs.partition_point(|r| r.lines[0] < l) as u32;
+        for run in studs.iter().filter(|_| !mesh.has_uvs()) {
+            let Some(paints) = lod_paints(mesh, run) else {
+                continue;
+            };
+            let [tris, verts, edges, conds] =
+                push_low_stud(&run.placement, paints, tinted, &mut low);
+            let (centre, radius, reach) = stud_sphere(&run.placement);
+            let [c0, c1] = run.conditional_edges.map(|c| first_run(n_edges + c));
+            let stud = LodStud {
+                clusters: run.triangles.map(first_cluster),
+                edge_runs: run.edges.map(first_run),
+                cond_runs: [c0, c1],
+                low_tris: tris,
+                low_verts: verts,
+                low_edges: edges,
+                low_conds: conds, // counted on past the low mesh's edges below
+                centre,
+                radius,
+                reach,
+            };
+            let index = lod.len() as u32;
+            for c in stud.clusters[0]..stud.clusters[1] {
+                cluster_stud[c as usize] = index;
+            }
+            for r in (stud.edge_runs[0]..stud.edge_runs[1]).chain(c0..c1) {
+                run_stud[r as usize] = index;
+            }
+            lod.push(stud);
+        }
+        let low_edges = low.edges.len() as u32;
+        for stud in &mut lod {
+            stud.low_conds = stud.low_conds.map(|c| c + low_edges);
+        }
+        let skip: Vec<[u32; 2]> = lod
+            .iter()
+            .map(|s| {
+                let [c0, c1] = s.clusters;
+                [
+                    clusters[c0 as usize].tris[0],
+                    clusters[c1 as usize - 1].tris[1],
+                ]
+            })
+            .collect();
         Self {
-            info: MeshInfo::new(mesh),
+            info: MeshInfo::new(mesh, &skip),
             mesh: out,
             clusters,
             line_runs,
+            low,
+            studs: lod,
+            cluster_stud,
+            run_stud,
         }
     }
 }
@@ -147,10 +243,25 @@ fn half_area(b: &Aabb) -> f32 {
 }
 
 /// The runs of consecutive triangles (or lines) with boxes `boxes` that make the
-/// clusters, in order.
-fn runs_of(boxes: &[Aabb]) -> Vec<[u32; 2]> {
+/// clusters, in order; no run reaches over one of `cuts` (indices, in any order).
+fn runs_of(boxes: &[Aabb], cuts: &[u32]) -> Vec<[u32; 2]> {
     let mut out = Vec::with_capacity(boxes.len() / (CLUSTER_TRIANGLES / 2) + 1);
-    let mut stack = vec![[0usize, boxes.len()]];
+    let mut ends: Vec<usize> = cuts
+        .iter()
+        .map(|&c| c as usize)
+        .filter(|&c| c > 0 && c < boxes.len())
+        .chain([boxes.len()])
+        .collect();
+    ends.sort_unstable();
+    ends.dedup();
+    // Pieces between cuts, the last first on the stack so that the first comes out
+    // first.
+    let mut stack: Vec<[usize; 2]> = ends
+        .iter()
+        .enumerate()
+        .map(|(k, &end)| [if k == 0 { 0 } else { ends[k - 1] }, end])
+        .rev()
+        .collect();
     // Depth first, the left side first: runs come out in order.
     while let Some([a, b]) = stack.pop() {
         match split(&boxes[a..b]) {

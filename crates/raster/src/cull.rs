@@ -34,13 +34,14 @@
 //!
 //! Phantoms are never culled: they are few and the editor's user is looking at them.
 
-use crate::clusters::Clustered;
+use crate::clusters::{Clustered, NO_STUD};
 use crate::frame::RenderSettings;
 use crate::items::Item;
+use crate::lod::{LodView, largest_column};
 use crate::setup::{Setup, area2, is_drawn, sample_bounds};
 use crate::viewport::{ATTRS, SUB, SUB_BITS, ScreenVertex, Viewport, floor_i32};
 use konstrukt_math::Aabb;
-use konstrukt_math::glam::Vec3;
+use konstrukt_math::glam::{Mat3, Vec3};
 use konstrukt_mesh::{Mesh, Paint as MeshPaint};
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -138,6 +139,10 @@ pub struct RenderStats {
     /// Lines of the meshes and runs of lines drawn (each one tested, set up unless it
     /// is a conditional line that is not a silhouette).
     pub lines_drawn: usize,
+    /// Studs drawn with less detail ([`RenderSettings::stud_lod`]).
+    ///
+    /// [`RenderSettings::stud_lod`]: crate::RenderSettings::stud_lod
+    pub studs_low: usize,
 }
 
 impl RenderStats {
@@ -156,23 +161,32 @@ pub(crate) struct MeshInfo {
 }
 
 impl MeshInfo {
-    /// The box and the largest triangles of `mesh`.
-    pub fn new(mesh: &Mesh) -> Self {
+    /// The box and the largest triangles of `mesh`, none of them in one of the ranges
+    /// `skip` (first triangle and one past the last).
+    pub fn new(mesh: &Mesh, skip: &[[u32; 2]]) -> Self {
         let ends = mesh
             .edges
             .iter()
             .flat_map(|e| e.ends)
             .chain(mesh.conditional_edges.iter().flat_map(|e| e.ends));
         let bounds = Aabb::from_points(mesh.positions.iter().copied().chain(ends));
-        let occluders = largest_triangles(mesh, OCCLUDER_TRIANGLES);
+        let occluders = largest_triangles(mesh, OCCLUDER_TRIANGLES, skip);
         Self { bounds, occluders }
     }
 }
 
-/// The `k` triangles of `mesh` with the largest area among those of an opaque colour.
-fn largest_triangles(mesh: &Mesh, k: usize) -> Vec<[Vec3; 3]> {
+/// The `k` triangles of `mesh` with the largest area among those of an opaque colour
+/// and outside the ranges `skip`.
+fn largest_triangles(mesh: &Mesh, k: usize, skip: &[[u32; 2]]) -> Vec<[Vec3; 3]> {
+    let mut skipped = vec![false; mesh.triangle_count()];
+    for &[a, b] in skip {
+        let n = skipped.len();
+        skipped[(a as usize).min(n)..(b as usize).min(n)].fill(true);
+    }
+    let skipped = |t: usize| skipped[t];
     let mut areas: Vec<(f32, u32)> = (0..mesh.triangle_count())
         .filter(|&t| !matches!(mesh.face_paint(t), MeshPaint::Fixed(c) if c.alpha < 1.0))
+        .filter(|&t| !skipped(t))
         .map(|t| {
             let [a, b, c] = mesh.triangle(t);
             ((b - a).cross(c - a).length_squared(), t as u32)
@@ -480,6 +494,7 @@ pub(crate) fn cull<'a>(
     shapes: &'a [Arc<Clustered>],
     settings: &RenderSettings,
     vp: &Viewport,
+    lod: Option<&LodView>,
     stats: &mut RenderStats,
 ) {
     let culling = settings.culling;
@@ -541,82 +556,221 @@ pub(crate) fn cull<'a>(
         }
     }
 
-    // Clusters and lines of the meshes that stay.
-    let splits: Vec<Option<Split>> = items
+    // Clusters and lines of the meshes that stay, and which of their studs are drawn
+    // with less detail.
+    let plans: Vec<Option<Plan>> = items
         .par_iter()
         .zip(&keep)
         .map(|(item, &kept)| {
             let shape = &shapes[item.slot?];
+            if !kept || item.phantom {
+                return None;
+            }
             let many = shape.clusters.len() > 1 || shape.line_runs.len() > 1;
-            (kept && !item.phantom && many)
-                .then(|| split(item, shape, culling, coarse.as_ref(), vp, margin))
+            let split = many.then(|| split(item, shape, culling, coarse.as_ref(), vp, margin));
+            let low = lod.filter(|_| !shape.studs.is_empty()).and_then(|view| {
+                let scale = largest_column(Mat3::from_mat4(item.model));
+                let low: Vec<bool> = (shape.studs.iter())
+                    .map(|s| view.is_low(s, &item.model, scale))
+                    .collect();
+                low.contains(&true).then_some(low)
+            });
+            Some(Plan { split, low })
         })
         .collect();
-    for s in splits.iter().flatten() {
+    for s in plans.iter().flatten().filter_map(|p| p.split.as_ref()) {
         stats.clusters += s.tested;
         stats.clusters_culled += s.culled;
     }
 
     let mut out = Vec::with_capacity(items.len());
-    for ((item, kept), split) in items.drain(..).zip(keep).zip(splits) {
+    for ((item, kept), plan) in items.drain(..).zip(keep).zip(plans) {
         if !kept {
             continue;
         }
-        let (Some(slot), Some(split)) = (item.slot, split) else {
-            out.push(item); // whole, its own mesh
-            continue;
-        };
-        if split.tris.is_none() && (split.lines.is_none() || item.line_count == 0) {
-            out.push(item); // nothing dropped
-            continue;
-        }
-        let shape = &shapes[slot];
-        let mut whole = item.clone();
-        whole.mesh = &shape.mesh;
-        whole.vert_count = shape.mesh.vertex_count();
-        match &split.tris {
-            None => {
-                let mut sub = item.clone(); // every triangle: its own mesh
-                sub.line_count = 0;
-                out.push(sub);
-            }
-            Some(runs) => {
-                for &[c0, c1] in runs {
-                    let (first, last) = (&shape.clusters[c0], &shape.clusters[c1 - 1]);
-                    let mut sub = whole.clone();
-                    sub.tri_base = first.tris[0] as usize;
-                    sub.tri_count = (last.tris[1] - first.tris[0]) as usize;
-                    sub.vert_base = first.verts[0] as usize;
-                    sub.vert_count = (last.verts[1] - first.verts[0]) as usize;
-                    sub.line_count = 0;
-                    out.push(sub);
-                }
-            }
-        }
-        if item.line_count == 0 {
-            continue; // lines off
-        }
-        // Then its lines, in order: all the items' lines keep their order too.
-        let all = [[0, shape.line_runs.len()]];
-        for &[l0, l1] in split.lines.as_deref().unwrap_or(&all) {
-            let mut sub = item.clone(); // the same lines as the clustered copy
-            sub.tri_count = 0;
-            sub.vert_count = 0;
-            sub.line_base = shape.line_runs[l0].lines[0] as usize;
-            sub.line_count =
-                (shape.line_runs[l1 - 1].lines[1] - shape.line_runs[l0].lines[0]) as usize;
-            out.push(sub);
+        match (item.slot, plan) {
+            (Some(slot), Some(plan)) => pieces(item, &shapes[slot], &plan, &mut out, stats),
+            _ => out.push(item), // whole, its own mesh
         }
     }
     *items = out;
 }
 
+/// What to draw of an item that stays: which clusters and lines (`None`: the mesh
+/// has one cluster and one run of lines, all drawn), which studs with less detail
+/// (`None`: none).
+struct Plan {
+    split: Option<Split>,
+    low: Option<Vec<bool>>,
+}
+
+/// A piece of an item: from the clustered mesh or its low-detail studs, a range of
+/// triangles and of the vertices they use (or of lines).
+#[derive(Clone, Copy, PartialEq)]
+struct Piece {
+    low: bool,
+    range: [u32; 2],
+    verts: [u32; 2],
+}
+
+/// Appends `piece` to `pieces`, joined to the last one where it follows on.
+fn push_piece(pieces: &mut Vec<Piece>, piece: Piece) {
+    match pieces.last_mut() {
+        Some(last)
+            if last.low == piece.low
+                && last.range[1] == piece.range[0]
+                && last.verts[1] == piece.verts[0] =>
+        {
+            last.range[1] = piece.range[1];
+            last.verts[1] = piece.verts[1];
+        }
+        _ => pieces.push(piece),
+    }
+}
+
+/// Cuts `item` of `shape` into the items `plan` asks for, in order, into `out`: runs
+/// of kept clusters (of the clustered copy of its mesh; a stud drawn with less detail
+/// by its low geometry, if any of its clusters is kept), then its runs of kept lines
+/// likewise. An item all of whose clusters are kept and none of whose studs is low
+/// draws its own mesh; one all of whose clusters are dropped keeps only its lines.
+fn pieces<'a>(
+    item: Item<'a>,
+    shape: &'a Clustered,
+    plan: &Plan,
+    out: &mut Vec<Item<'a>>,
+    stats: &mut RenderStats,
+) {
+    let tris = plan.split.as_ref().and_then(|s| s.tris.as_deref());
+    let lines = plan
+        .split
+        .as_ref()
+        .and_then(|s| s.lines.as_deref())
+        .filter(|_| item.line_count > 0);
+    let low = plan.low.as_deref();
+    if tris.is_none() && lines.is_none() && low.is_none() {
+        out.push(item); // nothing dropped
+        return;
+    }
+    let is_low = |s: u32| s != NO_STUD && low.is_some_and(|l| l[s as usize]);
+
+    // Triangles.
+    if tris.is_none() && low.is_none() {
+        let mut sub = item.clone(); // every triangle: its own mesh
+        sub.line_count = 0;
+        out.push(sub);
+    } else {
+        let kept = |c: usize| tris.is_none_or(|k| k[c]);
+        let mut list: Vec<Piece> = Vec::new();
+        let mut c = 0;
+        while c < shape.clusters.len() {
+            let s = shape.cluster_stud[c];
+            if is_low(s) {
+                let stud = &shape.studs[s as usize];
+                let [c0, c1] = stud.clusters.map(|c| c as usize);
+                if (c0..c1).any(kept) {
+                    stats.studs_low += 1;
+                    let (range, verts) = (stud.low_tris, stud.low_verts);
+                    push_piece(
+                        &mut list,
+                        Piece {
+                            low: true,
+                            range,
+                            verts,
+                        },
+                    );
+                }
+                c = c1.max(c + 1);
+                continue;
+            }
+            if kept(c) {
+                let cl = &shape.clusters[c];
+                let (range, verts) = (cl.tris, cl.verts);
+                push_piece(
+                    &mut list,
+                    Piece {
+                        low: false,
+                        range,
+                        verts,
+                    },
+                );
+            }
+            c += 1;
+        }
+        for p in list {
+            let mut sub = item.clone();
+            sub.mesh = if p.low { &shape.low } else { &shape.mesh };
+            sub.tri_base = p.range[0] as usize;
+            sub.tri_count = (p.range[1] - p.range[0]) as usize;
+            sub.vert_base = p.verts[0] as usize;
+            sub.vert_count = (p.verts[1] - p.verts[0]) as usize;
+            sub.line_count = 0;
+            out.push(sub);
+        }
+    }
+
+    // Then its lines, in order: all the items' lines keep their order too.
+    if item.line_count == 0 {
+        return; // lines off
+    }
+    let kept = |r: usize| lines.is_none_or(|k| k[r]);
+    let mut list: Vec<Piece> = Vec::new();
+    let mut r = 0;
+    while r < shape.line_runs.len() {
+        let s = shape.run_stud[r];
+        if is_low(s) {
+            let stud = &shape.studs[s as usize];
+            let edges = (stud.edge_runs[0]..stud.edge_runs[1]).contains(&(r as u32));
+            let (runs, range) = if edges {
+                (stud.edge_runs, stud.low_edges)
+            } else {
+                (stud.cond_runs, stud.low_conds)
+            };
+            let [r0, r1] = runs.map(|r| r as usize);
+            if (r0..r1).any(kept) {
+                push_piece(
+                    &mut list,
+                    Piece {
+                        low: true,
+                        range,
+                        verts: [0, 0],
+                    },
+                );
+            }
+            r = r1.max(r + 1);
+            continue;
+        }
+        if kept(r) {
+            let range = shape.line_runs[r].lines;
+            push_piece(
+                &mut list,
+                Piece {
+                    low: false,
+                    range,
+                    verts: [0, 0],
+                },
+            );
+        }
+        r += 1;
+    }
+    for p in list {
+        let mut sub = item.clone(); // the same lines as the clustered copy
+        if p.low {
+            sub.mesh = &shape.low;
+        }
+        sub.tri_count = 0;
+        sub.vert_count = 0;
+        sub.line_base = p.range[0] as usize;
+        sub.line_count = (p.range[1] - p.range[0]) as usize;
+        out.push(sub);
+    }
+}
+
 /// Which of a mesh's clusters and runs of lines an item must draw.
 struct Split {
-    /// Runs of consecutive clusters to draw (`None`: all of them).
-    tris: Option<Vec<[usize; 2]>>,
-    /// Runs of consecutive line runs to draw (`None`: all of them).
-    lines: Option<Vec<[usize; 2]>>,
+    /// Per cluster, whether it is drawn (`None`: all of them).
+    tris: Option<Vec<bool>>,
+    /// Per run of lines, whether it is drawn (`None`: all of them).
+    lines: Option<Vec<bool>>,
     /// Clusters tested.
     tested: usize,
     /// Clusters dropped.
@@ -640,14 +794,14 @@ fn split(
         Place::Inside(Some(sb)) => !coarse.is_some_and(|c| c.hides(&sb, margin)),
         Place::Inside(None) => true,
     };
-    let (tris, culled) = kept_runs(
+    let (tris, culled) = kept_mask(
         shape
             .clusters
             .iter()
             .map(|c| shows(&c.bounds, CLUSTER_MARGIN)),
     );
     let lines = if item.line_count > 0 {
-        kept_runs(shape.line_runs.iter().map(|r| shows(&r.bounds, margin))).0
+        kept_mask(shape.line_runs.iter().map(|r| shows(&r.bounds, margin))).0
     } else {
         None
     };
@@ -659,21 +813,11 @@ fn split(
     }
 }
 
-/// The runs of consecutive `true`s of `shows` (`None` if all are), and how many are
-/// `false`.
-fn kept_runs(shows: impl Iterator<Item = bool>) -> (Option<Vec<[usize; 2]>>, usize) {
-    let mut runs: Vec<[usize; 2]> = Vec::new();
-    let mut dropped = 0;
-    for (k, show) in shows.enumerate() {
-        if !show {
-            dropped += 1;
-        } else if let Some(last) = runs.last_mut().filter(|r| r[1] == k) {
-            last[1] = k + 1;
-        } else {
-            runs.push([k, k + 1]);
-        }
-    }
-    ((dropped > 0).then_some(runs), dropped)
+/// `shows` collected (`None` if all are `true`), and how many are `false`.
+fn kept_mask(shows: impl Iterator<Item = bool>) -> (Option<Vec<bool>>, usize) {
+    let mask: Vec<bool> = shows.collect();
+    let dropped = mask.iter().filter(|s| !**s).count();
+    ((dropped > 0).then_some(mask), dropped)
 }
 
 #[cfg(test)]
@@ -701,10 +845,10 @@ mod tests {
             ],
             ..Mesh::default()
         };
-        assert_eq!(largest_triangles(&mesh, 1), vec![mesh.triangle(2)]);
+        assert_eq!(largest_triangles(&mesh, 1, &[]), vec![mesh.triangle(2)]);
         // In the mesh's order, the translucent one left out.
         assert_eq!(
-            largest_triangles(&mesh, 5),
+            largest_triangles(&mesh, 5, &[]),
             vec![mesh.triangle(0), mesh.triangle(2)]
         );
     }
@@ -716,7 +860,7 @@ mod tests {
             ends: [Vec3::ZERO, Vec3::new(0.0, 5.0, 0.0)],
             paint: MeshPaint::Inherit,
         });
-        let info = MeshInfo::new(&mesh);
+        let info = MeshInfo::new(&mesh, &[]);
         assert_eq!(info.bounds.max.y, 5.0);
         assert_eq!(
             info.occluders.len(),

@@ -54,7 +54,19 @@ pub struct RenderSettings {
     /// Which meshes may be skipped before their triangles are transformed (all kinds
     /// by default; see [`Culling`]).
     pub culling: Culling,
+    /// Level of detail for studs: a solid stud (LDraw's `stud.dat`) whose diameter on
+    /// screen is below this many output pixels is drawn with 8 sides instead of 16
+    /// (half its triangles and lines). `0` (the default) draws every stud in full, so
+    /// the picture is the same bytes with culling on or off; the design view uses
+    /// [`STUD_LOD_PIXELS`]. Only a frame drawn with frustum or occlusion culling on
+    /// draws less detail.
+    pub stud_lod: f32,
 }
+
+/// The design view's [`RenderSettings::stud_lod`]: studs below this many pixels across
+/// are drawn with 8 sides. How much this changes a picture is measured and bounded in
+/// `docs/PERFORMANCE.md` and checked by `tests/lod.rs`.
+pub const STUD_LOD_PIXELS: f32 = 8.0;
 
 impl RenderSettings {
     /// A line's width in samples: one output pixel.
@@ -81,6 +93,7 @@ impl RenderSettings {
             edge_lines: true,
             background: Color::BLACK,
             culling: Culling::ALL,
+            stud_lod: 0.0,
         }
     }
 
@@ -108,6 +121,13 @@ impl RenderSettings {
         self
     }
 
+    /// The same settings with studs below `pixels` across drawn with less detail
+    /// ([`RenderSettings::stud_lod`]; 0: off).
+    pub fn with_stud_lod(mut self, pixels: f32) -> Self {
+        self.stud_lod = pixels;
+        self
+    }
+
     /// Panics unless the settings describe a frame that can be drawn.
     pub(crate) fn check(&self) {
         assert!(
@@ -126,6 +146,11 @@ impl RenderSettings {
             self.width,
             self.height,
             self.ssaa
+        );
+        assert!(
+            self.stud_lod >= 0.0 && self.stud_lod.is_finite(),
+            "stud_lod must be a size in pixels, not {}",
+            self.stud_lod
         );
     }
 }

@@ -35,7 +35,8 @@ use konstrukt_scene::{Instance, Overlay, RenderScene};
 #[derive(Clone)]
 pub(crate) struct Item<'a> {
     pub mesh: &'a Mesh,
-    model: Mat4,
+    /// The instance's transform.
+    pub model: Mat4,
     mvp: Mat4,
     normal: Mat3,
     /// The transform has a negative determinant (turns the winding around).

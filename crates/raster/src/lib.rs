@@ -118,6 +118,7 @@ mod fill;
 mod frame;
 mod items;
 mod lines;
+mod lod;
 mod overlay;
 mod pipeline;
 mod post;
@@ -125,5 +126,7 @@ mod setup;
 mod viewport;
 
 pub use cull::{Culling, RenderStats};
-pub use frame::{Frame, MAX_SAMPLES_PER_SIDE, NO_PART, NO_PHANTOM, RenderSettings, Shading};
+pub use frame::{
+    Frame, MAX_SAMPLES_PER_SIDE, NO_PART, NO_PHANTOM, RenderSettings, STUD_LOD_PIXELS, Shading,
+};
 pub use pipeline::{Rasterizer, render};

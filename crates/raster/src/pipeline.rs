@@ -18,6 +18,7 @@ use crate::items::{
     vertex_job,
 };
 use crate::lines::{LINE_CHUNK, LineBins, bin_lines, draw_line, line_width};
+use crate::lod::LodView;
 use crate::overlay::{MARKER_RADIUS, OUTLINE_WIDTH};
 use crate::post;
 use crate::setup::{area2, is_drawn, sample_bounds};
@@ -137,7 +138,15 @@ impl Rasterizer {
             ..RenderStats::default()
         };
         if culling {
-            cull(&mut items, &shapes, settings, &vp, &mut stats);
+            let camera = &scene.camera;
+            let lod = (settings.stud_lod > 0.0).then(|| LodView {
+                eye: camera.position,
+                forward: camera.forward(),
+                focal: 0.5 * settings.height as f32 / (0.5 * camera.vfov_deg.to_radians()).tan(),
+                near: camera.near,
+                pixels: settings.stud_lod,
+            });
+            cull(&mut items, &shapes, settings, &vp, lod.as_ref(), &mut stats);
         }
         number_items(&mut items);
         stats.triangles_drawn = items.last().map_or(0, Item::tri_end);

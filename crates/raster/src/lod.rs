@@ -1,0 +1,305 @@
+//! Level of detail for studs: a solid stud ([`StudKind::Solid`], LDraw's `stud.dat`)
+//! that covers only a few pixels is drawn with the eight sides of LDraw's fast-draw
+//! `p/8/stud.dat` instead of sixteen: 24 triangles instead of 48, 16 edges and 8
+//! conditional lines instead of 32 and 16.
+//!
+//! The low-detail stud is made here, in code, from the stud's placement
+//! ([`StudRun::placement`]), so it needs nothing from the library: its corners are
+//! every other corner of the full stud's (angles `k·45°` of the sixteen at `k·22.5°`),
+//! so it lies inside the full stud and its silhouette is at most `r·(cos 11.25° −
+//! cos 22.5°) ≈ 0.057·r` inside the full one's. Which stud is drawn how is decided per
+//! frame and instance from the stud's projected diameter ([`LodView`]); the picture
+//! changes only where a small stud's outline does, by the bound that
+//! `docs/PERFORMANCE.md` documents and `tests/lod.rs` checks.
+
+use konstrukt_math::glam::{Affine3A, Mat3, Mat4, Vec3};
+use konstrukt_mesh::{ConditionalLine, EdgeLine, Mesh, Paint, StudKind, StudRun};
+
+/// Sides of a low-detail stud.
+pub(crate) const LOW_SIDES: usize = 8;
+/// A stud's radius and height in its own frame (LDU), as `stud.dat` draws it.
+const RADIUS: f32 = 6.0;
+const HEIGHT: f32 = 4.0;
+
+/// A stud of a mesh that may be drawn with less detail: where its full geometry lies
+/// among the mesh's clusters and runs of lines, and where its low-detail geometry lies
+/// in [`crate::clusters::Clustered::low`].
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct LodStud {
+    /// Its clusters (first and one past the last).
+    pub clusters: [u32; 2],
+    /// Its runs of edges, then of conditional edges, among the mesh's runs of lines.
+    pub edge_runs: [u32; 2],
+    pub cond_runs: [u32; 2],
+    /// Its low-detail triangles and their vertices in the low mesh.
+    pub low_tris: [u32; 2],
+    pub low_verts: [u32; 2],
+    /// Its low-detail lines in the low mesh, counted as an item counts them (edges,
+    /// then conditional edges, counted on).
+    pub low_edges: [u32; 2],
+    pub low_conds: [u32; 2],
+    /// The centre of its bounding sphere, in the mesh's frame.
+    pub centre: Vec3,
+    /// Its radius and the radius of its bounding sphere, in the mesh's frame (upper
+    /// bounds when the placement is not a similarity).
+    pub radius: f32,
+    pub reach: f32,
+}
+
+/// What decides a stud's detail in one frame: the camera and the threshold.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LodView {
+    /// The eye and the unit viewing direction, in the world.
+    pub eye: Vec3,
+    pub forward: Vec3,
+    /// Output pixels per unit of length at distance 1 along `forward`.
+    pub focal: f32,
+    /// The near plane's distance.
+    pub near: f32,
+    /// A stud whose projected diameter is below this many output pixels is drawn with
+    /// less detail.
+    pub pixels: f32,
+}
+
+impl LodView {
+    /// Whether `stud`, placed with `model` (whose largest column length is `scale`), is
+    /// drawn with less detail: its diameter seen at the nearest depth of its bounding
+    /// sphere (an upper bound on its size on screen) is below the threshold.
+    #[inline]
+    pub fn is_low(&self, stud: &LodStud, model: &Mat4, scale: f32) -> bool {
+        let centre = model.transform_point3(stud.centre);
+        let depth = (centre - self.eye).dot(self.forward) - stud.reach * scale;
+        // Near or behind the eye: the full stud (a size there means nothing).
+        if !(depth > self.near) {
+            return false;
+        }
+        2.0 * stud.radius * scale * self.focal < self.pixels * depth
+    }
+}
+
+/// The largest length of a column of `m`: no vector grows more than `√3` times that,
+/// and a similarity's columns are all that long.
+pub(crate) fn largest_column(m: Mat3) -> f32 {
+    m.x_axis
+        .length()
+        .max(m.y_axis.length())
+        .max(m.z_axis.length())
+}
+
+/// Whether `run` of `mesh` may be drawn with less detail, and in which colours (its
+/// faces', its edges', its conditional lines'): a solid stud with an invertible
+/// placement whose faces and lines each share one colour.
+pub(crate) fn lod_paints(mesh: &Mesh, run: &StudRun) -> Option<[Paint; 3]> {
+    if run.kind != StudKind::Solid || run.triangles[0] >= run.triangles[1] {
+        return None;
+    }
+    let det = run.placement.matrix3.determinant();
+    if !det.is_finite() || det.abs() < 1e-12 || !run.placement.is_finite() {
+        return None;
+    }
+    let one = |mut paints: std::ops::Range<usize>, of: &dyn Fn(usize) -> Paint| {
+        let first = paints.next().map_or(Paint::InheritEdge, of);
+        paints.all(|i| of(i) == first).then_some(first)
+    };
+    let [t0, t1] = run.triangles.map(|i| i as usize);
+    let [e0, e1] = run.edges.map(|i| i as usize);
+    let [c0, c1] = run.conditional_edges.map(|i| i as usize);
+    let faces = one(t0..t1, &|t| mesh.face_paint(t))?;
+    let edges = one(e0..e1, &|e| mesh.edges[e].paint)?;
+    let conds = one(c0..c1, &|c| mesh.conditional_edges[c].paint)?;
+    Some([faces, edges, conds])
+}
+
+/// Appends the low-detail geometry of a solid stud placed with `placement` to `out`
+/// (in the mesh's frame, wound counter-clockwise seen from outside also under a
+/// mirroring placement): its triangles in `paints[0]` (with a colour per face only if
+/// `out` has them), edges in `paints[1]`, conditional lines in `paints[2]`.
+/// Returns the ranges of triangles, vertices, edges and conditional lines it added.
+pub(crate) fn push_low_stud(
+    placement: &Affine3A,
+    paints: [Paint; 3],
+    tinted: bool,
+    out: &mut Mesh,
+) -> [[u32; 2]; 4] {
+    let start = [
+        out.indices.len(),
+        out.positions.len(),
+        out.edges.len(),
+        out.conditional_edges.len(),
+    ]
+    .map(|n| n as u32);
+    let to_mesh = |p: Vec3| placement.transform_point3(p);
+    let inv_t = placement.matrix3.inverse().transpose();
+    let normal = |n: Vec3| (inv_t * n).normalize_or_zero();
+    let mirrored = placement.matrix3.determinant() < 0.0;
+    let angle = |k: usize| (k % LOW_SIDES) as f32 * std::f32::consts::TAU / LOW_SIDES as f32;
+    let ring = |k: usize, y: f32| {
+        let (s, c) = angle(k).sin_cos();
+        Vec3::new(RADIUS * c, y, RADIUS * s)
+    };
+    let side = |k: usize| {
+        let (s, c) = angle(k).sin_cos();
+        Vec3::new(c, 0.0, s)
+    };
+    let v0 = start[1];
+    // Bottom ring 0..8, top ring 8..16 (radial normals), cap centre 16, cap ring 17..25.
+    for k in 0..LOW_SIDES {
+        out.positions.push(to_mesh(ring(k, 0.0)));
+        out.normals.push(normal(side(k)));
+    }
+    for k in 0..LOW_SIDES {
+        out.positions.push(to_mesh(ring(k, -HEIGHT)));
+        out.normals.push(normal(side(k)));
+    }
+    let up = normal(Vec3::NEG_Y);
+    out.positions.push(to_mesh(Vec3::new(0.0, -HEIGHT, 0.0)));
+    out.normals.push(up);
+    for k in 0..LOW_SIDES {
+        out.positions.push(to_mesh(ring(k, -HEIGHT)));
+        out.normals.push(up);
+    }
+    if out.has_uvs() {
+        out.uvs
+            .resize(out.positions.len(), konstrukt_math::glam::Vec2::ZERO);
+    }
+    let n = LOW_SIDES as u32;
+    let mut tri = |a: u32, b: u32, c: u32| {
+        out.indices
+            .push(if mirrored { [a, c, b] } else { [a, b, c] });
+    };
+    for k in 0..n {
+        let k1 = (k + 1) % n;
+        let (b0, b1, t0, t1) = (v0 + k, v0 + k1, v0 + n + k, v0 + n + k1);
+        tri(b0, b1, t1);
+        tri(b0, t1, t0);
+    }
+    let centre = v0 + 2 * n;
+    for k in 0..n {
+        let k1 = (k + 1) % n;
+        tri(centre, centre + 1 + k, centre + 1 + k1);
+    }
+    let added = out.indices.len() - start[0] as usize;
+    if tinted {
+        out.face_colors
+            .extend(std::iter::repeat_n(paints[0], added));
+    }
+    for y in [0.0, -HEIGHT] {
+        for k in 0..LOW_SIDES {
+            out.edges.push(EdgeLine {
+                ends: [to_mesh(ring(k, y)), to_mesh(ring(k + 1, y))],
+                paint: paints[1],
+            });
+        }
+    }
+    for k in 0..LOW_SIDES {
+        out.conditional_edges.push(ConditionalLine {
+            ends: [to_mesh(ring(k, -HEIGHT)), to_mesh(ring(k, 0.0))],
+            controls: [
+                to_mesh(ring(k + 1, 0.0)),
+                to_mesh(ring(k + LOW_SIDES - 1, 0.0)),
+            ],
+            paint: paints[2],
+        });
+    }
+    let end = [
+        out.indices.len(),
+        out.positions.len(),
+        out.edges.len(),
+        out.conditional_edges.len(),
+    ]
+    .map(|n| n as u32);
+    [0, 1, 2, 3].map(|i| [start[i], end[i]])
+}
+
+/// The centre of a stud's bounding sphere, its radius and the sphere's radius, in the
+/// mesh's frame, for a stud placed with `placement`.
+pub(crate) fn stud_sphere(placement: &Affine3A) -> (Vec3, f32, f32) {
+    let centre = placement.transform_point3(Vec3::new(0.0, -HEIGHT / 2.0, 0.0));
+    let m = Mat3::from(placement.matrix3);
+    let radial = m.x_axis.length().max(m.z_axis.length());
+    let reach = (RADIUS * RADIUS + HEIGHT * HEIGHT / 4.0).sqrt() * largest_column(m);
+    (centre, RADIUS * radial, reach)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_math::glam::Quat;
+
+    fn stud_at(placement: Affine3A) -> Mesh {
+        let mut m = Mesh::default();
+        push_low_stud(
+            &placement,
+            [Paint::Inherit, Paint::InheritEdge, Paint::InheritEdge],
+            false,
+            &mut m,
+        );
+        m
+    }
+
+    #[test]
+    fn a_low_stud_is_closed_on_top_and_wound_outwards() {
+        for placement in [
+            Affine3A::IDENTITY,
+            Affine3A::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
+            Affine3A::from_scale_rotation_translation(
+                Vec3::splat(0.05),
+                Quat::from_rotation_x(2.0),
+                Vec3::new(1.0, 2.0, 3.0),
+            ),
+        ] {
+            let m = stud_at(placement);
+            assert!(m.is_consistent());
+            assert_eq!(m.triangle_count(), 24);
+            assert_eq!(m.edges.len(), 16);
+            assert_eq!(m.conditional_edges.len(), 8);
+            // Each face's normal points away from the stud's axis or up (−Y in LDraw).
+            let axis_point = placement.transform_point3(Vec3::new(0.0, -2.0, 0.0));
+            for t in 0..m.triangle_count() {
+                let [a, b, c] = m.triangle(t);
+                let n = (b - a).cross(c - a);
+                assert!(n.dot((a + b + c) / 3.0 - axis_point) > 0.0, "{t}");
+                for &v in &m.indices[t] {
+                    assert!(m.normals[v as usize].dot(n) > 0.0, "{t}");
+                }
+            }
+            // Every conditional line is a silhouette from the side, none from above.
+            let side = placement.transform_point3(Vec3::new(100.0, -2.0, 3.0));
+            let above = placement.transform_point3(Vec3::new(0.0, -100.0, 0.0));
+            assert!(m.conditional_edges.iter().any(|c| c.is_visible_from(side)));
+            assert!(!m.conditional_edges.iter().any(|c| c.is_visible_from(above)));
+        }
+    }
+
+    #[test]
+    fn the_threshold_is_on_the_projected_diameter() {
+        let (centre, radius, reach) = stud_sphere(&Affine3A::IDENTITY);
+        assert_eq!(radius, 6.0);
+        assert!(reach > 6.0 && centre == Vec3::new(0.0, -2.0, 0.0));
+        let stud = LodStud {
+            clusters: [0, 1],
+            edge_runs: [0, 0],
+            cond_runs: [0, 0],
+            low_tris: [0, 0],
+            low_verts: [0, 0],
+            low_edges: [0, 0],
+            low_conds: [0, 0],
+            centre,
+            radius,
+            reach,
+        };
+        let view = |z: f32| LodView {
+            eye: Vec3::new(0.0, -2.0, z),
+            forward: Vec3::NEG_Z,
+            focal: 100.0,
+            near: 0.1,
+            pixels: 4.0,
+        };
+        // Diameter 12 at focal 100: 4 pixels at a depth of 300 (the nearest point).
+        let near_edge = |z: f32| view(z).is_low(&stud, &Mat4::IDENTITY, 1.0);
+        assert!(!near_edge(300.0 + reach - 1.0));
+        assert!(near_edge(300.0 + reach + 1.0));
+        assert!(!near_edge(-500.0), "behind the eye");
+        assert!(!view(600.0).is_low(&stud, &Mat4::IDENTITY, 3.0));
+    }
+}
