@@ -302,4 +302,143 @@ mod tests {
         assert!(!near_edge(-500.0), "behind the eye");
         assert!(!view(600.0).is_low(&stud, &Mat4::IDENTITY, 3.0));
     }
+
+    /// `mesh` with every solid stud replaced by its low-detail geometry, as one mesh
+    /// drawn whole: what the rasterizer must draw when every stud is low.
+    fn substituted(mesh: &Mesh) -> Mesh {
+        let mut out = Mesh {
+            positions: mesh.positions.clone(),
+            normals: mesh.normals.clone(),
+            cull_back_faces: mesh.cull_back_faces,
+            ..Mesh::default()
+        };
+        let tinted = !mesh.face_colors.is_empty();
+        let (mut edges, mut conds) = (Vec::new(), Vec::new());
+        let (mut t, mut e, mut c) = (0, 0, 0);
+        for run in &mesh.studs {
+            let Some(paints) = lod_paints(mesh, run) else {
+                continue;
+            };
+            let [t0, t1] = run.triangles.map(|i| i as usize);
+            let [e0, e1] = run.edges.map(|i| i as usize);
+            let [c0, c1] = run.conditional_edges.map(|i| i as usize);
+            out.indices.extend_from_slice(&mesh.indices[t..t0]);
+            if tinted {
+                out.face_colors.extend_from_slice(&mesh.face_colors[t..t0]);
+            }
+            edges.extend_from_slice(&mesh.edges[e..e0]);
+            conds.extend_from_slice(&mesh.conditional_edges[c..c0]);
+            let mut low = Mesh::default();
+            push_low_stud(&run.placement, paints, tinted, &mut low);
+            let base = out.positions.len() as u32;
+            out.positions.extend(low.positions);
+            out.normals.extend(low.normals);
+            out.indices
+                .extend(low.indices.iter().map(|tri| tri.map(|i| i + base)));
+            out.face_colors.extend(low.face_colors);
+            edges.extend(low.edges);
+            conds.extend(low.conditional_edges);
+            (t, e, c) = (t1, e1, c1);
+        }
+        out.indices.extend_from_slice(&mesh.indices[t..]);
+        if tinted {
+            out.face_colors.extend_from_slice(&mesh.face_colors[t..]);
+        }
+        edges.extend_from_slice(&mesh.edges[e..]);
+        conds.extend_from_slice(&mesh.conditional_edges[c..]);
+        out.edges = edges;
+        out.conditional_edges = conds;
+        out
+    }
+
+    /// The oracle: with every stud low (a threshold no stud is below), a frame of real
+    /// bricks, turned, mirrored and in colours, is the same bytes as the bricks with
+    /// their studs replaced by the low geometry beforehand, drawn without culling.
+    #[test]
+    fn low_studs_draw_exactly_the_low_geometry() {
+        use crate::{Culling, Rasterizer, RenderSettings};
+        use konstrukt_ldraw::{Library, Limits};
+        use konstrukt_math::{Camera, Color, Transform};
+        use konstrukt_scene::{Light, Material, Overlay, RenderScene};
+        use std::sync::Arc;
+
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/ldraw");
+        let lib = Library::open(&root).expect("the starter library");
+        let limits = Limits::default();
+        let mut scenes = [0, 1].map(|_| {
+            let camera = Camera::look_at(
+                Vec3::new(3.0, 5.0, 9.0),
+                Vec3::ZERO,
+                Vec3::Y,
+                40.0,
+                0.1,
+                100.0,
+            );
+            RenderScene::new(vec![Light::white(Vec3::new(4.0, 9.0, 6.0))], 0.2, camera)
+        });
+        let mut studs = 0;
+        for (k, name) in ["3001.dat", "3003.dat", "3005.dat", "3062b.dat"]
+            .iter()
+            .enumerate()
+        {
+            let Ok(mesh) = lib.part_mesh(name, &limits) else {
+                continue; // not in the starter library
+            };
+            let solid = mesh
+                .studs
+                .iter()
+                .filter(|r| r.kind == StudKind::Solid)
+                .count();
+            studs += solid;
+            let low = Arc::new(substituted(&mesh));
+            assert!(low.is_consistent());
+            for (j, scale) in [Vec3::ONE, Vec3::new(-1.0, 1.0, 1.0)]
+                .into_iter()
+                .enumerate()
+            {
+                let at = Vec3::new(k as f32 * 2.5 - 4.0, 0.0, j as f32 * 3.0 - 2.0);
+                let turn = Quat::from_rotation_y(0.4 * k as f32 + j as f32);
+                let transform = Transform::new(at, turn, scale);
+                let material = Material {
+                    color: Color::rgb(0.2 + 0.2 * k as f32, 0.5, 0.8),
+                    ..Material::default()
+                };
+                let id = (k * 2 + j) as u32;
+                scenes[0].push(id, mesh.clone(), transform, material.clone(), None);
+                scenes[1].push(id, low.clone(), transform, material, None);
+            }
+        }
+        assert!(studs >= 8, "the bricks have studs: {studs}");
+        for ssaa in [1, 2] {
+            let settings = RenderSettings::new(320, 200).with_ssaa(ssaa);
+            let mut with_lod = Rasterizer::new();
+            with_lod.render(&scenes[0], &Overlay::none(), &settings.with_stud_lod(1e9));
+            assert!(
+                with_lod.stats().studs_low >= 2 * studs,
+                "{:?}",
+                with_lod.stats()
+            );
+            let mut oracle = Rasterizer::new();
+            let none = settings.with_culling(Culling::NONE);
+            oracle.render(&scenes[1], &Overlay::none(), &none);
+            assert!(
+                with_lod.frame() == oracle.frame(),
+                "ssaa {ssaa}: LOD is not the low geometry"
+            );
+            assert!(with_lod.stats().triangles_drawn <= oracle.stats().triangles_drawn);
+            // And off, the studs are the full ones: the same bytes as without culling.
+            let mut full = Rasterizer::new();
+            full.render(&scenes[0], &Overlay::none(), &settings);
+            assert_eq!(full.stats().studs_low, 0);
+            let mut all = Rasterizer::new();
+            all.render(&scenes[0], &Overlay::none(), &none.with_stud_lod(1e9));
+            assert_eq!(
+                all.stats().studs_low,
+                0,
+                "no level of detail without culling"
+            );
+            assert!(full.frame() == all.frame());
+            assert!(full.frame() != with_lod.frame(), "the low studs show");
+        }
+    }
 }

@@ -1,0 +1,142 @@
+//! The studs' level of detail changes the picture by no more than the bound that
+//! `docs/PERFORMANCE.md` documents: real models framed as the design view frames them
+//! (1280×720), drawn with [`STUD_LOD_PIXELS`] and with every stud in full. The low
+//! studs' own geometry is checked exactly by the oracle in `src/lod.rs`; this checks
+//! what it looks like, and that it does not depend on the number of threads.
+
+use konstrukt_ldraw::{Library, Limits};
+use konstrukt_math::glam::Vec3;
+use konstrukt_raster::{Frame, NO_PART, Rasterizer, RenderSettings, RenderStats, STUD_LOD_PIXELS};
+use konstrukt_scene::{Assets, Overlay, RenderScene, Scene};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The documented bound: of the pixels that show a part without LOD, at most this
+/// share differ in colour with it.
+const MAX_CHANGED_OF_COVERED: f64 = 0.05;
+/// And at most this share of the whole frame.
+const MAX_CHANGED_OF_FRAME: f64 = 0.01;
+/// At most this share of the covered pixels show another part (or none).
+const MAX_OTHER_PART_OF_COVERED: f64 = 0.01;
+
+fn workspace() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+}
+
+/// A model of `tests/data/ldraw` against the starter library, framed for a
+/// `width × height` picture as `konstrukt render` and the design view's benchmark frame it.
+fn framed(file: &str, width: u32, height: u32) -> RenderScene {
+    let lib = Arc::new(Library::open(&workspace().join("assets/ldraw")).expect("starter library"));
+    let model = lib
+        .load_model(
+            &workspace().join("tests/data/ldraw").join(file),
+            &Limits::default(),
+        )
+        .expect("the model loads");
+    let mut assets = Assets::new(workspace().join("assets/parts"));
+    assets.set_library(lib);
+    let (scene, _) = Scene::from_ldraw(&model, &mut assets);
+    let mut rs = RenderScene::from_scene(&scene, &mut assets).expect("renders");
+    let corners: Vec<Vec3> = rs
+        .instances
+        .iter()
+        .flat_map(|i| {
+            let m = i.transform.matrix();
+            rs.meshes[i.mesh]
+                .bounds()
+                .corners()
+                .map(move |c| m.transform_point3(c))
+        })
+        .filter(|p| p.is_finite())
+        .collect();
+    let mut view = Scene::default();
+    view.frame_view(rs.bounds(), &corners, width as f32 / height as f32);
+    rs.camera = view.camera;
+    rs.lights = view.lights;
+    rs.ambient = view.ambient;
+    rs
+}
+
+fn draw(scene: &RenderScene, settings: &RenderSettings, threads: usize) -> (Frame, RenderStats) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool");
+    pool.install(|| {
+        let mut r = Rasterizer::new();
+        r.render(scene, &Overlay::none(), settings);
+        (r.frame().clone(), r.stats())
+    })
+}
+
+/// Pixels covered by a part without LOD, pixels whose colour LOD changes, and pixels
+/// that show another part (or none) with LOD.
+fn differences(full: &Frame, low: &Frame) -> (usize, usize, usize) {
+    let covered = full.ids().iter().filter(|&&id| id != NO_PART).count();
+    let changed = (full.rgba().chunks(4))
+        .zip(low.rgba().chunks(4))
+        .filter(|(a, b)| a != b)
+        .count();
+    let other = (full.ids().iter())
+        .zip(low.ids())
+        .filter(|(a, b)| a != b)
+        .count();
+    (covered, changed, other)
+}
+
+#[test]
+fn small_studs_change_few_pixels_at_the_default_view() {
+    let (w, h) = (1280, 720);
+    let settings = RenderSettings::new(w, h);
+    let mut low_somewhere = false;
+    for file in ["6080 - Kings Castle.mpd", "1682-1 - Space Shuttle.mpd"] {
+        let scene = framed(file, w, h);
+        let (full, full_stats) = draw(&scene, &settings, 2);
+        let lod = settings.with_stud_lod(STUD_LOD_PIXELS);
+        let (low, stats) = draw(&scene, &lod, 2);
+        assert_eq!(full_stats.studs_low, 0);
+        let (covered, changed, other) = differences(&full, &low);
+        let pixels = (w * h) as f64;
+        println!(
+            "{file}: {} studs low, {} of {} triangles and {} of {} lines drawn \
+             (full detail: {} and {}); {changed} pixels changed, {other} show another \
+             part, of {covered} covered",
+            stats.studs_low,
+            stats.triangles_drawn,
+            stats.triangles,
+            stats.lines_drawn,
+            stats.lines,
+            full_stats.triangles_drawn,
+            full_stats.lines_drawn
+        );
+        assert!(covered > 0);
+        assert!(
+            changed as f64 <= MAX_CHANGED_OF_COVERED * covered as f64
+                && changed as f64 <= MAX_CHANGED_OF_FRAME * pixels,
+            "{file}: {changed} pixels changed of {covered} covered"
+        );
+        assert!(
+            other as f64 <= MAX_OTHER_PART_OF_COVERED * covered as f64,
+            "{file}: {other} pixels show another part"
+        );
+        if stats.studs_low > 0 {
+            low_somewhere = true;
+            assert!(
+                stats.triangles_drawn < full_stats.triangles_drawn,
+                "{stats:?}"
+            );
+            assert!(stats.lines_drawn < full_stats.lines_drawn, "{stats:?}");
+        }
+        // The same bytes on one thread.
+        let (one, one_stats) = draw(&scene, &lod, 1);
+        assert!(one == low, "{file}: LOD depends on the number of threads");
+        assert_eq!(one_stats, stats);
+        // A smaller threshold draws fewer studs low.
+        let (_, fewer) = draw(&scene, &settings.with_stud_lod(1.0), 2);
+        assert!(fewer.studs_low <= stats.studs_low, "{fewer:?}");
+    }
+    assert!(
+        low_somewhere,
+        "some stud is below the threshold at this view"
+    );
+}
