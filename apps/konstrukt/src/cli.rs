@@ -250,14 +250,20 @@ pub struct BenchArgs {
     #[arg(long, requires = "model")]
     pub no_cull: bool,
     /// With --scene: draw every stud in full detail (by default a stud less than 8
-    /// pixels across is drawn with 8 sides instead of 16, as the design view draws it).
+    /// pixels across is drawn with 8 sides instead of 16, and one less than 3 as the
+    /// disc on its top).
     #[arg(long, requires = "model")]
     pub no_lod: bool,
     /// With --scene: the diameter in pixels below which a stud is drawn with 8 sides
-    /// (default 8; 0 is --no-lod).
+    /// (default 8; 0: never).
     #[arg(long, requires = "model", conflicts_with = "no_lod", value_name = "PIXELS",
           value_parser = parse_lod_pixels)]
     pub lod_pixels: Option<f32>,
+    /// With --scene: the diameter in pixels below which a stud is drawn as its cap
+    /// (default 3; 0: never).
+    #[arg(long, requires = "model", conflicts_with = "no_lod", value_name = "PIXELS",
+          value_parser = parse_lod_pixels)]
+    pub cap_pixels: Option<f32>,
     /// With --scene: write the camera the model was drawn with, as a protocol camera
     /// file, so that a peer can draw the model flattened to OBJ from the same view.
     #[arg(long, requires = "model", value_name = "FILE")]

@@ -8,8 +8,8 @@ use anyhow::{Context, Result};
 use konstrukt_math::Color;
 use konstrukt_math::glam::Vec3;
 use konstrukt_raster::{
-    Culling, MAX_SAMPLES_PER_SIDE, Rasterizer, RenderSettings, RenderStats, STUD_LOD_PIXELS,
-    Shading,
+    Culling, MAX_SAMPLES_PER_SIDE, Rasterizer, RenderSettings, RenderStats, STUD_CAP_PIXELS,
+    STUD_LOD_PIXELS, Shading,
 };
 use konstrukt_scene::{Light, Material, Overlay, RenderScene};
 use std::path::Path;
@@ -157,16 +157,24 @@ fn bench_scene(args: &BenchArgs, model: &Path) -> Result<()> {
     } else {
         Culling::ALL
     };
-    let lod = match (args.no_lod, args.lod_pixels) {
-        (true, _) => 0.0,
-        (false, Some(px)) => px,
-        (false, None) => STUD_LOD_PIXELS,
+    // The studs' level of detail is part of culling: none with --no-cull.
+    let on = !args.no_lod && !args.no_cull;
+    let lod = if on {
+        args.lod_pixels.unwrap_or(STUD_LOD_PIXELS)
+    } else {
+        0.0
+    };
+    let cap = if on {
+        args.cap_pixels.unwrap_or(STUD_CAP_PIXELS)
+    } else {
+        0.0
     };
     let settings = RenderSettings {
         background: scene.background,
         ..RenderSettings::new(width, height)
             .with_culling(culling)
             .with_stud_lod(lod)
+            .with_stud_cap(cap)
     };
     let (threads, (times, rgba, stats)) = time_frames(args, &scene, &settings)?;
     let (median, min) = median_min(&times);
@@ -185,8 +193,10 @@ fn bench_scene(args: &BenchArgs, model: &Path) -> Result<()> {
         "clusters_culled": stats.clusters_culled,
         "lines": stats.lines,
         "lines_drawn": stats.lines_drawn,
-        "stud_lod_px": if args.no_cull { 0.0 } else { lod },
+        "stud_lod_px": lod,
+        "stud_cap_px": cap,
         "studs_low": stats.studs_low,
+        "studs_cap": stats.studs_cap,
         "width": width,
         "height": height,
         "frames": times.len(),

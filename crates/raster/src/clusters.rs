@@ -177,12 +177,37 @@ impl Clustered {
         let mut run_stud = vec![NO_STUD; line_runs.len()];
         let first_cluster = |t: u32| clusters.partition_point(|c| c.tris[0] < t) as u32;
         let first_run = |l: u32| line_runs.partition_point(|r| r.lines[0] < l) as u32;
-        for run in studs.iter().filter(|_| !mesh.has_uvs()) {
-            let Some(paints) = lod_paints(mesh, run) else {
-                continue;
-            };
-            let [tris, verts, edges, conds] =
-                push_low_stud(&run.placement, paints, tinted, &mut low);
+        // The 8-sided studs one after the other, then their caps likewise, so that
+        // neighbouring studs at one level are one range of the low mesh.
+        let lodded: Vec<(&konstrukt_mesh::StudRun, [konstrukt_mesh::Paint; 3])> = studs
+            .iter()
+            .filter(|_| !mesh.has_uvs())
+            .filter_map(|run| Some((*run, lod_paints(mesh, run)?)))
+            .collect();
+        let sided: Vec<[[u32; 2]; 4]> = (lodded.iter())
+            .map(|(run, p)| push_low_stud(&run.placement, *p, tinted, false, &mut low))
+            .collect();
+        let mut cap_mesh = Mesh::default();
+        let caps: Vec<[[u32; 2]; 4]> = (lodded.iter())
+            .map(|(run, p)| push_low_stud(&run.placement, *p, tinted, true, &mut cap_mesh))
+            .collect();
+        let base = [low.indices.len(), low.positions.len(), low.edges.len()].map(|n| n as u32);
+        let caps: Vec<[[u32; 2]; 3]> = (caps.iter())
+            .map(|[t, v, e, _]| {
+                [
+                    t.map(|i| i + base[0]),
+                    v.map(|i| i + base[1]),
+                    e.map(|i| i + base[2]),
+                ]
+            })
+            .collect();
+        (low.indices).extend(cap_mesh.indices.iter().map(|t| t.map(|i| i + base[1])));
+        low.positions.extend(cap_mesh.positions);
+        low.normals.extend(cap_mesh.normals);
+        low.face_colors.extend(cap_mesh.face_colors);
+        low.edges.extend(cap_mesh.edges);
+        for (((run, _), cap), &[tris, verts, edges, conds]) in lodded.iter().zip(&caps).zip(&sided)
+        {
             let (centre, radius, reach) = stud_sphere(&run.placement);
             let [c0, c1] = run.conditional_edges.map(|c| first_run(n_edges + c));
             let stud = LodStud {
@@ -193,6 +218,9 @@ impl Clustered {
                 low_verts: verts,
                 low_edges: edges,
                 low_conds: conds, // counted on past the low mesh's edges below
+                cap_tris: cap[0],
+                cap_verts: cap[1],
+                cap_edges: cap[2],
                 centre,
                 radius,
                 reach,

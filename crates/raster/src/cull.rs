@@ -37,7 +37,7 @@
 use crate::clusters::{Clustered, NO_STUD};
 use crate::frame::RenderSettings;
 use crate::items::Item;
-use crate::lod::{LodView, largest_column};
+use crate::lod::{Level, LodView, largest_column};
 use crate::setup::{Setup, area2, is_drawn, sample_bounds};
 use crate::viewport::{ATTRS, SUB, SUB_BITS, ScreenVertex, Viewport, floor_i32};
 use konstrukt_math::Aabb;
@@ -139,10 +139,14 @@ pub struct RenderStats {
     /// Lines of the meshes and runs of lines drawn (each one tested, set up unless it
     /// is a conditional line that is not a silhouette).
     pub lines_drawn: usize,
-    /// Studs drawn with less detail ([`RenderSettings::stud_lod`]).
+    /// Studs drawn with less detail, with 8 sides or as a cap
+    /// ([`RenderSettings::stud_lod`], [`RenderSettings::stud_cap`]).
     ///
     /// [`RenderSettings::stud_lod`]: crate::RenderSettings::stud_lod
+    /// [`RenderSettings::stud_cap`]: crate::RenderSettings::stud_cap
     pub studs_low: usize,
+    /// Of those, the studs drawn as a cap.
+    pub studs_cap: usize,
 }
 
 impl RenderStats {
@@ -570,10 +574,10 @@ pub(crate) fn cull<'a>(
             let split = many.then(|| split(item, shape, culling, coarse.as_ref(), vp, margin));
             let low = lod.filter(|_| !shape.studs.is_empty()).and_then(|view| {
                 let scale = largest_column(Mat3::from_mat4(item.model));
-                let low: Vec<bool> = (shape.studs.iter())
-                    .map(|s| view.is_low(s, &item.model, scale))
+                let low: Vec<Level> = (shape.studs.iter())
+                    .map(|s| view.level(s, &item.model, scale))
                     .collect();
-                low.contains(&true).then_some(low)
+                low.iter().any(|l| *l != Level::Full).then_some(low)
             });
             Some(Plan { split, low })
         })
@@ -601,7 +605,7 @@ pub(crate) fn cull<'a>(
 /// (`None`: none).
 struct Plan {
     split: Option<Split>,
-    low: Option<Vec<bool>>,
+    low: Option<Vec<Level>>,
 }
 
 /// A piece of an item: from the clustered mesh or its low-detail studs, a range of
@@ -651,7 +655,10 @@ fn pieces<'a>(
         out.push(item); // nothing dropped
         return;
     }
-    let is_low = |s: u32| s != NO_STUD && low.is_some_and(|l| l[s as usize]);
+    let level = |s: u32| match low {
+        Some(l) if s != NO_STUD => l[s as usize],
+        _ => Level::Full,
+    };
 
     // Triangles.
     if tris.is_none() && low.is_none() {
@@ -664,12 +671,17 @@ fn pieces<'a>(
         let mut c = 0;
         while c < shape.clusters.len() {
             let s = shape.cluster_stud[c];
-            if is_low(s) {
+            let at = level(s);
+            if at != Level::Full {
                 let stud = &shape.studs[s as usize];
                 let [c0, c1] = stud.clusters.map(|c| c as usize);
                 if (c0..c1).any(kept) {
                     stats.studs_low += 1;
-                    let (range, verts) = (stud.low_tris, stud.low_verts);
+                    stats.studs_cap += (at == Level::Cap) as usize;
+                    let (range, verts) = match at {
+                        Level::Cap => (stud.cap_tris, stud.cap_verts),
+                        _ => (stud.low_tris, stud.low_verts),
+                    };
                     push_piece(
                         &mut list,
                         Piece {
@@ -717,16 +729,18 @@ fn pieces<'a>(
     let mut r = 0;
     while r < shape.line_runs.len() {
         let s = shape.run_stud[r];
-        if is_low(s) {
+        let at = level(s);
+        if at != Level::Full {
             let stud = &shape.studs[s as usize];
             let edges = (stud.edge_runs[0]..stud.edge_runs[1]).contains(&(r as u32));
-            let (runs, range) = if edges {
-                (stud.edge_runs, stud.low_edges)
-            } else {
-                (stud.cond_runs, stud.low_conds)
+            let (runs, range) = match (edges, at) {
+                (true, Level::Cap) => (stud.edge_runs, stud.cap_edges),
+                (true, _) => (stud.edge_runs, stud.low_edges),
+                (false, Level::Cap) => (stud.cond_runs, [0, 0]), // none
+                (false, _) => (stud.cond_runs, stud.low_conds),
             };
             let [r0, r1] = runs.map(|r| r as usize);
-            if (r0..r1).any(kept) {
+            if range[0] < range[1] && (r0..r1).any(kept) {
                 push_piece(
                     &mut list,
                     Piece {

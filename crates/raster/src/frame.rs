@@ -61,12 +61,21 @@ pub struct RenderSettings {
     /// [`STUD_LOD_PIXELS`]. Only a frame drawn with frustum or occlusion culling on
     /// draws less detail.
     pub stud_lod: f32,
+    /// The smallest level: a solid stud below this many output pixels across is drawn
+    /// as the disc on its top and the edge around it (8 triangles and 8 lines). `0`
+    /// (the default): never; the design view uses [`STUD_CAP_PIXELS`]. Meant to be
+    /// below [`RenderSettings::stud_lod`].
+    pub stud_cap: f32,
 }
 
 /// The design view's [`RenderSettings::stud_lod`]: studs below this many pixels across
 /// are drawn with 8 sides. How much this changes a picture is measured and bounded in
 /// `docs/PERFORMANCE.md` and checked by `tests/lod.rs`.
 pub const STUD_LOD_PIXELS: f32 = 8.0;
+
+/// The design view's [`RenderSettings::stud_cap`]: studs below this many pixels across
+/// are drawn as a cap (see `docs/PERFORMANCE.md` for what it changes).
+pub const STUD_CAP_PIXELS: f32 = 3.0;
 
 impl RenderSettings {
     /// A line's width in samples: one output pixel.
@@ -94,6 +103,7 @@ impl RenderSettings {
             background: Color::BLACK,
             culling: Culling::ALL,
             stud_lod: 0.0,
+            stud_cap: 0.0,
         }
     }
 
@@ -128,6 +138,13 @@ impl RenderSettings {
         self
     }
 
+    /// The same settings with studs below `pixels` across drawn as a cap
+    /// ([`RenderSettings::stud_cap`]; 0: off).
+    pub fn with_stud_cap(mut self, pixels: f32) -> Self {
+        self.stud_cap = pixels;
+        self
+    }
+
     /// Panics unless the settings describe a frame that can be drawn.
     pub(crate) fn check(&self) {
         assert!(
@@ -151,6 +168,11 @@ impl RenderSettings {
             self.stud_lod >= 0.0 && self.stud_lod.is_finite(),
             "stud_lod must be a size in pixels, not {}",
             self.stud_lod
+        );
+        assert!(
+            self.stud_cap >= 0.0 && self.stud_cap.is_finite(),
+            "stud_cap must be a size in pixels, not {}",
+            self.stud_cap
         );
     }
 }

@@ -127,6 +127,7 @@ mod viewport;
 
 pub use cull::{Culling, RenderStats};
 pub use frame::{
-    Frame, MAX_SAMPLES_PER_SIDE, NO_PART, NO_PHANTOM, RenderSettings, STUD_LOD_PIXELS, Shading,
+    Frame, MAX_SAMPLES_PER_SIDE, NO_PART, NO_PHANTOM, RenderSettings, STUD_CAP_PIXELS,
+    STUD_LOD_PIXELS, Shading,
 };
 pub use pipeline::{Rasterizer, render};

@@ -38,6 +38,10 @@ pub(crate) struct LodStud {
     /// then conditional edges, counted on).
     pub low_edges: [u32; 2],
     pub low_conds: [u32; 2],
+    /// Its cap alone: triangles, vertices and edges in the low mesh.
+    pub cap_tris: [u32; 2],
+    pub cap_verts: [u32; 2],
+    pub cap_edges: [u32; 2],
     /// The centre of its bounding sphere, in the mesh's frame.
     pub centre: Vec3,
     /// Its radius and the radius of its bounding sphere, in the mesh's frame (upper
@@ -57,8 +61,21 @@ pub(crate) struct LodView {
     /// The near plane's distance.
     pub near: f32,
     /// A stud whose projected diameter is below this many output pixels is drawn with
-    /// less detail.
+    /// 8 sides ...
     pub pixels: f32,
+    /// ... and below this many as its cap alone.
+    pub cap_pixels: f32,
+}
+
+/// How a stud is drawn in one frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Level {
+    /// As the mesh has it.
+    Full,
+    /// With 8 sides.
+    Low,
+    /// As the disc on its top and the edge around it.
+    Cap,
 }
 
 impl LodView {
@@ -66,14 +83,21 @@ impl LodView {
     /// drawn with less detail: its diameter seen at the nearest depth of its bounding
     /// sphere (an upper bound on its size on screen) is below the threshold.
     #[inline]
-    pub fn is_low(&self, stud: &LodStud, model: &Mat4, scale: f32) -> bool {
+    pub fn level(&self, stud: &LodStud, model: &Mat4, scale: f32) -> Level {
         let centre = model.transform_point3(stud.centre);
         let depth = (centre - self.eye).dot(self.forward) - stud.reach * scale;
         // Near or behind the eye: the full stud (a size there means nothing).
         if !(depth > self.near) {
-            return false;
+            return Level::Full;
         }
-        2.0 * stud.radius * scale * self.focal < self.pixels * depth
+        let size = 2.0 * stud.radius * scale * self.focal;
+        if size < self.cap_pixels * depth {
+            Level::Cap
+        } else if size < self.pixels * depth {
+            Level::Low
+        } else {
+            Level::Full
+        }
     }
 }
 
@@ -113,21 +137,26 @@ pub(crate) fn lod_paints(mesh: &Mesh, run: &StudRun) -> Option<[Paint; 3]> {
 /// Appends the low-detail geometry of a solid stud placed with `placement` to `out`
 /// (in the mesh's frame, wound counter-clockwise seen from outside also under a
 /// mirroring placement): its triangles in `paints[0]` (with a colour per face only if
-/// `out` has them), edges in `paints[1]`, conditional lines in `paints[2]`.
-/// Returns the ranges of triangles, vertices, edges and conditional lines it added.
+/// `tinted`), edges in `paints[1]`, conditional lines in `paints[2]`. With `cap_only`,
+/// only the disc on top and the edge around it (the smallest level). Returns the
+/// ranges of triangles, vertices, edges and conditional lines it added.
 pub(crate) fn push_low_stud(
     placement: &Affine3A,
     paints: [Paint; 3],
     tinted: bool,
+    cap_only: bool,
     out: &mut Mesh,
 ) -> [[u32; 2]; 4] {
-    let start = [
-        out.indices.len(),
-        out.positions.len(),
-        out.edges.len(),
-        out.conditional_edges.len(),
-    ]
-    .map(|n| n as u32);
+    let counts = |m: &Mesh| {
+        [
+            m.indices.len(),
+            m.positions.len(),
+            m.edges.len(),
+            m.conditional_edges.len(),
+        ]
+        .map(|n| n as u32)
+    };
+    let start = counts(out);
     let to_mesh = |p: Vec3| placement.transform_point3(p);
     let inv_t = placement.matrix3.inverse().transpose();
     let normal = |n: Vec3| (inv_t * n).normalize_or_zero();
@@ -141,16 +170,9 @@ pub(crate) fn push_low_stud(
         let (s, c) = angle(k).sin_cos();
         Vec3::new(c, 0.0, s)
     };
+    let n = LOW_SIDES as u32;
     let v0 = start[1];
-    // Bottom ring 0..8, top ring 8..16 (radial normals), cap centre 16, cap ring 17..25.
-    for k in 0..LOW_SIDES {
-        out.positions.push(to_mesh(ring(k, 0.0)));
-        out.normals.push(normal(side(k)));
-    }
-    for k in 0..LOW_SIDES {
-        out.positions.push(to_mesh(ring(k, -HEIGHT)));
-        out.normals.push(normal(side(k)));
-    }
+    // The cap: its centre, then its ring (normals up, −Y in LDraw).
     let up = normal(Vec3::NEG_Y);
     out.positions.push(to_mesh(Vec3::new(0.0, -HEIGHT, 0.0)));
     out.normals.push(up);
@@ -158,32 +180,37 @@ pub(crate) fn push_low_stud(
         out.positions.push(to_mesh(ring(k, -HEIGHT)));
         out.normals.push(up);
     }
-    if out.has_uvs() {
-        out.uvs
-            .resize(out.positions.len(), konstrukt_math::glam::Vec2::ZERO);
-    }
-    let n = LOW_SIDES as u32;
-    let mut tri = |a: u32, b: u32, c: u32| {
-        out.indices
-            .push(if mirrored { [a, c, b] } else { [a, b, c] });
-    };
+    let mut tris: Vec<[u32; 3]> = Vec::with_capacity(3 * LOW_SIDES);
+    let mut tri = |a: u32, b: u32, c: u32| tris.push(if mirrored { [a, c, b] } else { [a, b, c] });
     for k in 0..n {
-        let k1 = (k + 1) % n;
-        let (b0, b1, t0, t1) = (v0 + k, v0 + k1, v0 + n + k, v0 + n + k1);
-        tri(b0, b1, t1);
-        tri(b0, t1, t0);
+        tri(v0, v0 + 1 + k, v0 + 1 + (k + 1) % n);
     }
-    let centre = v0 + 2 * n;
-    for k in 0..n {
-        let k1 = (k + 1) % n;
-        tri(centre, centre + 1 + k, centre + 1 + k1);
+    if !cap_only {
+        // The side: the bottom ring, then the top ring (radial normals).
+        let b = v0 + 1 + n;
+        for y in [0.0, -HEIGHT] {
+            for k in 0..LOW_SIDES {
+                out.positions.push(to_mesh(ring(k, y)));
+                out.normals.push(normal(side(k)));
+            }
+        }
+        for k in 0..n {
+            let k1 = (k + 1) % n;
+            tri(b + k, b + k1, b + n + k1);
+            tri(b + k, b + n + k1, b + n + k);
+        }
     }
-    let added = out.indices.len() - start[0] as usize;
+    out.indices.extend_from_slice(&tris);
     if tinted {
         out.face_colors
-            .extend(std::iter::repeat_n(paints[0], added));
+            .extend(std::iter::repeat_n(paints[0], tris.len()));
     }
-    for y in [0.0, -HEIGHT] {
+    let rings: &[f32] = if cap_only {
+        &[-HEIGHT]
+    } else {
+        &[-HEIGHT, 0.0]
+    };
+    for &y in rings {
         for k in 0..LOW_SIDES {
             out.edges.push(EdgeLine {
                 ends: [to_mesh(ring(k, y)), to_mesh(ring(k + 1, y))],
@@ -191,23 +218,19 @@ pub(crate) fn push_low_stud(
             });
         }
     }
-    for k in 0..LOW_SIDES {
-        out.conditional_edges.push(ConditionalLine {
-            ends: [to_mesh(ring(k, -HEIGHT)), to_mesh(ring(k, 0.0))],
-            controls: [
-                to_mesh(ring(k + 1, 0.0)),
-                to_mesh(ring(k + LOW_SIDES - 1, 0.0)),
-            ],
-            paint: paints[2],
-        });
+    if !cap_only {
+        for k in 0..LOW_SIDES {
+            out.conditional_edges.push(ConditionalLine {
+                ends: [to_mesh(ring(k, -HEIGHT)), to_mesh(ring(k, 0.0))],
+                controls: [
+                    to_mesh(ring(k + 1, 0.0)),
+                    to_mesh(ring(k + LOW_SIDES - 1, 0.0)),
+                ],
+                paint: paints[2],
+            });
+        }
     }
-    let end = [
-        out.indices.len(),
-        out.positions.len(),
-        out.edges.len(),
-        out.conditional_edges.len(),
-    ]
-    .map(|n| n as u32);
+    let end = counts(out);
     [0, 1, 2, 3].map(|i| [start[i], end[i]])
 }
 
@@ -226,12 +249,13 @@ mod tests {
     use super::*;
     use konstrukt_math::glam::Quat;
 
-    fn stud_at(placement: Affine3A) -> Mesh {
+    fn stud_at(placement: Affine3A, cap_only: bool) -> Mesh {
         let mut m = Mesh::default();
         push_low_stud(
             &placement,
             [Paint::Inherit, Paint::InheritEdge, Paint::InheritEdge],
             false,
+            cap_only,
             &mut m,
         );
         m
@@ -248,7 +272,20 @@ mod tests {
                 Vec3::new(1.0, 2.0, 3.0),
             ),
         ] {
-            let m = stud_at(placement);
+            let cap = stud_at(placement, true);
+            assert!(cap.is_consistent());
+            assert_eq!(
+                [
+                    cap.triangle_count(),
+                    cap.edges.len(),
+                    cap.conditional_edges.len()
+                ],
+                [8, 8, 0]
+            );
+            let m = stud_at(placement, false);
+            // The cap is the first part of the 8-sided stud.
+            assert_eq!(m.triangle(3), cap.triangle(3));
+            assert_eq!(m.edges[..8], cap.edges[..]);
             assert!(m.is_consistent());
             assert_eq!(m.triangle_count(), 24);
             assert_eq!(m.edges.len(), 16);
@@ -284,6 +321,9 @@ mod tests {
             low_verts: [0, 0],
             low_edges: [0, 0],
             low_conds: [0, 0],
+            cap_tris: [0, 0],
+            cap_verts: [0, 0],
+            cap_edges: [0, 0],
             centre,
             radius,
             reach,
@@ -294,18 +334,23 @@ mod tests {
             focal: 100.0,
             near: 0.1,
             pixels: 4.0,
+            cap_pixels: 2.0,
         };
-        // Diameter 12 at focal 100: 4 pixels at a depth of 300 (the nearest point).
-        let near_edge = |z: f32| view(z).is_low(&stud, &Mat4::IDENTITY, 1.0);
-        assert!(!near_edge(300.0 + reach - 1.0));
-        assert!(near_edge(300.0 + reach + 1.0));
-        assert!(!near_edge(-500.0), "behind the eye");
-        assert!(!view(600.0).is_low(&stud, &Mat4::IDENTITY, 3.0));
+        // Diameter 12 at focal 100: 4 pixels at a depth of 300 (the nearest point of
+        // the stud), 2 pixels at 600.
+        let at = |z: f32| view(z).level(&stud, &Mat4::IDENTITY, 1.0);
+        assert_eq!(at(300.0 + reach - 1.0), Level::Full);
+        assert_eq!(at(300.0 + reach + 1.0), Level::Low);
+        assert_eq!(at(600.0 + reach - 1.0), Level::Low);
+        assert_eq!(at(600.0 + reach + 1.0), Level::Cap);
+        assert_eq!(at(-500.0), Level::Full, "behind the eye");
+        let scaled = view(600.0).level(&stud, &Mat4::IDENTITY, 3.0);
+        assert_eq!(scaled, Level::Full, "three times as large");
     }
 
     /// `mesh` with every solid stud replaced by its low-detail geometry, as one mesh
     /// drawn whole: what the rasterizer must draw when every stud is low.
-    fn substituted(mesh: &Mesh) -> Mesh {
+    fn substituted(mesh: &Mesh, cap_only: bool) -> Mesh {
         let mut out = Mesh {
             positions: mesh.positions.clone(),
             normals: mesh.normals.clone(),
@@ -329,7 +374,7 @@ mod tests {
             edges.extend_from_slice(&mesh.edges[e..e0]);
             conds.extend_from_slice(&mesh.conditional_edges[c..c0]);
             let mut low = Mesh::default();
-            push_low_stud(&run.placement, paints, tinted, &mut low);
+            push_low_stud(&run.placement, paints, tinted, cap_only, &mut low);
             let base = out.positions.len() as u32;
             out.positions.extend(low.positions);
             out.normals.extend(low.normals);
@@ -365,7 +410,7 @@ mod tests {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/ldraw");
         let lib = Library::open(&root).expect("the starter library");
         let limits = Limits::default();
-        let mut scenes = [0, 1].map(|_| {
+        let mut scenes = [0, 1, 2].map(|_| {
             let camera = Camera::look_at(
                 Vec3::new(3.0, 5.0, 9.0),
                 Vec3::ZERO,
@@ -390,8 +435,9 @@ mod tests {
                 .filter(|r| r.kind == StudKind::Solid)
                 .count();
             studs += solid;
-            let low = Arc::new(substituted(&mesh));
-            assert!(low.is_consistent());
+            let low = Arc::new(substituted(&mesh, false));
+            let cap = Arc::new(substituted(&mesh, true));
+            assert!(low.is_consistent() && cap.is_consistent());
             for (j, scale) in [Vec3::ONE, Vec3::new(-1.0, 1.0, 1.0)]
                 .into_iter()
                 .enumerate()
@@ -405,27 +451,30 @@ mod tests {
                 };
                 let id = (k * 2 + j) as u32;
                 scenes[0].push(id, mesh.clone(), transform, material.clone(), None);
-                scenes[1].push(id, low.clone(), transform, material, None);
+                scenes[1].push(id, low.clone(), transform, material.clone(), None);
+                scenes[2].push(id, cap.clone(), transform, material, None);
             }
         }
         assert!(studs >= 8, "the bricks have studs: {studs}");
         for ssaa in [1, 2] {
             let settings = RenderSettings::new(320, 200).with_ssaa(ssaa);
-            let mut with_lod = Rasterizer::new();
-            with_lod.render(&scenes[0], &Overlay::none(), &settings.with_stud_lod(1e9));
-            assert!(
-                with_lod.stats().studs_low >= 2 * studs,
-                "{:?}",
-                with_lod.stats()
-            );
-            let mut oracle = Rasterizer::new();
             let none = settings.with_culling(Culling::NONE);
-            oracle.render(&scenes[1], &Overlay::none(), &none);
-            assert!(
-                with_lod.frame() == oracle.frame(),
-                "ssaa {ssaa}: LOD is not the low geometry"
-            );
-            assert!(with_lod.stats().triangles_drawn <= oracle.stats().triangles_drawn);
+            let low = settings.with_stud_lod(1e9);
+            let mut with_lod = Rasterizer::new();
+            for (oracle_scene, lod, caps) in [(1, low, 0), (2, low.with_stud_cap(1e9), 1)] {
+                with_lod.render(&scenes[0], &Overlay::none(), &lod);
+                let stats = with_lod.stats();
+                assert!(stats.studs_low >= 2 * studs, "{stats:?}");
+                assert_eq!(stats.studs_cap, caps * stats.studs_low, "{stats:?}");
+                let mut oracle = Rasterizer::new();
+                oracle.render(&scenes[oracle_scene], &Overlay::none(), &none);
+                assert!(
+                    with_lod.frame() == oracle.frame(),
+                    "ssaa {ssaa}, caps {caps}: LOD is not the low geometry"
+                );
+                assert!(stats.triangles_drawn <= oracle.stats().triangles_drawn);
+            }
+            with_lod.render(&scenes[0], &Overlay::none(), &low);
             // And off, the studs are the full ones: the same bytes as without culling.
             let mut full = Rasterizer::new();
             full.render(&scenes[0], &Overlay::none(), &settings);

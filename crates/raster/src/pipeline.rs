@@ -139,12 +139,13 @@ impl Rasterizer {
         };
         if culling {
             let camera = &scene.camera;
-            let lod = (settings.stud_lod > 0.0).then(|| LodView {
+            let lod = (settings.stud_lod > 0.0 || settings.stud_cap > 0.0).then(|| LodView {
                 eye: camera.position,
                 forward: camera.forward(),
                 focal: 0.5 * settings.height as f32 / (0.5 * camera.vfov_deg.to_radians()).tan(),
                 near: camera.near,
                 pixels: settings.stud_lod,
+                cap_pixels: settings.stud_cap,
             });
             cull(&mut items, &shapes, settings, &vp, lod.as_ref(), &mut stats);
         }
