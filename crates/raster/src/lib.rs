@@ -69,6 +69,13 @@
 //!   bytes with culling on or off** (`tests/culling.rs` checks it on real models).
 //!   [`Rasterizer::stats`] says what was skipped. The benchmark protocol's task turns
 //!   culling off ([`Culling::NONE`]) and draws every triangle.
+//! - **Less detail for small studs, only when asked.** With culling on and
+//!   [`RenderSettings::stud_lod`] set (the design view's [`STUD_LOD_PIXELS`] and
+//!   [`STUD_CAP_PIXELS`]), a solid stud that the mesh tags ([`Mesh::studs`]) and that
+//!   projects below a few pixels is drawn with 8 sides instead of 16, or as its top
+//!   disc alone, in its place in the mesh's order. This is the one thing that changes
+//!   the picture, by a bound that `tests/lod.rs` checks; it is off by default, so
+//!   golden images, books and `Culling::NONE` frames draw every stud in full.
 //! - **Overlays last.** Phantoms are blended after every part, opaque and translucent,
 //!   depth-tested against the opaque ones but not writing depth, the highlighted one
 //!   brighter; the selected part gets an outline
@@ -109,6 +116,7 @@
 //! [`Mesh::edges`]: konstrukt_mesh::Mesh::edges
 //! [`Mesh::conditional_edges`]: konstrukt_mesh::Mesh::conditional_edges
 //! [`Mesh::cull_back_faces`]: konstrukt_mesh::Mesh::cull_back_faces
+//! [`Mesh::studs`]: konstrukt_mesh::Mesh::studs
 #![deny(missing_docs)]
 
 mod clip;

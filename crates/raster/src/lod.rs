@@ -86,8 +86,9 @@ impl LodView {
     pub fn level(&self, stud: &LodStud, model: &Mat4, scale: f32) -> Level {
         let centre = model.transform_point3(stud.centre);
         let depth = (centre - self.eye).dot(self.forward) - stud.reach * scale;
-        // Near or behind the eye: the full stud (a size there means nothing).
-        if !(depth > self.near) {
+        // Near or behind the eye, or not a number: the full stud (a size there means
+        // nothing).
+        if depth.partial_cmp(&self.near) != Some(std::cmp::Ordering::Greater) {
             return Level::Full;
         }
         let size = 2.0 * stud.radius * scale * self.focal;

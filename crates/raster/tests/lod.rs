@@ -1,12 +1,15 @@
 //! The studs' level of detail changes the picture by no more than the bound that
 //! `docs/PERFORMANCE.md` documents: real models framed as the design view frames them
-//! (1280×720), drawn with [`STUD_LOD_PIXELS`] and with every stud in full. The low
+//! (at 1280×720 and at 640×360, where studs are half as large), drawn with
+//! [`STUD_LOD_PIXELS`] and [`STUD_CAP_PIXELS`] and with every stud in full. The low
 //! studs' own geometry is checked exactly by the oracle in `src/lod.rs`; this checks
 //! what it looks like, and that it does not depend on the number of threads.
 
 use konstrukt_ldraw::{Library, Limits};
 use konstrukt_math::glam::Vec3;
-use konstrukt_raster::{Frame, NO_PART, Rasterizer, RenderSettings, RenderStats, STUD_LOD_PIXELS};
+use konstrukt_raster::{
+    Frame, NO_PART, Rasterizer, RenderSettings, RenderStats, STUD_CAP_PIXELS, STUD_LOD_PIXELS,
+};
 use konstrukt_scene::{Assets, Overlay, RenderScene, Scene};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -17,7 +20,7 @@ const MAX_CHANGED_OF_COVERED: f64 = 0.05;
 /// And at most this share of the whole frame.
 const MAX_CHANGED_OF_FRAME: f64 = 0.01;
 /// At most this share of the covered pixels show another part (or none).
-const MAX_OTHER_PART_OF_COVERED: f64 = 0.01;
+const MAX_OTHER_PART_OF_COVERED: f64 = 0.02;
 
 fn workspace() -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
@@ -86,22 +89,29 @@ fn differences(full: &Frame, low: &Frame) -> (usize, usize, usize) {
 
 #[test]
 fn small_studs_change_few_pixels_at_the_default_view() {
-    let (w, h) = (1280, 720);
-    let settings = RenderSettings::new(w, h);
     let mut low_somewhere = false;
-    for file in ["6080 - Kings Castle.mpd", "1682-1 - Space Shuttle.mpd"] {
+    let mut caps_somewhere = false;
+    let files = ["6080 - Kings Castle.mpd", "1682-1 - Space Shuttle.mpd"];
+    for (file, (w, h)) in files
+        .iter()
+        .flat_map(|f| [(f, (1280, 720)), (f, (640, 360))])
+    {
+        let settings = RenderSettings::new(w, h);
         let scene = framed(file, w, h);
         let (full, full_stats) = draw(&scene, &settings, 2);
-        let lod = settings.with_stud_lod(STUD_LOD_PIXELS);
+        let lod = settings
+            .with_stud_lod(STUD_LOD_PIXELS)
+            .with_stud_cap(STUD_CAP_PIXELS);
         let (low, stats) = draw(&scene, &lod, 2);
         assert_eq!(full_stats.studs_low, 0);
         let (covered, changed, other) = differences(&full, &low);
         let pixels = (w * h) as f64;
         println!(
-            "{file}: {} studs low, {} of {} triangles and {} of {} lines drawn \
+            "{file} at {w}×{h}: {} studs low ({} caps), {} of {} triangles and {} of {} lines drawn \
              (full detail: {} and {}); {changed} pixels changed, {other} show another \
              part, of {covered} covered",
             stats.studs_low,
+            stats.studs_cap,
             stats.triangles_drawn,
             stats.triangles,
             stats.lines_drawn,
@@ -119,6 +129,7 @@ fn small_studs_change_few_pixels_at_the_default_view() {
             other as f64 <= MAX_OTHER_PART_OF_COVERED * covered as f64,
             "{file}: {other} pixels show another part"
         );
+        caps_somewhere |= stats.studs_cap > 0;
         if stats.studs_low > 0 {
             low_somewhere = true;
             assert!(
@@ -137,6 +148,7 @@ fn small_studs_change_few_pixels_at_the_default_view() {
     }
     assert!(
         low_somewhere,
-        "some stud is below the threshold at this view"
+        "some stud is below the threshold at these views"
     );
+    assert!(caps_somewhere, "some stud is drawn as a cap at these views");
 }
