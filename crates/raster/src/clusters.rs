@@ -97,13 +97,25 @@ impl Clustered {
             .collect();
         // Every stud run is cut apart from what is around it.
         let n_edges = mesh.edges.len() as u32;
-        let valid = |r: &&konstrukt_mesh::StudRun| {
-            let within = |[a, b]: [u32; 2], n: usize| a <= b && b as usize <= n;
-            within(r.triangles, mesh.indices.len())
-                && within(r.edges, mesh.edges.len())
-                && within(r.conditional_edges, mesh.conditional_edges.len())
-        };
-        let studs: Vec<&konstrukt_mesh::StudRun> = mesh.studs.iter().filter(valid).collect();
+        // Only runs in range, each after the last one kept: a mesh that breaks
+        // `Mesh::studs`'s rules loses its level of detail, not its picture.
+        let mut ends = [0u32; 3];
+        let studs: Vec<&konstrukt_mesh::StudRun> = (mesh.studs.iter())
+            .filter(|r| {
+                let ranges = [r.triangles, r.edges, r.conditional_edges];
+                let sizes = [
+                    mesh.indices.len(),
+                    mesh.edges.len(),
+                    mesh.conditional_edges.len(),
+                ];
+                let fits = (ranges.iter().zip(sizes).zip(ends))
+                    .all(|((&[a, b], n), end)| end <= a && a <= b && b as usize <= n);
+                if fits {
+                    ends = ranges.map(|[_, b]| b);
+                }
+                fits
+            })
+            .collect();
         let tri_cuts: Vec<u32> = studs.iter().flat_map(|r| r.triangles).collect();
         let line_cuts: Vec<u32> = studs
             .iter()
@@ -434,6 +446,80 @@ mod tests {
         for cl in &c.clusters {
             assert!(half_area(&cl.bounds) < whole * 0.5, "{cl:?}");
         }
+    }
+
+    /// A cube, then three 8-sided studs tagged as solid studs, with lines.
+    fn studded() -> Mesh {
+        use crate::lod::push_low_stud;
+        use konstrukt_math::glam::{Affine3A, Vec3};
+        use konstrukt_mesh::{Paint, StudKind, StudRun};
+        let mut mesh = StandardPart::Cube.generate();
+        mesh.uvs.clear(); // a textured mesh keeps its studs in full
+        for k in 0..3 {
+            let placement = Affine3A::from_scale_rotation_translation(
+                Vec3::splat(0.05),
+                konstrukt_math::glam::Quat::from_rotation_x(std::f32::consts::PI),
+                Vec3::new(k as f32 - 1.0, 0.5, 0.0),
+            );
+            let paints = [Paint::Inherit, Paint::InheritEdge, Paint::InheritEdge];
+            let [t, _, e, c] = push_low_stud(&placement, paints, false, false, &mut mesh);
+            mesh.studs.push(StudRun {
+                kind: StudKind::Solid,
+                triangles: t,
+                edges: e,
+                conditional_edges: c,
+                placement,
+            });
+        }
+        assert!(mesh.is_consistent());
+        mesh
+    }
+
+    #[test]
+    fn clusters_and_line_runs_begin_and_end_with_the_studs() {
+        let mesh = studded();
+        let c = Clustered::new(&mesh);
+        assert_eq!(c.studs.len(), 3);
+        let n_edges = mesh.edges.len() as u32;
+        for (k, (stud, run)) in c.studs.iter().zip(&mesh.studs).enumerate() {
+            let [c0, c1] = stud.clusters.map(|i| i as usize);
+            assert_eq!(c.clusters[c0].tris[0], run.triangles[0]);
+            assert_eq!(c.clusters[c1 - 1].tris[1], run.triangles[1]);
+            assert!((c0..c1).all(|i| c.cluster_stud[i] == k as u32));
+            let [r0, r1] = stud.edge_runs.map(|i| i as usize);
+            assert_eq!(c.line_runs[r0].lines[0], run.edges[0]);
+            assert_eq!(c.line_runs[r1 - 1].lines[1], run.edges[1]);
+            let [r0, r1] = stud.cond_runs.map(|i| i as usize);
+            assert_eq!(c.line_runs[r0].lines[0], n_edges + run.conditional_edges[0]);
+            assert_eq!(
+                c.line_runs[r1 - 1].lines[1],
+                n_edges + run.conditional_edges[1]
+            );
+            // Its low forms: 24 and 8 triangles, 16 and 8 edges, 8 conditional lines.
+            let len = |[a, b]: [u32; 2]| b - a;
+            assert_eq!(len(stud.low_tris), 24);
+            assert_eq!(len(stud.cap_tris), 8);
+            assert_eq!(len(stud.low_edges), 16);
+            assert_eq!(len(stud.cap_edges), 8);
+            assert_eq!(len(stud.low_conds), 8);
+            assert!(stud.low_conds[0] >= c.low.edges.len() as u32);
+        }
+        assert!(c.low.is_consistent());
+        // The cube's clusters are no stud's.
+        assert_eq!(c.cluster_stud[0], NO_STUD);
+        // The stud triangles are not occluders: the cube's 12 are all there are.
+        assert_eq!(c.info.occluders.len(), 12);
+
+        // Runs that overlap, come back or reach past the end are left out, not obeyed.
+        let mut bad = mesh.clone();
+        let first = bad.studs[0];
+        bad.studs.insert(1, first);
+        bad.studs.push(konstrukt_mesh::StudRun {
+            triangles: [0, 10_000],
+            ..first
+        });
+        let c = Clustered::new(&bad);
+        assert_eq!(c.studs.len(), 3);
     }
 
     #[test]

@@ -113,9 +113,12 @@ pub(crate) fn largest_column(m: Mat3) -> f32 {
 
 /// Whether `run` of `mesh` may be drawn with less detail, and in which colours (its
 /// faces', its edges', its conditional lines'): a solid stud with an invertible
-/// placement whose faces and lines each share one colour.
+/// placement, with triangles, edges and conditional lines (as `stud.dat` has), whose
+/// faces and lines each share one colour.
 pub(crate) fn lod_paints(mesh: &Mesh, run: &StudRun) -> Option<[Paint; 3]> {
-    if run.kind != StudKind::Solid || run.triangles[0] >= run.triangles[1] {
+    let some = |[a, b]: [u32; 2]| a < b;
+    let parts = [run.triangles, run.edges, run.conditional_edges];
+    if run.kind != StudKind::Solid || !parts.into_iter().all(some) {
         return None;
     }
     let det = run.placement.matrix3.determinant();
@@ -123,7 +126,7 @@ pub(crate) fn lod_paints(mesh: &Mesh, run: &StudRun) -> Option<[Paint; 3]> {
         return None;
     }
     let one = |mut paints: std::ops::Range<usize>, of: &dyn Fn(usize) -> Paint| {
-        let first = paints.next().map_or(Paint::InheritEdge, of);
+        let first = of(paints.next()?);
         paints.all(|i| of(i) == first).then_some(first)
     };
     let [t0, t1] = run.triangles.map(|i| i as usize);
