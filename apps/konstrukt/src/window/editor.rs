@@ -22,7 +22,9 @@ use anyhow::{Context as _, Result};
 use konstrukt_math::glam::Vec3;
 use konstrukt_math::{Camera, Transform};
 use konstrukt_mesh::Mesh;
-use konstrukt_raster::{MAX_SAMPLES_PER_SIDE, Rasterizer, RenderSettings, Shading};
+use konstrukt_raster::{
+    MAX_SAMPLES_PER_SIDE, Rasterizer, RenderSettings, STUD_CAP_PIXELS, STUD_LOD_PIXELS, Shading,
+};
 use konstrukt_scene::{
     Assets, Document, Edit, Light, Material, NewPart, Overlay, OverlayPhantom, PartId, PartSource,
     Phantom, Pick, RenderScene, Scene, Snapper,
@@ -1026,11 +1028,15 @@ impl Editor {
         if let Some(edit) = preview {
             preview_edit(&mut scene, edit);
         }
+        // Small studs drawn with fewer sides (the bound on the picture is in
+        // PERFORMANCE.md, "Stud level of detail"); books and thumbnails draw them whole.
         let settings = RenderSettings {
             background: scene.background,
             ..RenderSettings::new(w, h)
                 .with_ssaa(ssaa)
                 .with_shading(self.shading)
+                .with_stud_lod(STUD_LOD_PIXELS)
+                .with_stud_cap(STUD_CAP_PIXELS)
         };
         let frame = self.raster.render(&scene, &overlay, &settings);
         self.pixels.clear();
