@@ -216,6 +216,27 @@ impl Fixture {
                 text.replace("\"width\":32", "\"width\":\"wide\""),
             ),
         ));
+        // look_at has no sideways direction for these: they once panicked.
+        out.push(
+            Bad::new(
+                "a camera whose up is the view direction",
+                self.write(
+                    "camera-up-along.json",
+                    text.replace("\"up\":[0.0,1.0,0.0]", "\"up\":[0.0,-0.2,-3.0]"),
+                ),
+            )
+            .naming(&["up"]),
+        );
+        out.push(
+            Bad::new(
+                "a camera whose up is zero",
+                self.write(
+                    "camera-up-zero.json",
+                    text.replace("\"up\":[0.0,1.0,0.0]", "\"up\":[0.0,0.0,0.0]"),
+                ),
+            )
+            .naming(&["up"]),
+        );
         out
     }
 
@@ -606,7 +627,7 @@ fn every_command_refuses_every_broken_camera_file() {
         "bad-cameras",
         Fixture::bad_cameras,
         Fixture::camera_commands,
-        6,
+        5,
     );
 }
 

@@ -55,6 +55,14 @@ impl ProtocolCamera {
                 .flatten()
                 .all(|v| v.is_finite());
         anyhow::ensure!(ok, "{}: camera values out of range", path.display());
+        // look_at needs a sideways direction: up must not be zero or along the view.
+        let view = (Vec3::from(cam.target) - Vec3::from(cam.eye)).normalize();
+        let up = Vec3::from(cam.up).normalize_or_zero();
+        anyhow::ensure!(
+            view.cross(up).length() > 1e-4,
+            "{}: the camera's up is zero or along its view direction",
+            path.display()
+        );
         Ok(cam)
     }
 
