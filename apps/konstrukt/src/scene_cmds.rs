@@ -509,23 +509,7 @@ pub fn load_render_scene(
         RenderScene::from_scene(&scene, &mut assets).with_context(|| path.display().to_string())?;
     if scene.ldraw.is_some() {
         // Frame the model for this picture: the corners of every part's box.
-        let corners: Vec<Vec3> = rs
-            .instances
-            .iter()
-            .flat_map(|i| {
-                let m = i.transform.matrix();
-                rs.meshes[i.mesh]
-                    .bounds()
-                    .corners()
-                    .map(move |c| m.transform_point3(c))
-            })
-            .filter(|p| p.is_finite())
-            .collect();
-        let mut framed = Scene::default();
-        framed.frame_view(rs.bounds(), &corners, aspect);
-        rs.camera = framed.camera;
-        rs.lights = framed.lights;
-        rs.ambient = framed.ambient;
+        rs.frame(aspect);
     }
     Ok(rs)
 }

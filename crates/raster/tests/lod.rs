@@ -6,7 +6,6 @@
 //! what it looks like, and that it does not depend on the number of threads.
 
 use konstrukt_ldraw::{Library, Limits};
-use konstrukt_math::glam::Vec3;
 use konstrukt_raster::{
     Frame, NO_PART, Rasterizer, RenderSettings, RenderStats, STUD_CAP_PIXELS, STUD_LOD_PIXELS,
 };
@@ -40,23 +39,7 @@ fn framed(file: &str, width: u32, height: u32) -> RenderScene {
     assets.set_library(lib);
     let (scene, _) = Scene::from_ldraw(&model, &mut assets);
     let mut rs = RenderScene::from_scene(&scene, &mut assets).expect("renders");
-    let corners: Vec<Vec3> = rs
-        .instances
-        .iter()
-        .flat_map(|i| {
-            let m = i.transform.matrix();
-            rs.meshes[i.mesh]
-                .bounds()
-                .corners()
-                .map(move |c| m.transform_point3(c))
-        })
-        .filter(|p| p.is_finite())
-        .collect();
-    let mut view = Scene::default();
-    view.frame_view(rs.bounds(), &corners, width as f32 / height as f32);
-    rs.camera = view.camera;
-    rs.lights = view.lights;
-    rs.ambient = view.ambient;
+    rs.frame(width as f32 / height as f32);
     rs
 }
 

@@ -125,6 +125,29 @@ impl RenderScene {
             .sum()
     }
 
+    /// Camera, lights and ambient as [`Scene::frame_view`] puts them for the corners of
+    /// every instance's box, for a picture of `aspect` (width / height): how `konstrukt
+    /// render` frames an LDraw model.
+    pub fn frame(&mut self, aspect: f32) {
+        let corners: Vec<Vec3> = self
+            .instances
+            .iter()
+            .flat_map(|i| {
+                let m = i.transform.matrix();
+                self.meshes[i.mesh]
+                    .bounds()
+                    .corners()
+                    .map(move |c| m.transform_point3(c))
+            })
+            .filter(|p| p.is_finite())
+            .collect();
+        let mut framed = Scene::default();
+        framed.frame_view(self.bounds(), &corners, aspect);
+        self.camera = framed.camera;
+        self.lights = framed.lights;
+        self.ambient = framed.ambient;
+    }
+
     /// The box around every instance, in world space.
     pub fn bounds(&self) -> Aabb {
         self.instances
