@@ -283,21 +283,20 @@ pub(crate) fn to_mesh(flat: &Flat, colors: &ColorTable) -> Mesh {
     let hard: Vec<[Vec3; 2]> = flat.edges.iter().map(|e| e.map(vec_to_konstrukt)).collect();
     let (mut mesh, kept) =
         Mesh::from_triangles_kept(&tris, &paints, &hard, DEFAULT_CREASE_DEGREES, WELD);
-    // How many of the flat's first i lines are kept (those of non-zero length).
-    let kept_before = |ends: &mut dyn Iterator<Item = bool>| -> Vec<u32> {
+    // Lines of zero length are dropped; `*_before[i]` is how many of the flat's first
+    // `i` lines are kept, to carry the studs' ranges over.
+    let conds: Vec<[Vec3; 4]> = flat.conds.iter().map(|p| p.map(vec_to_konstrukt)).collect();
+    let edge_kept: Vec<bool> = hard.iter().map(|e| e[0] != e[1]).collect();
+    let cond_kept: Vec<bool> = conds.iter().map(|p| p[0] != p[1]).collect();
+    let kept_before = |kept: &[bool]| -> Vec<u32> {
         let mut out = vec![0u32];
-        for keep in ends {
+        for &keep in kept {
             out.push(out[out.len() - 1] + keep as u32);
         }
         out
     };
-    let edges_before = kept_before(&mut hard.iter().map(|e| e[0] != e[1]));
-    let conds_before = kept_before(
-        &mut flat
-            .conds
-            .iter()
-            .map(|p| vec_to_konstrukt(p[0]) != vec_to_konstrukt(p[1])),
-    );
+    let edges_before = kept_before(&edge_kept);
+    let conds_before = kept_before(&cond_kept);
     let tris_before = |i: u32| kept.partition_point(|&t| t < i as usize) as u32;
     mesh.studs = flat
         .studs
@@ -314,19 +313,19 @@ pub(crate) fn to_mesh(flat: &Flat, colors: &ColorTable) -> Mesh {
     mesh.edges = hard
         .iter()
         .zip(&flat.edge_cols)
-        .filter(|(e, _)| e[0] != e[1])
-        .map(|(e, c)| EdgeLine {
+        .zip(&edge_kept)
+        .filter(|(_, kept)| **kept)
+        .map(|((e, c), _)| EdgeLine {
             ends: *e,
             paint: c.paint(colors),
         })
         .collect();
-    mesh.conditional_edges = flat
-        .conds
+    mesh.conditional_edges = conds
         .iter()
         .zip(&flat.cond_cols)
-        .map(|(p, c)| (p.map(vec_to_konstrukt), c))
-        .filter(|(p, _)| p[0] != p[1])
-        .map(|(p, c)| ConditionalLine {
+        .zip(&cond_kept)
+        .filter(|(_, kept)| **kept)
+        .map(|((p, c), _)| ConditionalLine {
             ends: [p[0], p[1]],
             controls: [p[2], p[3]],
             paint: c.paint(colors),
