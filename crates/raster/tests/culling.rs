@@ -9,17 +9,14 @@ use konstrukt_math::{Camera, Color, Transform};
 use konstrukt_mesh::{Mesh, StandardPart};
 use konstrukt_raster::{Culling, Frame, Rasterizer, RenderSettings, RenderStats, Shading};
 use konstrukt_scene::{Assets, Light, Material, Overlay, OverlayPhantom, RenderScene, Scene};
-use std::path::{Path, PathBuf};
+use konstrukt_testkit::workspace_root;
+use std::path::Path;
 use std::sync::{Arc, OnceLock};
-
-fn workspace() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-}
 
 fn library() -> Arc<Library> {
     static LIB: OnceLock<Arc<Library>> = OnceLock::new();
     LIB.get_or_init(|| {
-        Arc::new(Library::open(&workspace().join("assets/ldraw")).expect("starter library"))
+        Arc::new(Library::open(&workspace_root().join("assets/ldraw")).expect("starter library"))
     })
     .clone()
 }
@@ -29,7 +26,7 @@ fn ldraw(file: &str) -> RenderScene {
     let lib = library();
     let model = lib
         .load_model(
-            &workspace().join("tests/data/ldraw").join(file),
+            &workspace_root().join("tests/data/ldraw").join(file),
             &Limits::default(),
         )
         .expect("the model loads");
@@ -51,7 +48,7 @@ fn ldraw_text(text: &str) -> RenderScene {
 }
 
 fn render_scene(lib: Arc<Library>, model: &konstrukt_ldraw::Model) -> RenderScene {
-    let mut assets = Assets::new(workspace().join("assets/parts"));
+    let mut assets = Assets::new(workspace_root().join("assets/parts"));
     assets.set_library(lib);
     let (scene, _) = Scene::from_ldraw(model, &mut assets);
     RenderScene::from_scene(&scene, &mut assets).expect("renders")
@@ -328,8 +325,8 @@ fn random_heaps_of_parts_are_the_same() {
 #[test]
 fn the_demo_castle_is_the_same_with_phantoms_and_a_selection() {
     // `assets/scenes/castle.json` is `konstrukt --demo` as a file.
-    let scene = Scene::load(&workspace().join("assets/scenes/castle.json")).expect("castle");
-    let mut assets = Assets::new(workspace().join("assets/parts"));
+    let scene = Scene::load(&workspace_root().join("assets/scenes/castle.json")).expect("castle");
+    let mut assets = Assets::new(workspace_root().join("assets/parts"));
     let mut rs = RenderScene::from_scene(&scene, &mut assets).expect("renders");
     let cube = Arc::new(StandardPart::Cube.generate());
     let mut overlay = Overlay::none();

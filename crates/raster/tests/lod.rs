@@ -10,7 +10,7 @@ use konstrukt_raster::{
     Frame, NO_PART, Rasterizer, RenderSettings, RenderStats, STUD_CAP_PIXELS, STUD_LOD_PIXELS,
 };
 use konstrukt_scene::{Assets, Overlay, RenderScene, Scene};
-use std::path::PathBuf;
+use konstrukt_testkit::workspace_root;
 use std::sync::Arc;
 
 /// The documented bound: of the pixels that show a part without LOD, at most this
@@ -21,21 +21,18 @@ const MAX_CHANGED_OF_FRAME: f64 = 0.01;
 /// At most this share of the covered pixels show another part (or none).
 const MAX_OTHER_PART_OF_COVERED: f64 = 0.02;
 
-fn workspace() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-}
-
 /// A model of `tests/data/ldraw` against the starter library, framed for a
 /// `width × height` picture as `konstrukt render` and the design view's benchmark frame it.
 fn framed(file: &str, width: u32, height: u32) -> RenderScene {
-    let lib = Arc::new(Library::open(&workspace().join("assets/ldraw")).expect("starter library"));
+    let lib =
+        Arc::new(Library::open(&workspace_root().join("assets/ldraw")).expect("starter library"));
     let model = lib
         .load_model(
-            &workspace().join("tests/data/ldraw").join(file),
+            &workspace_root().join("tests/data/ldraw").join(file),
             &Limits::default(),
         )
         .expect("the model loads");
-    let mut assets = Assets::new(workspace().join("assets/parts"));
+    let mut assets = Assets::new(workspace_root().join("assets/parts"));
     assets.set_library(lib);
     let (scene, _) = Scene::from_ldraw(&model, &mut assets);
     let mut rs = RenderScene::from_scene(&scene, &mut assets).expect("renders");
