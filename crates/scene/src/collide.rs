@@ -11,15 +11,17 @@
 //!   where a resampled part's cells only neighbour the other's, the mesh test below;
 //! - both convex (every standard part): convex–convex contact, whose depth is the true
 //!   penetration depth (GJK, then EPA);
-//! - otherwise: contact of the shapes with the non-convex ones as triangle meshes,
-//!   which through the meshes' BVH finds the deepest penetration of any triangle into
-//!   the other shape (a convex shape is solid, so a triangle inside it counts), plus
-//!   point containment for a part wholly inside a non-convex one: sample points deep
-//!   inside each part are tested against the other's solid.
+//! - otherwise: the deepest penetration of any triangle of a non-convex part into the
+//!   other shape (a convex shape is solid, so a triangle inside it counts), plus point
+//!   containment for a part wholly inside a non-convex one: sample points deep inside
+//!   each part are tested against the other's solid. Two triangle meshes are compared
+//!   pair by pair by separating axes (`depth.rs`); a mesh against a convex part by
+//!   parry's contact.
 //!
-//! The queries themselves are parry3d's, reached through the `geometry` module.
+//! The parry3d queries are reached through the `geometry` module.
 
 use crate::attach::{AttachFace, attach_faces_with_hull};
+use crate::depth::{PosedMesh, meshes_deeper_than};
 use crate::geometry::{
     self, ConvexShape, Hull, MeshShape, Pose, Solid, convex_hull, is_closed, signed_volume,
 };
@@ -716,6 +718,17 @@ pub(crate) fn meshes_overlap(a: &Posed, b: &Posed, tol: f32) -> bool {
     // A sample deep in both settles it cheaply (a ball of radius `tol` lies in both).
     if a.sample_inside(b, tol) || b.sample_inside(a, tol) {
         return true;
+    }
+    // Two triangle meshes: their deepest pair of triangles, by separating axes.
+    if let (Kind::Mesh { mesh: ma, .. }, Kind::Mesh { mesh: mb, .. }) =
+        (&a.collider.kind, &b.collider.kind)
+    {
+        let posed = |mesh, p: &Posed| PosedMesh {
+            mesh,
+            rotation: p.rotation,
+            translation: p.translation,
+        };
+        return meshes_deeper_than(&posed(ma, a), &posed(mb, b), tol);
     }
     // Penetration depth, asked both ways round: parry's EPA can miss a deep overlap
     // in one order and find it in the other (two cones standing side by side on one

@@ -197,6 +197,30 @@ impl MeshShape {
     pub(crate) fn nearest(&self, p: Vec3) -> Vec3 {
         gv(self.0.project_local_point(pv(p), false).point)
     }
+
+    /// The number of its triangles (parry's, after merging vertices).
+    pub(crate) fn triangle_count(&self) -> usize {
+        self.0.indices().len()
+    }
+
+    /// Its bounds, in its own frame.
+    pub(crate) fn bounds(&self) -> Aabb {
+        let b = self.0.local_aabb();
+        Aabb::new(gv(b.mins), gv(b.maxs))
+    }
+
+    /// The corners of triangle `i`.
+    pub(crate) fn corners(&self, i: u32) -> [Vec3; 3] {
+        let t = self.0.triangle(i);
+        [gv(t.a), gv(t.b), gv(t.c)]
+    }
+
+    /// Calls `f` with each triangle whose box shares a point with `query`, until `f`
+    /// answers `true`; whether one did.
+    pub(crate) fn any_triangle_in(&self, query: &Aabb, mut f: impl FnMut(u32) -> bool) -> bool {
+        let q = paabb(query);
+        self.0.bvh().intersect_aabb(&q).any(&mut f)
+    }
 }
 
 /// A shape contact is asked of.

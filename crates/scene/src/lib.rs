@@ -83,6 +83,7 @@ mod assets;
 mod atomic;
 mod attach;
 mod collide;
+mod depth;
 mod document;
 mod export;
 mod file;
