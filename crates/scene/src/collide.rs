@@ -431,12 +431,10 @@ impl Collider {
                 positions,
                 tris,
             } => {
-                let inside = if *oriented {
-                    mesh.contains(p)
-                } else {
-                    winding_number(positions, tris, p).abs() > 0.5
-                };
-                if !inside {
+                if *oriented {
+                    return mesh.depth_inside(p);
+                }
+                if winding_number(positions, tris, p).abs() <= 0.5 {
                     return None;
                 }
                 Some((mesh.nearest(p) - p).length())

@@ -14,7 +14,7 @@ use konstrukt_mesh::Mesh;
 use parry3d::bounding_volume::Aabb as PAabb;
 use parry3d::math::{Pose as PPose, Rotation as PRotation, Vector as PVec};
 use parry3d::partitioning::{Bvh, BvhBuildStrategy, BvhNode};
-use parry3d::query::PointQuery;
+use parry3d::query::{PointQuery, PointQueryWithLocation};
 use parry3d::shape::{ConvexPolyhedron, Shape, TriMesh, TriMeshFlags};
 use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -175,7 +175,7 @@ pub(crate) struct MeshShape(TriMesh);
 
 impl MeshShape {
     /// The mesh of `vertices` and `triangles` (duplicate vertices merged); `oriented`
-    /// (for a closed mesh wound outward) lets [`Self::contains`] decide by
+    /// (for a closed mesh wound outward) lets [`Self::depth_inside`] decide by
     /// pseudo-normals. `None` when parry cannot build a mesh from them (every triangle
     /// degenerate).
     pub(crate) fn new(vertices: &[Vec3], triangles: Vec<[u32; 3]>, oriented: bool) -> Option<Self> {
@@ -188,14 +188,17 @@ impl MeshShape {
         guarded(|| TriMesh::with_flags(verts, triangles, flags).ok()).map(Self)
     }
 
-    /// Whether `p` lies inside the (oriented) mesh.
-    pub(crate) fn contains(&self, p: Vec3) -> bool {
-        self.0.contains_local_point(pv(p))
-    }
-
     /// The point of the mesh's surface nearest `p`.
     pub(crate) fn nearest(&self, p: Vec3) -> Vec3 {
         gv(self.0.project_local_point(pv(p), false).point)
+    }
+
+    /// How far `p` lies below the surface of the (oriented) mesh, or `None` when it
+    /// lies outside: whether it is inside, by the pseudo-normals, and how far from [`Self::nearest`],
+    /// in one projection.
+    pub(crate) fn depth_inside(&self, p: Vec3) -> Option<f32> {
+        let (proj, _) = self.0.project_local_point_and_get_location(pv(p), false);
+        proj.is_inside.then(|| (gv(proj.point) - p).length())
     }
 
     /// The number of its triangles (parry's, after merging vertices).
@@ -356,8 +359,10 @@ mod tests {
         );
         assert_eq!(convex.vertices().count(), 8);
         let mesh = MeshShape::new(&cube.positions, cube.indices.clone(), true).expect("mesh");
-        assert!(mesh.contains(Vec3::splat(0.25)));
-        assert!(!mesh.contains(Vec3::splat(0.75)));
+        // Inside by 0.25 (the cube spans -0.5..0.5), and outside.
+        let d = mesh.depth_inside(Vec3::splat(0.25)).expect("inside");
+        assert!((d - 0.25).abs() < 1e-6, "{d}");
+        assert_eq!(mesh.depth_inside(Vec3::splat(0.75)), None);
         assert!(
             (mesh.nearest(Vec3::new(0.0, 0.4, 0.0)) - Vec3::new(0.0, 0.5, 0.0)).length() < 1e-5
         );
