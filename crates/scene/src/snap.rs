@@ -896,7 +896,11 @@ struct Merger {
     /// Cell edge: four times `eps`, cells centred on multiples of it, so a translation on
     /// a stud grid looks in one cell, and one near a cell's border in two per axis.
     cell: f32,
-    cells: rustc_hash::FxHashMap<[i64; 3], Vec<(Vec3, usize)>>,
+    /// Per cell, the last translation recorded in it (an index into `kept`).
+    cells: rustc_hash::FxHashMap<[i64; 3], u32>,
+    /// The translations recorded, each with its slot and the previous one of its cell
+    /// (`u32::MAX` for none): one list per cell, with no allocation per cell.
+    kept: Vec<(Vec3, usize, u32)>,
 }
 
 impl Merger {
@@ -906,6 +910,7 @@ impl Merger {
             eps,
             cell: 4.0 * eps,
             cells: rustc_hash::FxHashMap::default(),
+            kept: Vec::new(),
         }
     }
 
@@ -922,17 +927,25 @@ impl Merger {
         for x in lo[0]..=hi[0] {
             for y in lo[1]..=hi[1] {
                 for z in lo[2]..=hi[2] {
-                    if let Some(list) = self.cells.get(&[x, y, z]) {
-                        for &(p, s) in list {
-                            if (p - t).abs().max_element() <= self.eps {
-                                return Some(s);
-                            }
+                    // The cell's list runs newest first; the earliest match wins, as
+                    // it did when each cell kept its own list in order.
+                    let mut at = self.cells.get(&[x, y, z]).copied().unwrap_or(u32::MAX);
+                    let mut earliest = None;
+                    while let Some(&(p, s, previous)) = self.kept.get(at as usize) {
+                        if (p - t).abs().max_element() <= self.eps {
+                            earliest = Some(s);
                         }
+                        at = previous;
+                    }
+                    if earliest.is_some() {
+                        return earliest;
                     }
                 }
             }
         }
-        self.cells.entry(self.key(t)).or_default().push((t, slot));
+        let index = u32::try_from(self.kept.len()).unwrap_or(u32::MAX);
+        let previous = self.cells.insert(self.key(t), index).unwrap_or(u32::MAX);
+        self.kept.push((t, slot, previous));
         None
     }
 }
@@ -1206,6 +1219,11 @@ mod tests {
         );
         assert_eq!(m.find_or_insert(Vec3::new(0.0, -0.0305, 0.0305), 5), None);
         assert!(m.find_or_insert(Vec3::new(0.0, -0.021, 0.021), 6).is_some());
+        // Two translations of one cell near a third: the earlier one answers.
+        let mut m = Merger::new(0.01);
+        assert_eq!(m.find_or_insert(Vec3::ZERO, 0), None);
+        assert_eq!(m.find_or_insert(Vec3::new(0.015, 0.0, 0.0), 1), None);
+        assert_eq!(m.find_or_insert(Vec3::new(0.008, 0.0, 0.0), 2), Some(0));
     }
 
     /// Turned to fit, a cone goes onto every face of a cube base first, pointing

@@ -105,28 +105,50 @@ impl Turn {
 /// at one of them (two cells' interiors meet only if their indices differ by less than
 /// one), so testing every combination of neighbours is exact. `None` for an offset too
 /// large to be a real pose.
-pub(crate) fn offsets(d: Vec3, slack: f32) -> Option<Vec<[i32; 3]>> {
-    let mut axes: [Vec<i32>; 3] = Default::default();
+pub(crate) fn offsets(d: Vec3, slack: f32) -> Option<Offsets> {
+    let mut axes = [[0i32; 2]; 3];
+    let mut n = [1usize; 3];
     for (k, v) in d.to_array().into_iter().enumerate() {
         if !v.is_finite() || v.abs() > 1e9 {
             return None;
         }
         let r = v.round();
-        axes[k] = if (v - r).abs() <= slack.max(SNAP) {
-            vec![r as i32]
+        if (v - r).abs() <= slack.max(SNAP) {
+            axes[k][0] = r as i32;
         } else {
-            vec![v.floor() as i32, v.ceil() as i32]
-        };
+            axes[k] = [v.floor() as i32, v.ceil() as i32];
+            n[k] = 2;
+        }
     }
-    let mut out = Vec::new();
-    for &x in &axes[0] {
-        for &y in &axes[1] {
-            for &z in &axes[2] {
-                out.push([x, y, z]);
+    let mut out = Offsets {
+        list: [[0; 3]; 8],
+        len: 0,
+    };
+    for &x in &axes[0][..n[0]] {
+        for &y in &axes[1][..n[1]] {
+            for &z in &axes[2][..n[2]] {
+                out.list[out.len] = [x, y, z];
+                out.len += 1;
             }
         }
     }
     Some(out)
+}
+
+/// The one to eight offsets of [`offsets`], kept inline: a phantom search asks for them
+/// once per pair of parts it tests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Offsets {
+    list: [[i32; 3]; 8],
+    len: usize,
+}
+
+impl std::ops::Deref for Offsets {
+    type Target = [[i32; 3]];
+
+    fn deref(&self) -> &[[i32; 3]] {
+        &self.list[..self.len]
+    }
 }
 
 impl Voxels {
@@ -637,19 +659,21 @@ mod tests {
 
     #[test]
     fn offsets_round_within_the_slack_and_bracket_otherwise() {
+        let list = |d: Vec3, slack: f32| offsets(d, slack).map(|o| o.to_vec());
         assert_eq!(
-            offsets(Vec3::new(20.0, -8.0001, 1.0), 0.0),
+            list(Vec3::new(20.0, -8.0001, 1.0), 0.0),
             Some(vec![[20, -8, 1]])
         );
+        assert_eq!(list(Vec3::new(0.02, 3.0, 0.0), 0.05), Some(vec![[0, 3, 0]]));
         assert_eq!(
-            offsets(Vec3::new(0.02, 3.0, 0.0), 0.05),
-            Some(vec![[0, 3, 0]])
-        );
-        assert_eq!(
-            offsets(Vec3::new(0.5, 3.0, -1.5), 0.05),
+            list(Vec3::new(0.5, 3.0, -1.5), 0.05),
             Some(vec![[0, 3, -2], [0, 3, -1], [1, 3, -2], [1, 3, -1]])
         );
-        assert_eq!(offsets(Vec3::new(f32::NAN, 0.0, 0.0), 0.0), None);
+        assert_eq!(
+            list(Vec3::new(0.5, -0.5, 2.5), 0.05).map(|l| l.len()),
+            Some(8)
+        );
+        assert_eq!(list(Vec3::new(f32::NAN, 0.0, 0.0), 0.0), None);
     }
 
     #[test]
@@ -658,8 +682,8 @@ mod tests {
         let any = |d: Vec3| {
             offsets(d, 0.05)
                 .expect("a real offset")
-                .into_iter()
-                .any(|o| overlap(&a, [0, 0, 0], &a, o))
+                .iter()
+                .any(|&o| overlap(&a, [0, 0, 0], &a, o))
         };
         assert!(any(Vec3::new(19.5, 0.0, 0.0)), "sunk half an LDU");
         assert!(!any(Vec3::new(20.5, 0.0, 0.0)), "half an LDU apart");
