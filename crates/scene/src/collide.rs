@@ -568,13 +568,16 @@ impl Posed {
     }
 }
 
-/// Whether boxes `a` and `b` overlap by more than `tol` along every axis. Separating
-/// the parts needs a move no longer than the boxes' overlap along any axis, so when
-/// this is false their penetration is at most `tol`.
+/// Whether moving box `b` off box `a` takes more than `tol` along every axis. Along
+/// each axis the move that parts the boxes parts what they hold, so when this is false
+/// the parts' penetration is at most `tol`. The move is the shorter way out, which is
+/// the boxes' intersection where they overlap at an end, and more where one lies
+/// within the other's extent (a flat part inside a brick).
 pub(crate) fn boxes_overlap(a: &Aabb, b: &Aabb, tol: f32) -> bool {
-    let lo = a.min.max(b.min);
-    let hi = a.max.min(b.max);
-    (hi - lo).cmpgt(Vec3::splat(tol)).all()
+    (a.max - b.min)
+        .min(b.max - a.min)
+        .cmpgt(Vec3::splat(tol))
+        .all()
 }
 
 /// The contact tolerance for a pair of posed parts.
@@ -783,6 +786,17 @@ mod tests {
         );
         assert!(overlap(&a, &b));
         assert!(overlap(&b, &a));
+    }
+
+    #[test]
+    fn a_flat_box_inside_a_wide_one_needs_the_long_way_out() {
+        let wide = Aabb::new(Vec3::ZERO, Vec3::splat(10.0));
+        let flat = Aabb::new(Vec3::new(2.0, 2.0, 5.0), Vec3::new(8.0, 8.0, 5.0));
+        assert!(boxes_overlap(&wide, &flat, 0.01) && boxes_overlap(&flat, &wide, 0.01));
+        // Overlapping at an end: the intersection is the way out.
+        let end = Aabb::new(Vec3::new(9.995, 2.0, 2.0), Vec3::splat(12.0));
+        assert!(!boxes_overlap(&wide, &end, 0.01));
+        assert!(boxes_overlap(&wide, &end, 0.001));
     }
 
     #[test]
