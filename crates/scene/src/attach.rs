@@ -12,6 +12,7 @@ use crate::geometry::{convex_hull, weld};
 use konstrukt_math::Transform;
 use konstrukt_math::glam::{Vec2, Vec3};
 use konstrukt_mesh::Mesh;
+use rayon::slice::ParallelSliceMut;
 use std::collections::HashMap;
 
 /// A region smaller than this fraction of the part's smallest bounding-box extent, in
@@ -381,7 +382,9 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
             }
         }
     }
-    edges.sort_unstable();
+    // On every core: a million-triangle OBJ has three million edges (the order is the
+    // tuples' own, so the result is the same on any thread count).
+    edges.par_sort_unstable();
     let mut regions = Regions::new(tri_count);
     let coplanar = |a: usize, b: usize| {
         let na = normal[a];
@@ -415,7 +418,7 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
         .filter(|&t| area[t as usize] > 0.0)
         .map(|t| (regions.find(t), t))
         .collect();
-    members.sort_unstable();
+    members.par_sort_unstable();
 
     let bounds = mesh.bounds();
     let smallest = bounds.size().min_element().max(diag * 1e-3);

@@ -16,7 +16,7 @@ use parry3d::math::{Pose as PPose, Rotation as PRotation, Vector as PVec};
 use parry3d::partitioning::{Bvh, BvhBuildStrategy, BvhNode};
 use parry3d::query::{PointQuery, PointQueryWithLocation};
 use parry3d::shape::{ConvexPolyhedron, Shape, TriMesh, TriMeshFlags};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 /// Positions closer than this fraction of a part's bounding-box diagonal are one
@@ -73,7 +73,8 @@ pub(crate) fn convex_hull(points: &[Vec3]) -> Option<Hull> {
 /// corner number, numbered in order of first appearance.
 pub(crate) fn weld(positions: &[Vec3], size: f32) -> Vec<u32> {
     let quantum = size * WELD_FRACTION;
-    let mut id: HashMap<[i64; 3], u32> = HashMap::with_capacity(positions.len());
+    let mut id: FxHashMap<[i64; 3], u32> =
+        FxHashMap::with_capacity_and_hasher(positions.len(), Default::default());
     positions
         .iter()
         .map(|&p| {
@@ -94,7 +95,7 @@ pub(crate) fn is_closed(mesh: &Mesh) -> bool {
     }
     let corner = weld(&mesh.positions, size);
     // Per undirected edge: how many triangles use it, and forward minus backward uses.
-    let mut edges: HashMap<(u32, u32), (u32, i32)> = HashMap::new();
+    let mut edges: FxHashMap<(u32, u32), (u32, i32)> = FxHashMap::default();
     for t in &mesh.indices {
         for k in 0..3 {
             let a = corner[t[k] as usize];
