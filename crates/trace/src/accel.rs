@@ -2,6 +2,7 @@
 //! across edits, under a top-level BVH over the parts' world-space boxes.
 
 use crate::blas::MeshBvh;
+use crate::kernel::{Kernel, widen};
 use crate::shade::offset_scale;
 use konstrukt_math::glam::{Affine3A, Mat3A, UVec2, Vec2, Vec3, Vec3A};
 use konstrukt_math::{Camera, Color, ray_sphere};
@@ -336,6 +337,123 @@ impl SceneAccel {
         best
     }
 
+    /// Whether [`Self::closest8_with`] and [`Self::occluded8_with`] give the answers of
+    /// [`Self::closest`] and [`Self::transmittance`]: where no part lets light through,
+    /// the closest hit is the least `(t, instance, slot)` and a shadow ray is blocked or
+    /// not, whatever order the parts are met in. (Through glass, the exit rule of
+    /// [`Self::closest`] and the product of crossings depend on that order, so glass
+    /// scenes are traced one ray at a time.)
+    pub(crate) fn packets_agree(&self) -> bool {
+        !self.any_transparent
+    }
+
+    /// [`Self::closest`] for the rays `rays[i]` (world space, `tmin` 0) whose bit `i` is
+    /// set in `active`, traced together through both levels; `None` for the others.
+    /// Where [`Self::packets_agree`], exactly the hits of one ray at a time: the nearest,
+    /// and where two faces tie (the first met wins, and packets meet them in another
+    /// order) the ray is traced again alone.
+    #[inline(always)]
+    pub(crate) fn closest8_with<K: Kernel>(
+        &self,
+        kernel: K,
+        rays: &[Ray; 8],
+        active: u8,
+    ) -> [Option<Hit>; 8] {
+        debug_assert!(self.packets_agree());
+        let mut best: [Option<Hit>; 8] = [None; 8];
+        if self.instances.is_empty() {
+            return best;
+        }
+        let mut ties = 0u8;
+        let mut tmax = rays.map(|r| r.tmax);
+        kernel.walk8(&self.tlas, rays, active, &mut tmax, |i, lanes, tmax| {
+            let inst = &self.instances[i as usize];
+            // The rule of `closest` where no part transmits: strictly nearer. The walk
+            // goes on a margin past the nearest hit (`widen`), so that a hit as near in
+            // another part is met even where its box's entry rounds past it; a hit that
+            // near is a possible tie, whose winner depends on the order.
+            let mut wins = |lane: usize, t: f32, slot: u32, tmax: &mut [f32; 8]| {
+                if let Some(b) = best[lane]
+                    && t <= widen(b.t)
+                    && b.t <= widen(t)
+                {
+                    ties |= 1 << lane;
+                }
+                if best[lane].is_none_or(|b| t < b.t) {
+                    best[lane] = Some(Hit {
+                        t,
+                        instance: i,
+                        slot,
+                    });
+                    tmax[lane] = widen(t);
+                }
+            };
+            match &inst.shape {
+                Shape::Mesh(bvh) => {
+                    let obj = inst.object_rays(rays, lanes, tmax);
+                    let (hits, tied) = bvh.closest8_ties_with(kernel, &obj, lanes);
+                    for (lane, hit) in hits.iter().enumerate() {
+                        if let Some((t, slot)) = *hit {
+                            wins(lane, t, slot, tmax);
+                        }
+                    }
+                    // Ties within this part (and hits near the limit, which are near
+                    // the best of another part: `wins` sees those too).
+                    ties |= tied;
+                }
+                Shape::Sphere => {
+                    for lane in lanes_of(lanes) {
+                        let mut r = rays[lane];
+                        r.tmax = tmax[lane];
+                        if let Some((t, slot)) = inst.closest(&r) {
+                            wins(lane, t, slot, tmax);
+                        }
+                    }
+                }
+            }
+            0
+        });
+        for lane in lanes_of(ties & active) {
+            let r = &rays[lane];
+            best[lane] = self.closest(r.origin, r.direction, r.tmax);
+        }
+        best
+    }
+
+    /// Bit `i` set where the shadow ray `rays[i]` (bit `i` of `active`; world space,
+    /// unit direction, `tmin` 0, `tmax` the distance to the light) is blocked: where
+    /// [`Self::packets_agree`], exactly where [`Self::transmittance`] gives 0 for it.
+    #[inline(always)]
+    pub(crate) fn occluded8_with<K: Kernel>(&self, kernel: K, rays: &[Ray; 8], active: u8) -> u8 {
+        debug_assert!(self.packets_agree());
+        if self.instances.is_empty() {
+            return 0;
+        }
+        let mut blocked = 0u8;
+        let mut tmax = rays.map(|r| r.tmax);
+        kernel.walk8(&self.tlas, rays, active, &mut tmax, |i, lanes, tmax| {
+            let inst = &self.instances[i as usize];
+            let found = match &inst.shape {
+                Shape::Mesh(bvh) => {
+                    let obj = inst.object_rays(rays, lanes, tmax);
+                    bvh.occluded8_with(kernel, &obj, lanes)
+                }
+                Shape::Sphere => {
+                    let mut m = 0;
+                    for lane in lanes_of(lanes) {
+                        if inst.occluded(&rays[lane]) {
+                            m |= 1 << lane;
+                        }
+                    }
+                    m
+                }
+            };
+            blocked |= found;
+            found
+        });
+        blocked
+    }
+
     /// How much light gets from `origin` to `origin + dist·dir` (unit `dir`): 1 when
     /// nothing is in the way, 0 behind an opaque face, and the product of `k_t` (see
     /// [`SceneAccel::face`]) over every surface crossed where all are transparent (so a glass ball's
@@ -477,6 +595,20 @@ impl InstanceAccel {
         )
     }
 
+    /// [`Self::object_ray`] of `rays[i]` with `tmax[i]` for the lanes in `lanes` (the
+    /// others are copies of one of them, never traced).
+    #[inline(always)]
+    fn object_rays(&self, rays: &[Ray; 8], lanes: u8, tmax: &[f32; 8]) -> [Ray; 8] {
+        let any = lanes.trailing_zeros() as usize & 7;
+        let mut out = [rays[any]; 8];
+        for lane in lanes_of(lanes) {
+            let mut r = rays[lane];
+            r.tmax = tmax[lane];
+            out[lane] = self.object_ray(&r);
+        }
+        out
+    }
+
     #[inline]
     fn closest(&self, ray: &Ray) -> Option<(f32, u32)> {
         let r = self.object_ray(ray);
@@ -527,6 +659,12 @@ impl InstanceAccel {
             }
         }
     }
+}
+
+/// The lane numbers of the bits set in `lanes`, lowest first.
+#[inline(always)]
+fn lanes_of(lanes: u8) -> impl Iterator<Item = usize> {
+    (0..8).filter(move |i| lanes >> i & 1 == 1)
 }
 
 /// Both crossings of the ray with the radius-0.5 sphere, nearest first (infinite where
@@ -717,6 +855,108 @@ mod tests {
         rs.push(9, cube, at(0.0, 0.0, -5.0), Material::default(), None);
         let accel = SceneAccel::new(&rs, &GeometrySettings::default());
         assert_eq!(accel.transmittance(Vec3A::ZERO, Vec3A::NEG_Z, 10.0), 0.0);
+    }
+
+    /// The packet queries of both levels against the single-ray ones, with both
+    /// kernels, on random rays (some lanes off) through parts that overlap, touch and
+    /// coincide (two cubes at one spot: every ray meets a tie), with and without
+    /// analytic spheres.
+    #[test]
+    fn packets_agree_with_single_rays_on_two_levels() {
+        #[cfg(target_arch = "x86_64")]
+        use crate::kernel::Avx2;
+        use crate::kernel::Baseline;
+        let cube = Arc::new(StandardPart::Cube.generate());
+        let sphere = Arc::new(StandardPart::Sphere.generate());
+        let cone = Arc::new(StandardPart::Cone.generate());
+        let turned = Transform::from_euler_degrees(
+            Vec3::new(0.4, 0.3, -0.2),
+            Vec3::new(20.0, 35.0, -10.0),
+            Vec3::new(1.5, 0.7, 1.0),
+        );
+        let rs = scene_of(&[
+            (cube.clone(), at(0.0, 0.0, 0.0)),
+            (cube.clone(), at(0.0, 0.0, 0.0)),
+            (cube.clone(), at(1.0, 0.0, 0.0)),
+            (cube, turned),
+            (sphere.clone(), at(-1.2, 0.3, 0.5)),
+            (sphere, at(0.0, 1.0, 0.0)),
+            (cone, at(0.5, -1.0, -0.8)),
+        ]);
+        let mut seed = 5u32;
+        let mut next = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        };
+        for analytic_spheres in [false, true] {
+            let accel = SceneAccel::new(&rs, &GeometrySettings { analytic_spheres });
+            assert!(accel.packets_agree());
+            let (mut hits, mut blocked, mut ties) = (0, 0, 0);
+            for round in 0..400 {
+                let eye = Vec3A::new(next(), next(), next()) * 12.0;
+                let rays: [Ray; 8] = std::array::from_fn(|_| {
+                    let target = Vec3A::new(next(), next(), next()) * 3.0;
+                    let d = (target - eye + Vec3A::new(next(), next(), next()) * 0.2).normalize();
+                    Ray::new(
+                        eye,
+                        d,
+                        0.0,
+                        if round % 5 == 0 { 12.0 } else { f32::INFINITY },
+                    )
+                });
+                let active = if round % 3 == 0 {
+                    (next() * 256.0 + 128.0) as u8
+                } else {
+                    0xff
+                };
+                let mut check = |packet: [Option<Hit>; 8], shadow: &dyn Fn(&[Ray; 8], u8) -> u8| {
+                    let mut shadows = rays;
+                    let mut lit = 0u8;
+                    for i in 0..8 {
+                        let r = &rays[i];
+                        let want = (active >> i & 1 == 1)
+                            .then(|| accel.closest(r.origin, r.direction, r.tmax))
+                            .flatten();
+                        assert_eq!(packet[i], want, "lane {i} of {r:?}");
+                        if let Some(h) = want {
+                            hits += 1;
+                            let p = r.origin + r.direction * h.t;
+                            let s = accel.surface(r.origin, r.direction, &h);
+                            let n = if s.geometric.dot(r.direction) < 0.0 {
+                                s.geometric
+                            } else {
+                                -s.geometric
+                            };
+                            let from = p + n * offset_scale(p);
+                            let to = Vec3A::new(4.0, 6.0, 3.0) - from;
+                            shadows[i] = Ray::new(from, to.normalize(), 0.0, to.length());
+                            lit |= 1 << i;
+                            ties += (accel.part_of(&h) < 2) as usize;
+                        }
+                    }
+                    let got = shadow(&shadows, lit);
+                    for (i, s) in shadows.iter().enumerate() {
+                        let want = lit >> i & 1 == 1
+                            && accel.transmittance(s.origin, s.direction, s.tmax) == 0.0;
+                        assert_eq!(got >> i & 1 == 1, want, "shadow lane {i}: {s:?}");
+                        blocked += want as usize;
+                    }
+                };
+                check(accel.closest8_with(Baseline, &rays, active), &|r, a| {
+                    accel.occluded8_with(Baseline, r, a)
+                });
+                #[cfg(target_arch = "x86_64")]
+                if let Some(avx2) = Avx2::detect() {
+                    check(accel.closest8_with(avx2, &rays, active), &|r, a| {
+                        accel.occluded8_with(avx2, r, a)
+                    });
+                }
+            }
+            assert!(
+                hits > 1000 && blocked > 100 && ties > 100,
+                "{hits} hits, {blocked} blocked, {ties} on the doubled cube"
+            );
+        }
     }
 
     #[test]

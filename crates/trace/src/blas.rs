@@ -209,7 +209,8 @@ impl MeshBvh {
     }
 
     /// [`Self::closest_with`] for the rays `rays[i]` whose bit `i` is set in `active`,
-    /// traced together where the kernel can.
+    /// traced together where the kernel can: exactly the single-ray answers (a ray
+    /// that met a tie, which packets may resolve otherwise, is traced again alone).
     #[inline(always)]
     pub(crate) fn closest8_with<K: Kernel>(
         &self,
@@ -217,8 +218,27 @@ impl MeshBvh {
         rays: &[Ray; 8],
         active: u8,
     ) -> [Option<(f32, u32)>; 8] {
+        let (mut hits, ties) = self.closest8_ties_with(kernel, rays, active);
+        for (i, hit) in hits.iter_mut().enumerate() {
+            if ties >> i & 1 == 1 {
+                *hit = self.closest_with(kernel, &rays[i]);
+            }
+        }
+        hits
+    }
+
+    /// [`Kernel::closest8`]: the packet's hits, and the rays that met a tie (two
+    /// triangles at the same distance, or one at exactly `tmax`), whose hit may not be
+    /// the single-ray one.
+    #[inline(always)]
+    pub(crate) fn closest8_ties_with<K: Kernel>(
+        &self,
+        kernel: K,
+        rays: &[Ray; 8],
+        active: u8,
+    ) -> ([Option<(f32, u32)>; 8], u8) {
         if self.tris.is_empty() || active == 0 {
-            return [None; 8];
+            return ([None; 8], 0);
         }
         kernel.closest8(&self.bvh, &self.tris, rays, active)
     }

@@ -24,12 +24,17 @@ use std::mem::MaybeUninit;
 /// leaf order. Holding a value of a kernel type proves that this CPU can run it, so the
 /// methods take `self`.
 pub(crate) trait Kernel: Copy {
+    /// The nearest hit within `[tmin, tmax)`; where triangles tie, the first one found.
     fn closest(self, bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> Option<(f32, u32)>;
     fn occluded(self, bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> bool;
 
     /// [`Self::closest`] for each ray `rays[i]` whose bit `i` is set in `active`
-    /// (`None` for the others). The same nearest distance as one ray at a time; a kernel
-    /// may trace the rays together.
+    /// (`None` for the others), and the rays for which the answer may not be the
+    /// single-ray one (bit `i` for ray `i`): where two triangles lie at the same
+    /// distance, or one at exactly `tmax`, the first found wins, and a kernel that traces
+    /// the rays together may meet them in another order. A kernel that does reports
+    /// every ray that met two hits within [`widen`] of each other (or one within it of
+    /// `tmax`); the others get the single-ray answer.
     #[inline(always)]
     fn closest8(
         self,
@@ -37,14 +42,51 @@ pub(crate) trait Kernel: Copy {
         tris: &[RtTri],
         rays: &[Ray; 8],
         active: u8,
-    ) -> [Option<(f32, u32)>; 8] {
-        std::array::from_fn(|i| {
+    ) -> ([Option<(f32, u32)>; 8], u8) {
+        let hits = std::array::from_fn(|i| {
             if active >> i & 1 == 1 {
                 self.closest(bvh, tris, &rays[i])
             } else {
                 None
             }
-        })
+        });
+        (hits, 0)
+    }
+
+    /// Walks a CWBVH over any primitives for the rays `rays[i]` in `active`, each within
+    /// `[tmin, tmax[i]]`, calling `leaf` for every leaf primitive a ray's walk reaches
+    /// (see [`Leaf8`]); stops when every ray is finished. A ray reaches every leaf
+    /// whose box it enters before its `tmax` at the time, as on its own, but in an order
+    /// of the kernel's choosing, so `leaf` must give the same answers in any order. The
+    /// top level of a scene is walked this way.
+    #[inline(always)]
+    fn walk8(
+        self,
+        bvh: &CwBvh,
+        rays: &[Ray; 8],
+        active: u8,
+        tmax: &mut [f32; 8],
+        mut leaf: impl Leaf8,
+    ) {
+        let mut done = 0u8;
+        for i in 0..8 {
+            if active >> i & 1 == 0 || done >> i & 1 == 1 {
+                continue;
+            }
+            let mut r = rays[i];
+            r.tmax = tmax[i];
+            let mut state = bvh.new_traversal(r.direction);
+            let mut node;
+            'ray: {
+                obvhs::traverse!(bvh, node, state, node.intersect_ray(&r, state.oct_inv4), {
+                    done |= leaf(state.primitive_id, 1 << i, tmax);
+                    if done >> i & 1 == 1 {
+                        break 'ray;
+                    }
+                    r.tmax = tmax[i];
+                });
+            }
+        }
     }
 
     /// [`Self::occluded`] for each ray `rays[i]` whose bit `i` is set in `active`: bit
@@ -61,6 +103,24 @@ pub(crate) trait Kernel: Copy {
         out
     }
 }
+
+/// How much farther than a ray's nearest hit, relative to its distance, a packet
+/// still looks for a second hit as near (see [`Kernel::closest8`]): more than the
+/// rounding of a node's entry distance past a hit on the node's face.
+pub(crate) const TIE_MARGIN: f32 = 1.0 / 1024.0;
+
+/// `t` and a margin beyond it in which a hit counts as a possible tie with `t`.
+#[inline(always)]
+pub(crate) fn widen(t: f32) -> f32 {
+    t + t * TIE_MARGIN
+}
+
+/// What [`Kernel::walk8`] does at a leaf: `leaf(slot, lanes, tmax)` for the primitive
+/// in BVH slot `slot` and the rays `lanes` (bit `i` for ray `i`) that reach it, which
+/// may lower `tmax[i]` (the ray then skips what lies beyond) and returns the rays
+/// that are finished (an any-hit query's blocked rays), which the walk then drops.
+pub(crate) trait Leaf8: FnMut(u32, u8, &mut [f32; 8]) -> u8 {}
+impl<F: FnMut(u32, u8, &mut [f32; 8]) -> u8> Leaf8 for F {}
 
 /// Work that is generic over the kernel: [`dispatch`] runs it with the fastest kernel
 /// this CPU has. (A trait rather than a closure, because a closure cannot be generic.)
@@ -212,7 +272,7 @@ impl Kernel for Avx2 {
         tris: &[RtTri],
         rays: &[Ray; 8],
         active: u8,
-    ) -> [Option<(f32, u32)>; 8] {
+    ) -> ([Option<(f32, u32)>; 8], u8) {
         // SAFETY: `self` exists, so the CPU has AVX2.
         unsafe { packet::closest8_avx2(&bvh.nodes, tris, rays, active) }
     }
@@ -221,6 +281,19 @@ impl Kernel for Avx2 {
     fn occluded8(self, bvh: &CwBvh, tris: &[RtTri], rays: &[Ray; 8], active: u8) -> u8 {
         // SAFETY: `self` exists, so the CPU has AVX2.
         unsafe { packet::occluded8_avx2(&bvh.nodes, tris, rays, active) }
+    }
+
+    #[inline(always)]
+    fn walk8(
+        self,
+        bvh: &CwBvh,
+        rays: &[Ray; 8],
+        active: u8,
+        tmax: &mut [f32; 8],
+        leaf: impl Leaf8,
+    ) {
+        // SAFETY: `self` exists, so the CPU has AVX2.
+        unsafe { packet::walk8_avx2(&bvh.nodes, rays, active, tmax, leaf) }
     }
 }
 

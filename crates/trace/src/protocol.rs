@@ -224,9 +224,9 @@ impl Frame<'_> {
     }
 }
 
-/// Whether frames are traced in packets (the default) or one ray at a time
+/// Whether frames and renders are traced in packets (the default) or one ray at a time
 /// (`KONSTRUKT_TRACE_PACKETS=0`, for comparisons; the pictures are the same).
-fn packets() -> bool {
+pub(crate) fn packets() -> bool {
     use std::sync::OnceLock;
     static ON: OnceLock<bool> = OnceLock::new();
     *ON.get_or_init(|| std::env::var_os("KONSTRUKT_TRACE_PACKETS").is_none_or(|v| v != "0"))

@@ -1,9 +1,11 @@
 //! Rendering an image in tiles: supersampling, progress reports and cancellation.
 
 use crate::accel::SceneAccel;
-use crate::shade::{ShadeSettings, radiance};
+use crate::kernel::{self, Kernel, KernelJob};
+use crate::shade::{HitShading, ShadeSettings, radiance};
 use konstrukt_math::Color;
-use konstrukt_math::glam::Vec3A;
+use konstrukt_math::glam::{Vec2, Vec3A};
+use obvhs::ray::Ray;
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -158,7 +160,19 @@ pub fn render(
         (1..=16).contains(&options.ssaa),
         "supersampling must be 1..=16 per axis"
     );
-    let renderer = TileRenderer::new(scene, options);
+    render_with(scene, options, cancel, on_tile, crate::protocol::packets())
+}
+
+/// [`render`], with samples traced in packets where the scene allows it, or one ray at
+/// a time.
+fn render_with(
+    scene: &SceneAccel,
+    options: &RenderOptions,
+    cancel: &AtomicBool,
+    on_tile: impl Fn(&Tile) + Sync,
+    packets: bool,
+) -> Option<Image> {
+    let renderer = TileRenderer::new(scene, options, packets);
     let tiles: Vec<Option<Tile>> = options
         .tiles()
         .into_par_iter()
@@ -241,14 +255,33 @@ struct TileRenderer<'a> {
     scene: &'a SceneAccel,
     options: RenderOptions,
     rays: konstrukt_math::RayGenerator,
+    /// Whether samples are traced eight at a time (see [`Self::samples`]).
+    packets: bool,
+}
+
+/// Up to eight samples as work for [`kernel::dispatch`].
+struct Samples8<'a, 'r> {
+    renderer: &'a TileRenderer<'r>,
+    points: &'a [Vec2],
+}
+
+impl KernelJob for Samples8<'_, '_> {
+    type Output = [Color; 8];
+    #[inline(always)]
+    fn run<K: Kernel>(self, kernel: K) -> [Color; 8] {
+        self.renderer.samples8(kernel, self.points)
+    }
 }
 
 impl<'a> TileRenderer<'a> {
-    fn new(scene: &'a SceneAccel, options: &RenderOptions) -> Self {
+    fn new(scene: &'a SceneAccel, options: &RenderOptions, packets: bool) -> Self {
         Self {
             scene,
             options: *options,
             rays: scene.camera.ray_generator(options.width, options.height),
+            // Glass (see `SceneAccel::packets_agree`) and more than eight lights are
+            // traced one ray at a time.
+            packets: packets && scene.packets_agree() && scene.lights.len() <= 8,
         }
     }
 
@@ -264,37 +297,140 @@ impl<'a> TileRenderer<'a> {
         )
     }
 
-    /// The mean over the regular `n × n` grid in pixel `(px, py)`, summed in a fixed
-    /// order.
-    fn grid(&self, px: u32, py: u32) -> Color {
+    /// The light through each image point of `points` (pixel units) into `out`, as
+    /// [`Self::sample`] gives it: eight at a time as packets (primary rays together,
+    /// then each light's shadow rays together) where the scene allows it, with the
+    /// same bytes.
+    fn samples(&self, points: &[Vec2], out: &mut Vec<Color>) {
+        out.clear();
+        if !self.packets {
+            out.extend(points.iter().map(|p| self.sample(p.x, p.y)));
+            return;
+        }
+        for chunk in points.chunks(8) {
+            out.extend_from_slice(
+                &kernel::dispatch(Samples8 {
+                    renderer: self,
+                    points: chunk,
+                })[..chunk.len()],
+            );
+        }
+    }
+
+    /// [`Self::samples`] of up to eight points with `kernel` (see [`Samples8`]).
+    #[inline(always)]
+    fn samples8<K: Kernel>(&self, kernel: K, points: &[Vec2]) -> [Color; 8] {
+        let (scene, shade) = (self.scene, &self.options.shade);
+        debug_assert!(points.len() <= 8 && scene.lights.len() <= 8);
+        let mut rays = [Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0, f32::INFINITY); 8];
+        let mut active = 0u8;
+        for (i, p) in points.iter().enumerate() {
+            let r = self.rays.ray(p.x, p.y);
+            rays[i] = Ray::new(r.origin.into(), r.dir.into(), 0.0, f32::INFINITY);
+            active |= 1 << i;
+        }
+        let hits = scene.closest8_with(kernel, &rays, active);
+        let shading: [Option<HitShading>; 8] = std::array::from_fn(|i| {
+            let hit = hits[i].as_ref()?;
+            Some(HitShading::new(
+                scene,
+                rays[i].origin,
+                rays[i].direction,
+                hit,
+            ))
+        });
+        // Bit `i` of `blocked[light]`: the shadow ray of sample `i` to that light.
+        let mut blocked = [0u8; 8];
+        for (li, light) in scene.lights.iter().enumerate() {
+            let mut shadows = rays;
+            let mut want = 0u8;
+            for (i, s) in shading.iter().enumerate() {
+                if let Some((ray, _)) = s.as_ref().and_then(|s| s.shadow_ray(light)) {
+                    shadows[i] = Ray::new(ray.origin, ray.dir, 0.0, ray.dist);
+                    want |= 1 << i;
+                }
+            }
+            if want != 0 {
+                blocked[li] = scene.occluded8_with(kernel, &shadows, want);
+            }
+        }
+        std::array::from_fn(|i| match &shading[i] {
+            None => shade.background,
+            Some(s) => s.finish(scene, shade, 0, 1.0, |li, _| {
+                if blocked[li] >> i & 1 == 1 { 0.0 } else { 1.0 }
+            }),
+        })
+    }
+
+    /// The sample points of the regular `n × n` grid in pixel `(px, py)`, in the order
+    /// [`Self::mean`] sums them.
+    fn grid_points(&self, px: u32, py: u32, out: &mut Vec<Vec2>) {
         let n = self.options.ssaa;
         if n == 1 {
-            return self.sample(px as f32 + 0.5, py as f32 + 0.5);
+            out.push(Vec2::new(px as f32 + 0.5, py as f32 + 0.5));
+            return;
+        }
+        let step = 1.0 / n as f32;
+        for j in 0..n {
+            for i in 0..n {
+                out.push(Vec2::new(
+                    px as f32 + (i as f32 + 0.5) * step,
+                    py as f32 + (j as f32 + 0.5) * step,
+                ));
+            }
+        }
+    }
+
+    /// The mean of one pixel's grid samples (from [`Self::grid_points`]), summed in a
+    /// fixed order.
+    fn mean(&self, samples: &[Color]) -> Color {
+        let n = self.options.ssaa;
+        if n == 1 {
+            return samples[0];
         }
         let step = 1.0 / n as f32;
         let mut sum = Color::BLACK;
-        for j in 0..n {
-            for i in 0..n {
-                sum += self.sample(
-                    px as f32 + (i as f32 + 0.5) * step,
-                    py as f32 + (j as f32 + 0.5) * step,
-                );
-            }
+        for &c in samples {
+            sum += c;
         }
         sum * (step * step)
+    }
+
+    /// The mean over the regular `n × n` grid in pixel `(px, py)`.
+    fn grid(&self, px: u32, py: u32, points: &mut Vec<Vec2>, colors: &mut Vec<Color>) -> Color {
+        points.clear();
+        self.grid_points(px, py, points);
+        self.samples(points, colors);
+        self.mean(colors)
     }
 
     fn tile(&self, r: TileRect, cancel: &AtomicBool) -> Option<Tile> {
         if self.options.adaptive && self.options.ssaa > 1 {
             return self.adaptive_tile(r, cancel);
         }
-        let mut rgba = Vec::with_capacity(r.width as usize * r.height as usize * 4);
-        for y in r.y..r.y + r.height {
+        let (w, h) = (r.width as usize, r.height as usize);
+        let per_pixel = (self.options.ssaa * self.options.ssaa) as usize;
+        let mut rgba = vec![0u8; w * h * 4];
+        let (mut points, mut colors) = (Vec::new(), Vec::new());
+        // Blocks of 4×2 pixels, so that a packet's rays are neighbours.
+        for j in (0..h).step_by(2) {
             if cancel.load(Ordering::Relaxed) {
                 return None;
             }
-            for x in r.x..r.x + r.width {
-                rgba.extend_from_slice(&self.grid(x, y).to_rgba8());
+            for i in (0..w).step_by(4) {
+                let block: Vec<(usize, usize)> = (0..8)
+                    .map(|k| (i + k % 4, j + k / 4))
+                    .filter(|&(x, y)| x < w && y < h)
+                    .collect();
+                points.clear();
+                for &(x, y) in &block {
+                    self.grid_points(r.x + x as u32, r.y + y as u32, &mut points);
+                }
+                self.samples(&points, &mut colors);
+                for (k, &(x, y)) in block.iter().enumerate() {
+                    let c = self.mean(&colors[k * per_pixel..(k + 1) * per_pixel]);
+                    rgba[(y * w + x) * 4..(y * w + x) * 4 + 4].copy_from_slice(&c.to_rgba8());
+                }
             }
         }
         Some(Tile { rect: r, rgba })
@@ -307,18 +443,29 @@ impl<'a> TileRenderer<'a> {
         let (x0, y0) = (r.x as i64 - 1, r.y as i64 - 1);
         let (w, h) = (r.width as i64 + 2, r.height as i64 + 2);
         let (iw, ih) = (self.options.width as i64, self.options.height as i64);
-        let mut centre = Vec::with_capacity((w * h) as usize);
-        for j in 0..h {
+        let mut centre = vec![None; (w * h) as usize];
+        let (mut points, mut colors) = (Vec::new(), Vec::new());
+        let mut cells = Vec::with_capacity(8);
+        // In blocks of 4×2, as in `tile`.
+        for j in (0..h).step_by(2) {
             if cancel.load(Ordering::Relaxed) {
                 return None;
             }
-            for i in 0..w {
-                let (x, y) = (x0 + i, y0 + j);
-                centre.push(if x < 0 || y < 0 || x >= iw || y >= ih {
-                    None
-                } else {
-                    Some(self.sample(x as f32 + 0.5, y as f32 + 0.5))
-                });
+            for i in (0..w).step_by(4) {
+                points.clear();
+                cells.clear();
+                for k in 0..8 {
+                    let (ci, cj) = (i + k % 4, j + k / 4);
+                    let (x, y) = (x0 + ci, y0 + cj);
+                    if ci < w && cj < h && x >= 0 && y >= 0 && x < iw && y < ih {
+                        points.push(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+                        cells.push((cj * w + ci) as usize);
+                    }
+                }
+                self.samples(&points, &mut colors);
+                for (&cell, &c) in cells.iter().zip(&colors) {
+                    centre[cell] = Some(c);
+                }
             }
         }
         let at = |i: i64, j: i64| centre[(j * w + i) as usize];
@@ -335,7 +482,7 @@ impl<'a> TileRenderer<'a> {
                     })
                 });
                 let px = if differs {
-                    self.grid((x0 + i) as u32, (y0 + j) as u32)
+                    self.grid((x0 + i) as u32, (y0 + j) as u32, &mut points, &mut colors)
                 } else {
                     c
                 };
@@ -349,6 +496,139 @@ impl<'a> TileRenderer<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::accel::GeometrySettings;
+    use konstrukt_math::glam::{Quat, Vec3};
+    use konstrukt_math::{Camera, Transform};
+    use konstrukt_mesh::StandardPart;
+    use konstrukt_scene::{Light, Material, RenderScene};
+
+    /// Opaque parts that shadow each other, a mirror, a sphere, two lights, and a cube
+    /// placed twice at the same spot (every ray that meets it meets two faces at the
+    /// same distance, which packets must resolve as single rays do).
+    fn opaque_model() -> RenderScene {
+        let part = |p: StandardPart| Arc::new(p.generate());
+        let cube = part(StandardPart::Cube);
+        let camera = Camera::look_at(
+            Vec3::new(3.0, 2.8, 5.2),
+            Vec3::new(0.0, 0.5, 0.0),
+            Vec3::Y,
+            50.0,
+            0.1,
+            100.0,
+        );
+        let lights = vec![
+            Light {
+                intensity: 0.7,
+                ..Light::white(Vec3::new(4.0, 6.0, 5.0))
+            },
+            Light {
+                intensity: 0.4,
+                ..Light::white(Vec3::new(-5.0, 3.0, 2.0))
+            },
+        ];
+        let mut rs = RenderScene::new(lights, 0.15, camera);
+        let at =
+            |x: f32, y: f32, z: f32, s: Vec3| Transform::new(Vec3::new(x, y, z), Quat::IDENTITY, s);
+        let mat = |r: f32, g: f32, b: f32| Material {
+            color: Color::rgb(r, g, b),
+            specular: 0.3,
+            shininess: 20.0,
+            ..Material::default()
+        };
+        let floor = at(0.0, -0.1, 0.0, Vec3::new(8.0, 0.2, 8.0));
+        rs.push(0, cube.clone(), floor, mat(0.7, 0.7, 0.6), None);
+        rs.push(
+            1,
+            cube.clone(),
+            at(-1.0, 0.5, 0.2, Vec3::ONE),
+            mat(0.9, 0.1, 0.1),
+            None,
+        );
+        rs.push(
+            2,
+            cube.clone(),
+            at(-1.0, 0.5, 0.2, Vec3::ONE),
+            mat(0.1, 0.1, 0.9),
+            None,
+        );
+        let turned = Transform::from_euler_degrees(
+            Vec3::new(-1.0, 1.3, 0.2),
+            Vec3::new(10.0, 30.0, 0.0),
+            Vec3::splat(0.6),
+        );
+        rs.push(3, cube.clone(), turned, mat(0.9, 0.9, 0.2), None);
+        let cylinder = at(-1.9, 0.5, -1.0, Vec3::ONE);
+        rs.push(
+            4,
+            part(StandardPart::Cylinder),
+            cylinder,
+            mat(0.1, 0.7, 0.2),
+            None,
+        );
+        let sphere = at(0.8, 0.5, 0.9, Vec3::ONE);
+        rs.push(
+            5,
+            part(StandardPart::Sphere),
+            sphere,
+            mat(0.8, 0.8, 0.8),
+            None,
+        );
+        let mirror = Material {
+            reflectivity: 0.8,
+            ..mat(0.9, 0.9, 0.9)
+        };
+        let panel = at(0.0, 0.9, -1.9, Vec3::new(3.0, 1.8, 0.1));
+        rs.push(6, cube, panel, mirror, None);
+        rs
+    }
+
+    fn draw(accel: &SceneAccel, options: &RenderOptions, packets: bool) -> Image {
+        render_with(accel, options, &AtomicBool::new(false), |_| {}, packets)
+            .expect("not cancelled")
+    }
+
+    #[test]
+    fn packets_draw_the_single_ray_picture_on_any_number_of_threads() {
+        let on = |n: usize, f: &(dyn Fn() -> Image + Sync)| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .expect("a thread pool")
+                .install(f)
+        };
+        for analytic_spheres in [false, true] {
+            let accel = SceneAccel::new(&opaque_model(), &GeometrySettings { analytic_spheres });
+            for (ssaa, adaptive) in [(1, false), (2, false), (3, true)] {
+                let options = RenderOptions {
+                    ssaa,
+                    adaptive,
+                    tile_size: 13,
+                    ..RenderOptions::new(123, 77)
+                };
+                assert!(TileRenderer::new(&accel, &options, true).packets);
+                let single = on(1, &|| draw(&accel, &options, false));
+                let dark = single.rgba.chunks(4).filter(|p| p[0] < 40).count();
+                assert!(dark > 100, "some shadow: {dark}");
+                for threads in [1, 2] {
+                    let packed = on(threads, &|| draw(&accel, &options, true));
+                    assert!(
+                        single.rgba == packed.rgba,
+                        "ssaa {ssaa} adaptive {adaptive} analytic {analytic_spheres} \
+                         on {threads} threads"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn glass_is_traced_one_ray_at_a_time() {
+        let mut rs = opaque_model();
+        rs.instances[5].material.transparency = 0.9;
+        let accel = SceneAccel::new(&rs, &GeometrySettings::default());
+        assert!(!TileRenderer::new(&accel, &RenderOptions::new(8, 8), true).packets);
+    }
 
     #[test]
     fn tiles_cover_the_image_once() {

@@ -1,7 +1,7 @@
 //! Whitted shading: the Whitted illumination model (ambient, Lambert and Phong specular
 //! terms under shadow rays), with recursive reflection and refraction.
 
-use crate::accel::SceneAccel;
+use crate::accel::{Hit, SceneAccel};
 use konstrukt_math::Color;
 use konstrukt_math::glam::{Vec3, Vec3A};
 use konstrukt_math::{reflect, refract};
@@ -68,98 +68,182 @@ fn radiance_from(
     depth: u32,
     weight: f32,
 ) -> Color {
-    let Some(hit) = scene.closest(origin, dir, f32::INFINITY) else {
-        return settings.background;
-    };
-    let surf = scene.surface(origin, dir, &hit);
-    let inst = &scene.instances[hit.instance as usize];
-    let mat = &inst.material;
-    let face = inst.face(hit.slot);
-    let mut base = face.color;
-    if let Some(tex) = &inst.texture {
-        base = base * tex.sample(surf.uv);
+    match scene.closest(origin, dir, f32::INFINITY) {
+        None => settings.background,
+        Some(hit) => HitShading::new(scene, origin, dir, &hit).finish(
+            scene,
+            settings,
+            depth,
+            weight,
+            |_, ray| scene.transmittance(ray.origin, ray.dir, ray.dist),
+        ),
+    }
+}
+
+/// A shadow ray: from `origin` along the unit `dir` to the light at `dist`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ShadowRay {
+    pub(crate) origin: Vec3A,
+    pub(crate) dir: Vec3A,
+    pub(crate) dist: f32,
+}
+
+/// What shading a hit needs, computed once from the hit: the packet renderer traces
+/// the shadow rays of eight hits together between [`Self::shadow_ray`] and
+/// [`Self::finish`], with exactly the arithmetic [`radiance`] does one ray at a time.
+pub(crate) struct HitShading<'a> {
+    dir: Vec3A,
+    mat: &'a konstrukt_scene::Material,
+    base: Color,
+    entering: bool,
+    /// Shading and geometric normal, turned to the side the ray came from.
+    n: Vec3A,
+    ng: Vec3A,
+    /// Where secondary rays start, either side of the surface.
+    outside: Vec3A,
+    inside: Vec3A,
+    kr: f32,
+    kt: f32,
+    kd: f32,
+}
+
+impl<'a> HitShading<'a> {
+    /// The shading of `hit` on the ray `origin + t·dir`.
+    #[inline]
+    pub(crate) fn new(scene: &'a SceneAccel, origin: Vec3A, dir: Vec3A, hit: &Hit) -> Self {
+        let surf = scene.surface(origin, dir, hit);
+        let inst = &scene.instances[hit.instance as usize];
+        let mat = &inst.material;
+        let face = inst.face(hit.slot);
+        let mut base = face.color;
+        if let Some(tex) = &inst.texture {
+            base = base * tex.sample(surf.uv);
+        }
+
+        // Turn both normals to the side the ray came from.
+        let entering = dir.dot(surf.geometric) < 0.0;
+        let (mut n, ng) = if entering {
+            (surf.normal, surf.geometric)
+        } else {
+            (-surf.normal, -surf.geometric)
+        };
+        if dir.dot(n) >= 0.0 {
+            // The interpolated normal faces away at a silhouette: shade with the true one.
+            n = ng;
+        }
+        let eps = offset_scale(surf.position);
+        let kr = mat.reflectivity;
+        let kt = face.transparency;
+        Self {
+            dir,
+            mat,
+            base,
+            entering,
+            n,
+            ng,
+            outside: surf.position + ng * eps,
+            inside: surf.position - ng * eps,
+            kr,
+            kt,
+            kd: (1.0 - kr - kt).max(0.0),
+        }
     }
 
-    // Turn both normals to the side the ray came from.
-    let entering = dir.dot(surf.geometric) < 0.0;
-    let (mut n, ng) = if entering {
-        (surf.normal, surf.geometric)
-    } else {
-        (-surf.normal, -surf.geometric)
-    };
-    if dir.dot(n) >= 0.0 {
-        // The interpolated normal faces away at a silhouette: shade with the true one.
-        n = ng;
-    }
-    let eps = offset_scale(surf.position);
-    let outside = surf.position + ng * eps;
-    let inside = surf.position - ng * eps;
-
-    let kr = mat.reflectivity;
-    let kt = face.transparency;
-    let kd = (1.0 - kr - kt).max(0.0);
-    let to_eye = -dir;
-
-    let mut sum = base * (kd * scene.ambient);
-    for light in &scene.lights {
-        let to_light = Vec3A::from(light.position) - outside;
+    /// The shadow ray towards `light` and `n·L`, or `None` where the light cannot
+    /// add anything (behind the surface, or at the point itself).
+    #[inline]
+    pub(crate) fn shadow_ray(&self, light: &konstrukt_scene::Light) -> Option<(ShadowRay, f32)> {
+        let to_light = Vec3A::from(light.position) - self.outside;
         let dist = to_light.length();
         if dist <= 0.0 || !dist.is_finite() {
-            continue;
+            return None;
         }
         let l = to_light / dist;
-        let ndl = n.dot(l);
+        let ndl = self.n.dot(l);
         if ndl <= 0.0 {
-            continue;
+            return None;
         }
-        let vis = scene.transmittance(outside, l, dist);
-        if vis <= 0.0 {
-            continue;
-        }
-        let radiance = light.radiance();
-        sum += base * radiance * (kd * ndl * vis);
-        if mat.specular > 0.0 {
-            let r = reflect(Vec3::from(-l), Vec3::from(n));
-            let s = Vec3::from(to_eye).dot(r).max(0.0);
-            sum += radiance * (mat.specular * s.powf(mat.shininess) * vis);
-        }
+        let ray = ShadowRay {
+            origin: self.outside,
+            dir: l,
+            dist,
+        };
+        Some((ray, ndl))
     }
 
-    if depth >= settings.max_depth {
-        // A ray not followed further brings back the ambient light, the model's
-        // stand-in for light from everywhere, rather than black: glass that keeps
-        // bouncing a ray inside would otherwise show dark specks where it runs out.
-        let cut = kr + kt;
-        if cut > 0.0 {
-            sum += Color::grey(scene.ambient) * cut;
-        }
-    } else {
-        let mirror = || {
-            let r = Vec3A::from(reflect(Vec3::from(dir), Vec3::from(n)));
-            // A bent normal can send the mirror ray into the surface; use the true one.
-            if r.dot(ng) > 0.0 {
-                r
-            } else {
-                Vec3A::from(reflect(Vec3::from(dir), Vec3::from(ng)))
-            }
-        };
-        if kr > 0.0 && weight * kr >= settings.min_weight {
-            let c = radiance_from(scene, settings, outside, mirror(), depth + 1, weight * kr);
-            sum += c * kr;
-        }
-        if kt > 0.0 && weight * kt >= settings.min_weight {
-            let eta = if entering { 1.0 / mat.ior } else { mat.ior };
-            let c = match refract(Vec3::from(dir), Vec3::from(n), eta) {
-                Some(t) if Vec3A::from(t).dot(ng) < 0.0 => {
-                    radiance_from(scene, settings, inside, t.into(), depth + 1, weight * kt)
-                }
-                // Total internal reflection (or a bent normal refracting outwards).
-                _ => radiance_from(scene, settings, outside, mirror(), depth + 1, weight * kt),
+    /// The light leaving the hit: `vis(light_index, ray)` is the visibility of each
+    /// light's [`Self::shadow_ray`], asked in light order and only where it is `Some`.
+    pub(crate) fn finish(
+        &self,
+        scene: &SceneAccel,
+        settings: &ShadeSettings,
+        depth: u32,
+        weight: f32,
+        mut vis: impl FnMut(usize, &ShadowRay) -> f32,
+    ) -> Color {
+        let (dir, mat, base, n, ng) = (self.dir, self.mat, self.base, self.n, self.ng);
+        let (kr, kt, kd) = (self.kr, self.kt, self.kd);
+        let to_eye = -dir;
+        let mut sum = base * (kd * scene.ambient);
+        for (li, light) in scene.lights.iter().enumerate() {
+            let Some((ray, ndl)) = self.shadow_ray(light) else {
+                continue;
             };
-            sum += c * kt;
+            let l = ray.dir;
+            let vis = vis(li, &ray);
+            if vis <= 0.0 {
+                continue;
+            }
+            let radiance = light.radiance();
+            sum += base * radiance * (kd * ndl * vis);
+            if mat.specular > 0.0 {
+                let r = reflect(Vec3::from(-l), Vec3::from(n));
+                let s = Vec3::from(to_eye).dot(r).max(0.0);
+                sum += radiance * (mat.specular * s.powf(mat.shininess) * vis);
+            }
         }
+
+        if depth >= settings.max_depth {
+            // A ray not followed further brings back the ambient light, the model's
+            // stand-in for light from everywhere, rather than black: glass that keeps
+            // bouncing a ray inside would otherwise show dark specks where it runs out.
+            let cut = kr + kt;
+            if cut > 0.0 {
+                sum += Color::grey(scene.ambient) * cut;
+            }
+        } else {
+            let (outside, inside) = (self.outside, self.inside);
+            let mirror = || {
+                let r = Vec3A::from(reflect(Vec3::from(dir), Vec3::from(n)));
+                // A bent normal can send the mirror ray into the surface; use the true one.
+                if r.dot(ng) > 0.0 {
+                    r
+                } else {
+                    Vec3A::from(reflect(Vec3::from(dir), Vec3::from(ng)))
+                }
+            };
+            if kr > 0.0 && weight * kr >= settings.min_weight {
+                let c = radiance_from(scene, settings, outside, mirror(), depth + 1, weight * kr);
+                sum += c * kr;
+            }
+            if kt > 0.0 && weight * kt >= settings.min_weight {
+                let eta = if self.entering {
+                    1.0 / mat.ior
+                } else {
+                    mat.ior
+                };
+                let c = match refract(Vec3::from(dir), Vec3::from(n), eta) {
+                    Some(t) if Vec3A::from(t).dot(ng) < 0.0 => {
+                        radiance_from(scene, settings, inside, t.into(), depth + 1, weight * kt)
+                    }
+                    // Total internal reflection (or a bent normal refracting outwards).
+                    _ => radiance_from(scene, settings, outside, mirror(), depth + 1, weight * kt),
+                };
+                sum += c * kt;
+            }
+        }
+        sum
     }
-    sum
 }
 
 #[cfg(test)]

@@ -115,6 +115,20 @@ pub(crate) fn intersect8(tri: &RtTri, r: &Soa) -> (__m256, __m256) {
     (_mm256_and_ps(inside, ge(t, r.tmin)), t)
 }
 
+/// [`super::widen`] per lane, with the same arithmetic.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn widen8(t: __m256) -> __m256 {
+    _mm256_add_ps(t, _mm256_mul_ps(t, _mm256_set1_ps(super::TIE_MARGIN)))
+}
+
+/// The sign bits of `v`'s lanes.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn bits_of(v: __m256) -> u32 {
+    _mm256_movemask_ps(v) as u32
+}
+
 /// All bits set in lane `i` where bit `i` of `lanes` is set.
 #[target_feature(enable = "avx2")]
 #[inline]
@@ -166,6 +180,22 @@ impl Planes {
 #[target_feature(enable = "avx2")]
 #[inline]
 fn slabs_planes(pl: &Planes, r: &RayPre, tmax: f32) -> (u32, __m256) {
+    let near = r.near_k.map(|k| pl.q[k]);
+    let far = r.far_k.map(|k| pl.q[k]);
+    slabs_chosen(pl, &near, &far, r, tmax)
+}
+
+/// [`slabs_planes`] with the ray's near and far planes per axis already chosen (once
+/// per node where all rays of a packet run the same way along every axis).
+#[target_feature(enable = "avx2")]
+#[inline]
+fn slabs_chosen(
+    pl: &Planes,
+    near: &[__m256; 3],
+    far: &[__m256; 3],
+    r: &RayPre,
+    tmax: f32,
+) -> (u32, __m256) {
     let adj_dir = _mm_mul_ps(pl.extent, r.inv);
     let adj_org = _mm_mul_ps(_mm_sub_ps(pl.p, r.org), r.inv);
     let lane = |v: __m128, i: usize| match i {
@@ -173,19 +203,16 @@ fn slabs_planes(pl: &Planes, r: &RayPre, tmax: f32) -> (u32, __m256) {
         1 => _mm256_broadcastss_ps(_mm_movehdup_ps(v)),
         _ => _mm256_broadcastss_ps(_mm_unpackhi_ps(v, v)),
     };
-    let plane = |k: usize, axis: usize| {
-        _mm256_add_ps(
-            _mm256_mul_ps(pl.q[k], lane(adj_dir, axis)),
-            lane(adj_org, axis),
-        )
+    let plane = |q: __m256, axis: usize| {
+        _mm256_add_ps(_mm256_mul_ps(q, lane(adj_dir, axis)), lane(adj_org, axis))
     };
     let tmin = _mm256_max_ps(
-        _mm256_max_ps(plane(r.near_k[0], 0), plane(r.near_k[1], 1)),
-        _mm256_max_ps(plane(r.near_k[2], 2), _mm256_set1_ps(NODE_EPSILON)),
+        _mm256_max_ps(plane(near[0], 0), plane(near[1], 1)),
+        _mm256_max_ps(plane(near[2], 2), _mm256_set1_ps(NODE_EPSILON)),
     );
     let tfar = _mm256_min_ps(
-        _mm256_min_ps(plane(r.far_k[0], 0), plane(r.far_k[1], 1)),
-        _mm256_min_ps(plane(r.far_k[2], 2), _mm256_set1_ps(tmax)),
+        _mm256_min_ps(plane(far[0], 0), plane(far[1], 1)),
+        _mm256_min_ps(plane(far[2], 2), _mm256_set1_ps(tmax)),
     );
     let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tfar)) as u32;
     (mask, tmin)
@@ -194,18 +221,32 @@ fn slabs_planes(pl: &Planes, r: &RayPre, tmax: f32) -> (u32, __m256) {
 /// For each ray in `lanes`, the node test of `node`: byte `c` of the result holds the
 /// rays that enter child `c`, and lane `c` of the vector the nearest entry distance
 /// among them (infinity where none).
+///
+/// `octant` is the packet's shared choice of near planes (`RayPre::near_k`) where all
+/// its rays have the same one, so that the planes are chosen once per node.
 #[target_feature(enable = "avx2")]
 #[inline]
-fn test_node(node: &CwBvhNode, pre: &[RayPre; 8], tmax: &[f32; 8], lanes: u32) -> (u64, __m256) {
+fn test_node(
+    node: &CwBvhNode,
+    pre: &[RayPre; 8],
+    tmax: &[f32; 8],
+    lanes: u32,
+    octant: Option<[usize; 3]>,
+) -> (u64, __m256) {
     let inf = _mm256_set1_ps(f32::INFINITY);
     let planes = Planes::new(node);
     let mut per_child = 0u64;
     let mut near = inf;
     let mut m = lanes;
+    // The far plane of an axis is the other one of its pair (`k ^ 1`).
+    let chosen = octant.map(|n| (n.map(|k| planes.q[k]), n.map(|k| planes.q[k ^ 1])));
     while m != 0 {
         let r = m.trailing_zeros() as usize;
         m &= m - 1;
-        let (hit, tmin) = slabs_planes(&planes, &pre[r], tmax[r]);
+        let (hit, tmin) = match &chosen {
+            Some((qn, qf)) => slabs_chosen(&planes, qn, qf, &pre[r], tmax[r]),
+            None => slabs_planes(&planes, &pre[r], tmax[r]),
+        };
         if hit != 0 {
             per_child |= SPREAD[hit as usize] << r;
             let entered = lane_mask(hit);
@@ -213,6 +254,21 @@ fn test_node(node: &CwBvhNode, pre: &[RayPre; 8], tmax: &[f32; 8], lanes: u32) -
         }
     }
     (per_child, near)
+}
+
+/// The near planes all rays in `lanes` share, if they do (see [`test_node`]).
+#[inline(always)]
+fn shared_octant(pre: &[RayPre; 8], lanes: u32) -> Option<[usize; 3]> {
+    let first = pre[lanes.trailing_zeros() as usize & 7].near_k;
+    let mut m = lanes;
+    while m != 0 {
+        let r = m.trailing_zeros() as usize;
+        m &= m - 1;
+        if pre[r].near_k != first {
+            return None;
+        }
+    }
+    Some(first)
 }
 
 /// The node index of interior child `c` of `node` (`Ok`), or the triangle slots of a
@@ -232,16 +288,19 @@ fn child(node: &CwBvhNode, c: usize) -> Result<u32, std::ops::Range<u32>> {
 }
 
 /// The closest hit of each ray in `active` (bit `i` for `rays[i]`): distance and
-/// triangle slot, as [`super::closest_avx2`] finds it for that ray alone.
+/// triangle slot, as [`super::closest_avx2`] finds it for that ray alone, except
+/// perhaps for the rays of the second result, which met a tie (see
+/// [`super::Kernel::closest8`]).
 #[target_feature(enable = "avx2")]
 pub(crate) fn closest8_avx2(
     nodes: &[CwBvhNode],
     tris: &[RtTri],
     rays: &[Ray; 8],
     active: u8,
-) -> [Option<(f32, u32)>; 8] {
+) -> ([Option<(f32, u32)>; 8], u8) {
     let pre: [RayPre; 8] = std::array::from_fn(|i| RayPre::new(&rays[i]));
     let soa = Soa::new(rays);
+    let octant = shared_octant(&pre, active as u32);
     let mut tmax = _mm256_setr_ps(
         rays[0].tmax,
         rays[1].tmax,
@@ -253,6 +312,8 @@ pub(crate) fn closest8_avx2(
         rays[7].tmax,
     );
     let mut best = [u32::MAX; 8];
+    let mut ties = 0u32;
+    let inf = _mm256_set1_ps(f32::INFINITY);
     // Entries: node, the rays that entered it, their nearest entry distance. Not
     // zeroed: only entries below `sp` are read.
     let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; STACK];
@@ -260,10 +321,12 @@ pub(crate) fn closest8_avx2(
     let (mut idx, mut lanes) = (0u32, active as u32);
     'walk: loop {
         let node = &nodes[idx as usize];
+        // Nodes are culled a margin beyond the nearest hit, so that a tie is met even
+        // where a node's entry distance rounds past the hit on its face.
         let mut far = [0f32; 8];
         // SAFETY: `far` holds 8 floats.
-        unsafe { _mm256_storeu_ps(far.as_mut_ptr(), tmax) };
-        let (per_child, near) = test_node(node, &pre, &far, lanes);
+        unsafe { _mm256_storeu_ps(far.as_mut_ptr(), widen8(tmax)) };
+        let (per_child, near) = test_node(node, &pre, &far, lanes, octant);
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
@@ -282,10 +345,19 @@ pub(crate) fn closest8_avx2(
                     let lm = lane_mask(rl);
                     for k in slots {
                         let (valid, t) = intersect8(&tris[k as usize], &soa);
-                        let upd = _mm256_and_ps(
-                            _mm256_and_ps(valid, lm),
-                            _mm256_cmp_ps::<_CMP_LT_OQ>(t, tmax),
+                        let hit = _mm256_and_ps(valid, lm);
+                        // About as near as the best so far (or as `tmax`): where
+                        // they are equal, which one wins depends on the order they
+                        // are met in.
+                        let close = _mm256_and_ps(
+                            _mm256_cmp_ps::<_CMP_LE_OQ>(t, widen8(tmax)),
+                            _mm256_cmp_ps::<_CMP_LE_OQ>(tmax, widen8(t)),
                         );
+                        ties |= bits_of(_mm256_and_ps(
+                            hit,
+                            _mm256_and_ps(close, _mm256_cmp_ps::<_CMP_LT_OQ>(t, inf)),
+                        ));
+                        let upd = _mm256_and_ps(hit, _mm256_cmp_ps::<_CMP_LT_OQ>(t, tmax));
                         let mut bits = _mm256_movemask_ps(upd) as u32;
                         if bits != 0 {
                             tmax = _mm256_blendv_ps(tmax, t, upd);
@@ -318,9 +390,10 @@ pub(crate) fn closest8_avx2(
             // SAFETY: as above.
             let (next, rl, t) = unsafe { stack[sp].assume_init() };
             // The rays whose nearest hit is not before every ray's entry.
-            let keep = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(tmax, _mm256_set1_ps(t)))
-                as u32
-                & rl;
+            let keep =
+                _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GE_OQ>(widen8(tmax), _mm256_set1_ps(t)))
+                    as u32
+                    & rl;
             if keep != 0 {
                 idx = next;
                 lanes = keep;
@@ -331,9 +404,104 @@ pub(crate) fn closest8_avx2(
     let mut far = [0f32; 8];
     // SAFETY: `far` holds 8 floats.
     unsafe { _mm256_storeu_ps(far.as_mut_ptr(), tmax) };
-    std::array::from_fn(|i| {
+    let hits = std::array::from_fn(|i| {
         (active >> i & 1 == 1 && best[i] != u32::MAX).then_some((far[i], best[i]))
-    })
+    });
+    (hits, (ties & active as u32) as u8)
+}
+
+/// [`super::Kernel::walk8`]: the rays walk the BVH together, nearest entry first, a
+/// node for the rays that entered it and are not finished, an entry skipped for the
+/// rays whose `tmax` has come to lie before it.
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) fn walk8_avx2(
+    nodes: &[CwBvhNode],
+    rays: &[Ray; 8],
+    active: u8,
+    tmax: &mut [f32; 8],
+    mut leaf: impl super::Leaf8,
+) {
+    if nodes.is_empty() || active == 0 {
+        return;
+    }
+    let pre: [RayPre; 8] = std::array::from_fn(|i| RayPre::new(&rays[i]));
+    let octant = shared_octant(&pre, active as u32);
+    let mut done = 0u32;
+    let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; STACK];
+    let mut sp = 0usize;
+    let (mut idx, mut lanes) = (0u32, active as u32);
+    loop {
+        let node = &nodes[idx as usize];
+        let (per_child, near) = test_node(node, &pre, tmax, lanes, octant);
+        let mut near_c = [0f32; 8];
+        // SAFETY: `near_c` holds 8 floats.
+        unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
+        let first = sp;
+        let mut cols = per_child;
+        while cols != 0 {
+            let c = cols.trailing_zeros() as usize / 8;
+            let rl = ((per_child >> (8 * c)) & 0xff) as u32 & !done;
+            cols &= !(0xffu64 << (8 * c));
+            if rl == 0 {
+                continue;
+            }
+            match child(node, c) {
+                Ok(next) => {
+                    stack[sp] = MaybeUninit::new((next, rl, near_c[c]));
+                    sp += 1;
+                }
+                Err(slots) => {
+                    for k in slots {
+                        // Only the rays whose range still reaches the leaf's box.
+                        let reach = rl & !done & reaching(tmax, near_c[c]);
+                        if reach != 0 {
+                            done |= leaf(k, reach as u8, tmax) as u32;
+                        }
+                    }
+                    if active as u32 & !done == 0 {
+                        return;
+                    }
+                }
+            }
+        }
+        // Nearest on top: insertion sort of the (at most 8) new entries.
+        for i in first + 1..sp {
+            // SAFETY: every entry below `sp` was written above.
+            let e = unsafe { stack[i].assume_init() };
+            let mut j = i;
+            // SAFETY: as above; `j - 1 >= first`.
+            while j > first && unsafe { stack[j - 1].assume_init().2 } < e.2 {
+                stack[j] = stack[j - 1];
+                j -= 1;
+            }
+            stack[j] = MaybeUninit::new(e);
+        }
+        loop {
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            // SAFETY: as above.
+            let (next, rl, t) = unsafe { stack[sp].assume_init() };
+            let keep = rl & !done & reaching(tmax, t);
+            if keep != 0 {
+                idx = next;
+                lanes = keep;
+                break;
+            }
+        }
+    }
+}
+
+/// The rays whose `tmax` is not before `t` (bit `i` for ray `i`).
+#[inline(always)]
+fn reaching(tmax: &[f32; 8], t: f32) -> u32 {
+    let mut m = 0;
+    for (i, &f) in tmax.iter().enumerate() {
+        m |= ((f >= t) as u32) << i;
+    }
+    m
 }
 
 /// The rays in `active` that something blocks within their range (bit `i` for
@@ -348,6 +516,7 @@ pub(crate) fn occluded8_avx2(
     let active = active as u32;
     let pre: [RayPre; 8] = std::array::from_fn(|i| RayPre::new(&rays[i]));
     let soa = Soa::new(rays);
+    let octant = shared_octant(&pre, active);
     let far: [f32; 8] = std::array::from_fn(|i| rays[i].tmax);
     // SAFETY: `far` holds 8 floats.
     let tmax = unsafe { _mm256_loadu_ps(far.as_ptr()) };
@@ -357,7 +526,7 @@ pub(crate) fn occluded8_avx2(
     let (mut idx, mut lanes) = (0u32, active);
     loop {
         let node = &nodes[idx as usize];
-        let (per_child, _) = test_node(node, &pre, &far, lanes);
+        let (per_child, _) = test_node(node, &pre, &far, lanes, octant);
         let mut cols = per_child;
         while cols != 0 {
             let c = cols.trailing_zeros() as usize / 8;
