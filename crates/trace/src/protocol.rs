@@ -49,6 +49,7 @@ fn frame_with(bvh: &MeshBvh, view: &ProtocolView, rgba: &mut [u8], packets: bool
     let frame = Frame {
         bvh,
         rays: view.camera.ray_generator(view.width, view.height),
+        rays8: Rays8::new(&view.camera, view.width, view.height),
         light: Vec3A::from(view.light),
         ambient: view.ambient,
         width: w,
@@ -85,6 +86,7 @@ impl KernelJob for Band<'_, '_> {
 struct Frame<'a> {
     bvh: &'a MeshBvh,
     rays: konstrukt_math::RayGenerator,
+    rays8: Rays8,
     light: Vec3A,
     ambient: f32,
     width: usize,
@@ -158,16 +160,20 @@ impl Frame<'_> {
                 for x0 in (bx..x_end).step_by(4) {
                     // Lane `i` is pixel (x0 + i % 4, j + i / 4); lane 0 always exists.
                     let at = |i: usize| (x0 + i % 4, j + i / 4);
-                    let first = self.primary(x0, y0 + j);
-                    let mut rays = [first; 8];
                     let mut active = 1u8;
-                    for (i, ray) in rays.iter_mut().enumerate().skip(1) {
+                    for i in 1..8 {
                         let (x, jj) = at(i);
                         if x < x_end && jj < rows {
-                            *ray = self.primary(x, y0 + jj);
                             active |= 1 << i;
                         }
                     }
+                    // Lanes off get lane 0's pixel, so that every ray is a real one.
+                    let pixel = |i: usize| {
+                        let (x, jj) = if active >> i & 1 == 1 { at(i) } else { at(0) };
+                        ((x as f32 + 0.5), ((y0 + jj) as f32 + 0.5))
+                    };
+                    let rays = self.rays8.rays(std::array::from_fn(pixel));
+                    let first = rays[0];
                     let hits = bvh.closest8_with(kernel, &rays, active);
                     let mut shadows = [first; 8];
                     let mut n_dot_l = [0f32; 8];
@@ -221,6 +227,72 @@ impl Frame<'_> {
             }
         }
         shadow_rays
+    }
+}
+
+/// [`konstrukt_math::RayGenerator`] for eight pixels at once: the same arithmetic
+/// (glam's `Vec3` operations written out per component, in their order, and obvhs's
+/// `Ray::new` for the inverse direction) on arrays, which the compiler turns into
+/// 8-wide instructions, so the same bits as [`Frame::primary`] (unit-tested).
+#[derive(Clone, Copy, Debug)]
+struct Rays8 {
+    origin: Vec3A,
+    forward: Vec3,
+    right: Vec3,
+    up: Vec3,
+    sx_scale: f32,
+    sy_scale: f32,
+}
+
+impl Rays8 {
+    /// As `Camera::ray_generator` computes its fields.
+    fn new(camera: &Camera, width: u32, height: u32) -> Self {
+        let ty = (camera.vfov_deg.to_radians() * 0.5).tan();
+        let tx = ty * width as f32 / height as f32;
+        Self {
+            origin: camera.position.into(),
+            forward: camera.forward(),
+            right: camera.right() * tx,
+            up: camera.up() * ty,
+            sx_scale: 2.0 / width as f32,
+            sy_scale: 2.0 / height as f32,
+        }
+    }
+
+    /// The primary rays through the image points `points` (pixel units).
+    #[inline(always)]
+    fn rays(&self, points: [(f32, f32); 8]) -> [Ray; 8] {
+        let (f, r, u) = (self.forward, self.right, self.up);
+        let mut d = [[0f32; 8]; 3];
+        let mut inv = [[0f32; 8]; 3];
+        for (i, &(x, y)) in points.iter().enumerate() {
+            let sx = x * self.sx_scale - 1.0;
+            let sy = 1.0 - y * self.sy_scale;
+            // `(f + r·sx + u·sy).normalize()`: `v · (1 / sqrt(v·v))`.
+            let v = [
+                f.x + r.x * sx + u.x * sy,
+                f.y + r.y * sx + u.y * sy,
+                f.z + r.z * sx + u.z * sy,
+            ];
+            let rcp = 1.0 / (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            for k in 0..3 {
+                let dk = v[k] * rcp;
+                d[k][i] = dk;
+                // obvhs's `safe_inverse`.
+                inv[k][i] = if dk.abs() <= f32::EPSILON {
+                    dk.signum() / f32::EPSILON
+                } else {
+                    1.0 / dk
+                };
+            }
+        }
+        std::array::from_fn(|i| Ray {
+            origin: self.origin,
+            direction: Vec3A::new(d[0][i], d[1][i], d[2][i]),
+            inv_direction: Vec3A::new(inv[0][i], inv[1][i], inv[2][i]),
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        })
     }
 }
 
@@ -280,6 +352,50 @@ mod tests {
             .filter(|p| p[0] > 0 && p[0] <= (0.8f32 * 0.15 * 255.0).round() as u8)
             .count();
         assert!(dark > 100, "{dark}");
+    }
+
+    /// The eight-wide ray generation gives the bits of the camera's own, on odd sizes,
+    /// wide and narrow fields of view, and cameras looking along the axes (where
+    /// direction components are zero and the inverse takes obvhs's guard).
+    #[test]
+    fn eight_rays_at_once_are_the_cameras_rays() {
+        let cameras = [
+            (Vec3::new(0.0, 6.0, 14.0), Vec3::ZERO, 60.0, 1280, 720),
+            (
+                Vec3::new(3.0, -2.0, 1.0),
+                Vec3::new(-1.0, 0.5, 2.0),
+                17.0,
+                101,
+                67,
+            ),
+            (Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, 90.0, 64, 64),
+            (Vec3::new(2.0, 0.0, 0.0), Vec3::ZERO, 45.0, 33, 7),
+        ];
+        let mut checked = 0;
+        for (eye, target, fov, w, h) in cameras {
+            let camera = Camera::look_at(eye, target, Vec3::Y, fov, 0.1, 100.0);
+            let generator = camera.ray_generator(w, h);
+            let rays8 = Rays8::new(&camera, w, h);
+            for y in (0..h).step_by(3) {
+                for x in (0..w).step_by(8) {
+                    let pts: [(f32, f32); 8] = std::array::from_fn(|i| {
+                        ((x + i as u32).min(w - 1) as f32 + 0.5, y as f32 + 0.5)
+                    });
+                    for (p, got) in pts.iter().zip(rays8.rays(pts)) {
+                        let r = generator.ray(p.0, p.1);
+                        let want = Ray::new(r.origin.into(), r.dir.into(), 0.0, f32::INFINITY);
+                        let bits = |r: &Ray| {
+                            [r.origin, r.direction, r.inv_direction]
+                                .map(|v| v.to_array().map(f32::to_bits))
+                        };
+                        assert_eq!(bits(&got), bits(&want), "pixel {p:?}");
+                        assert_eq!((got.tmin, got.tmax), (want.tmin, want.tmax));
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 10_000, "{checked}");
     }
 
     #[test]

@@ -521,12 +521,16 @@ pub(crate) fn occluded8_avx2(
     // SAFETY: `far` holds 8 floats.
     let tmax = unsafe { _mm256_loadu_ps(far.as_ptr()) };
     let mut done = 0u32;
-    let mut stack = [const { MaybeUninit::<(u32, u32)>::uninit() }; STACK];
+    let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; STACK];
     let mut sp = 0usize;
     let (mut idx, mut lanes) = (0u32, active);
     loop {
         let node = &nodes[idx as usize];
-        let (per_child, _) = test_node(node, &pre, &far, lanes, octant);
+        let (per_child, near) = test_node(node, &pre, &far, lanes, octant);
+        let mut near_c = [0f32; 8];
+        // SAFETY: `near_c` holds 8 floats.
+        unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
+        let first = sp;
         let mut cols = per_child;
         while cols != 0 {
             let c = cols.trailing_zeros() as usize / 8;
@@ -537,7 +541,7 @@ pub(crate) fn occluded8_avx2(
             }
             match child(node, c) {
                 Ok(next) => {
-                    stack[sp] = MaybeUninit::new((next, rl));
+                    stack[sp] = MaybeUninit::new((next, rl, near_c[c]));
                     sp += 1;
                 }
                 Err(slots) => {
@@ -557,13 +561,26 @@ pub(crate) fn occluded8_avx2(
                 }
             }
         }
+        // Nearest on top, as for closest hits: an occluder near the ray's origin (the
+        // surface's own neighbourhood) is found sooner.
+        for i in first + 1..sp {
+            // SAFETY: every entry below `sp` was written above.
+            let e = unsafe { stack[i].assume_init() };
+            let mut j = i;
+            // SAFETY: as above; `j - 1 >= first`.
+            while j > first && unsafe { stack[j - 1].assume_init().2 } < e.2 {
+                stack[j] = stack[j - 1];
+                j -= 1;
+            }
+            stack[j] = MaybeUninit::new(e);
+        }
         loop {
             if sp == 0 {
                 return done as u8;
             }
             sp -= 1;
             // SAFETY: every entry below the old `sp` was written above.
-            let (next, rl) = unsafe { stack[sp].assume_init() };
+            let (next, rl, _) = unsafe { stack[sp].assume_init() };
             if rl & !done != 0 {
                 idx = next;
                 lanes = rl & !done;
