@@ -418,12 +418,18 @@ impl<'a> TileRenderer<'a> {
                 return None;
             }
             for i in (0..w).step_by(4) {
-                let block: Vec<(usize, usize)> = (0..8)
-                    .map(|k| (i + k % 4, j + k / 4))
-                    .filter(|&(x, y)| x < w && y < h)
-                    .collect();
+                let mut block = [(0usize, 0usize); 8];
+                let mut count = 0;
+                for k in 0..8 {
+                    let (x, y) = (i + k % 4, j + k / 4);
+                    if x < w && y < h {
+                        block[count] = (x, y);
+                        count += 1;
+                    }
+                }
+                let block = &block[..count];
                 points.clear();
-                for &(x, y) in &block {
+                for &(x, y) in block {
                     self.grid_points(r.x + x as u32, r.y + y as u32, &mut points);
                 }
                 self.samples(&points, &mut colors);
