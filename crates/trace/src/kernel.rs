@@ -105,9 +105,12 @@ pub(crate) trait Kernel: Copy {
 }
 
 /// How much farther than a ray's nearest hit, relative to its distance, a packet
-/// still looks for a second hit as near (see [`Kernel::closest8`]): more than the
-/// rounding of a node's entry distance past a hit on the node's face.
-pub(crate) const TIE_MARGIN: f32 = 1.0 / 1024.0;
+/// still looks for a second hit as near (see [`Kernel::closest8`]): far more than the
+/// rounding of a node's entry distance past a hit on the node's face (a few units in
+/// the last place of the distances it is computed from), and small enough that few
+/// rays meet two faces that close (with 1/1024, a third of the closest-hit time of the
+/// Kings Castle went into tracing such rays again alone).
+pub(crate) const TIE_MARGIN: f32 = 1.0 / 16384.0;
 
 /// `t` and a margin beyond it in which a hit counts as a possible tie with `t`.
 #[inline(always)]
