@@ -25,6 +25,10 @@
 //!   finished tile is handed to a callback (a progress bar, a window) and a cancel flag
 //!   stops the work within a tile. A pixel's value depends only on its own samples,
 //!   summed in a fixed order, so the image is byte-identical on any number of threads.
+//!   Where no part lets light through, samples are traced eight at a time: the primary
+//!   rays walk both levels together, then each light's shadow rays; a ray that meets
+//!   two faces at about the same distance (where the first found wins) is traced again
+//!   alone, so the picture is the one of one ray at a time, byte for byte.
 //! - **The benchmark** ([`protocol_frame`]) traces a frame of the benchmark protocol in
 //!   docs/BENCHMARKS.md (task `trace`) on a single bottom-level BVH, the same kernel the scene tracer's inner loop runs.
 //!   With AVX2 it traces 4×2-pixel packets of eight rays through the BVH together, primary
