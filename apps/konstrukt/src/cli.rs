@@ -264,6 +264,11 @@ pub struct BenchArgs {
     #[arg(long, requires = "model", conflicts_with = "no_lod", value_name = "PIXELS",
           value_parser = parse_lod_pixels)]
     pub cap_pixels: Option<f32>,
+    /// With --scene: draw the tubes and posts under bricks even where the eye is on
+    /// the closed side of their free end (part of the level of detail, on unless
+    /// --no-lod or this).
+    #[arg(long, requires = "model", conflicts_with = "no_lod")]
+    pub keep_inner: bool,
     /// With --scene: write the camera the model was drawn with, as a protocol camera
     /// file, so that a peer can draw the model flattened to OBJ from the same view.
     #[arg(long, requires = "model", value_name = "FILE")]

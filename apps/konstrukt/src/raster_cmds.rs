@@ -175,6 +175,7 @@ fn bench_scene(args: &BenchArgs, model: &Path) -> Result<()> {
             .with_culling(culling)
             .with_stud_lod(lod)
             .with_stud_cap(cap)
+            .with_skip_inner(!args.keep_inner)
     };
     let (threads, (times, rgba, stats)) = time_frames(args, &scene, &settings)?;
     let (median, min) = median_min(&times);
@@ -197,6 +198,7 @@ fn bench_scene(args: &BenchArgs, model: &Path) -> Result<()> {
         "stud_cap_px": cap,
         "studs_low": stats.studs_low,
         "studs_cap": stats.studs_cap,
+        "inner_skipped": stats.inner_skipped,
         "width": width,
         "height": height,
         "frames": times.len(),

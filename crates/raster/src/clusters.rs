@@ -25,7 +25,9 @@
 //! Built once per distinct mesh and kept between frames by [`ClusterCache`].
 
 use crate::cull::MeshInfo;
-use crate::lod::{LodStud, lod_paints, push_low_stud, stud_sphere};
+use crate::lod::{
+    InnerStud, LodStud, enclosed, free_end_plane, lod_paints, push_low_stud, stud_sphere,
+};
 use konstrukt_math::Aabb;
 use konstrukt_mesh::Mesh;
 use rayon::prelude::*;
@@ -84,6 +86,14 @@ pub(crate) struct Clustered {
     pub cluster_stud: Vec<u32>,
     /// Per run of lines, likewise.
     pub run_stud: Vec<u32>,
+    /// The tubes and posts that the level of detail skips when the eye is on the
+    /// closed side of their free end, in the order of their triangles (see `lod`).
+    pub inner: Vec<InnerStud>,
+    /// Per cluster, the index in [`Clustered::inner`] of the tube or post it belongs
+    /// to, or [`NO_STUD`].
+    pub cluster_inner: Vec<u32>,
+    /// Per run of lines, likewise.
+    pub run_inner: Vec<u32>,
 }
 
 /// In [`Clustered::cluster_stud`] and [`Clustered::run_stud`]: no stud.
@@ -246,14 +256,52 @@ impl Clustered {
             }
             lod.push(stud);
         }
+        // The tubes and posts under the part's top.
+        let mut inner: Vec<InnerStud> = Vec::new();
+        let mut cluster_inner = vec![NO_STUD; clusters.len()];
+        let mut run_inner = vec![NO_STUD; line_runs.len()];
+        let changed: Vec<[u32; 2]> = (studs.iter())
+            .filter(|r| r.kind != konstrukt_mesh::StudKind::Hollow)
+            .map(|r| r.triangles)
+            .collect();
+        for run in studs.iter().filter(|r| {
+            matches!(
+                r.kind,
+                konstrukt_mesh::StudKind::Tube | konstrukt_mesh::StudKind::Post
+            )
+        }) {
+            let Some(plane) = free_end_plane(&run.placement) else {
+                continue;
+            };
+            if !enclosed(mesh, run, &changed) {
+                continue;
+            }
+            let [c0, c1] = run.conditional_edges.map(|c| first_run(n_edges + c));
+            let stud = InnerStud {
+                clusters: run.triangles.map(first_cluster),
+                edge_runs: run.edges.map(first_run),
+                cond_runs: [c0, c1],
+                plane,
+            };
+            let index = inner.len() as u32;
+            for c in stud.clusters[0]..stud.clusters[1] {
+                cluster_inner[c as usize] = index;
+            }
+            for r in (stud.edge_runs[0]..stud.edge_runs[1]).chain(c0..c1) {
+                run_inner[r as usize] = index;
+            }
+            inner.push(stud);
+        }
         let low_edges = low.edges.len() as u32;
         for stud in &mut lod {
             stud.low_conds = stud.low_conds.map(|c| c + low_edges);
         }
-        let skip: Vec<[u32; 2]> = lod
-            .iter()
-            .map(|s| {
-                let [c0, c1] = s.clusters;
+        // Neither the studs that may be drawn with less detail nor the tubes that
+        // may be skipped stand for the mesh in the coarse depth buffer.
+        let skip: Vec<[u32; 2]> = (lod.iter().map(|s| s.clusters))
+            .chain(inner.iter().map(|s| s.clusters))
+            .filter(|[c0, c1]| c0 < c1)
+            .map(|[c0, c1]| {
                 [
                     clusters[c0 as usize].tris[0],
                     clusters[c1 as usize - 1].tris[1],
@@ -269,6 +317,9 @@ impl Clustered {
             studs: lod,
             cluster_stud,
             run_stud,
+            inner,
+            cluster_inner,
+            run_inner,
         }
     }
 }

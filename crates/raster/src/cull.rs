@@ -147,6 +147,12 @@ pub struct RenderStats {
     pub studs_low: usize,
     /// Of those, the studs drawn as a cap.
     pub studs_cap: usize,
+    /// Tubes and posts under bricks and plates not drawn because the eye is on the
+    /// closed side of their free end (with the level of detail on; see
+    /// [`RenderSettings::stud_lod`]).
+    ///
+    /// [`RenderSettings::stud_lod`]: crate::RenderSettings::stud_lod
+    pub inner_skipped: usize,
 }
 
 impl RenderStats {
@@ -579,7 +585,20 @@ pub(crate) fn cull<'a>(
                     .collect();
                 low.iter().any(|l| *l != Level::Full).then_some(low)
             });
-            Some(Plan { split, low })
+            // Tubes and posts are skipped only where the walls and top around them are
+            // opaque: not in a translucent part, nor in one with translucent faces.
+            let opaque = item.alpha.is_none() && !item.glazed;
+            let inner = (lod.filter(|v| v.skip_inner && opaque && !shape.inner.is_empty()))
+                .and_then(|view| {
+                    // The walls hide a tube from an eye outside the mesh's box only.
+                    let eye = item.model.inverse().transform_point3(view.eye);
+                    let outside = !shape.info.bounds.contains(eye);
+                    let hidden: Vec<bool> = (shape.inner.iter())
+                        .map(|s| outside && s.hidden_from(eye))
+                        .collect();
+                    hidden.iter().any(|h| *h).then_some(hidden)
+                });
+            Some(Plan { split, low, inner })
         })
         .collect();
     for s in plans.iter().flatten().filter_map(|p| p.split.as_ref()) {
@@ -606,6 +625,8 @@ pub(crate) fn cull<'a>(
 struct Plan {
     split: Option<Split>,
     low: Option<Vec<Level>>,
+    /// Per tube or post of the mesh, whether it is skipped (`None`: none is).
+    inner: Option<Vec<bool>>,
 }
 
 /// A piece of an item: from the clustered mesh or its low-detail studs, a range of
@@ -651,7 +672,8 @@ fn pieces<'a>(
         .and_then(|s| s.lines.as_deref())
         .filter(|_| item.line_count > 0);
     let low = plan.low.as_deref();
-    if tris.is_none() && lines.is_none() && low.is_none() {
+    let inner = plan.inner.as_deref();
+    if tris.is_none() && lines.is_none() && low.is_none() && inner.is_none() {
         out.push(item); // nothing dropped
         return;
     }
@@ -659,14 +681,18 @@ fn pieces<'a>(
         Some(l) if s != NO_STUD => l[s as usize],
         _ => Level::Full,
     };
+    let skipped = |s: u32| matches!(inner, Some(h) if s != NO_STUD && h[s as usize]);
+    if let Some(h) = inner {
+        stats.inner_skipped += h.iter().filter(|h| **h).count();
+    }
 
     // Triangles.
-    if tris.is_none() && low.is_none() {
+    if tris.is_none() && low.is_none() && inner.is_none() {
         let mut sub = item.clone(); // every triangle: its own mesh
         sub.line_count = 0;
         out.push(sub);
     } else {
-        let kept = |c: usize| tris.is_none_or(|k| k[c]);
+        let kept = |c: usize| tris.is_none_or(|k| k[c]) && !skipped(shape.cluster_inner[c]);
         let mut list: Vec<Piece> = Vec::new();
         let mut c = 0;
         while c < shape.clusters.len() {
@@ -724,7 +750,7 @@ fn pieces<'a>(
     if item.line_count == 0 {
         return; // lines off
     }
-    let kept = |r: usize| lines.is_none_or(|k| k[r]);
+    let kept = |r: usize| lines.is_none_or(|k| k[r]) && !skipped(shape.run_inner[r]);
     let mut list: Vec<Piece> = Vec::new();
     let mut r = 0;
     while r < shape.line_runs.len() {

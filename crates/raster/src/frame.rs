@@ -66,6 +66,12 @@ pub struct RenderSettings {
     /// (the default): never; the design view uses [`STUD_CAP_PIXELS`]. Meant to be
     /// below [`RenderSettings::stud_lod`].
     pub stud_cap: f32,
+    /// Part of the level of detail, so only when [`RenderSettings::stud_lod`] or
+    /// [`RenderSettings::stud_cap`] is set: skip the tubes and posts under opaque
+    /// bricks and plates (LDraw's `stud4.dat` and `stud3.dat`) when the eye is on the
+    /// closed side of their free end, where the part's walls and top hide them. On by
+    /// default (it does nothing while both are 0).
+    pub skip_inner: bool,
 }
 
 /// The design view's [`RenderSettings::stud_lod`]: studs below this many pixels across
@@ -104,6 +110,7 @@ impl RenderSettings {
             culling: Culling::ALL,
             stud_lod: 0.0,
             stud_cap: 0.0,
+            skip_inner: true,
         }
     }
 
@@ -142,6 +149,13 @@ impl RenderSettings {
     /// ([`RenderSettings::stud_cap`]; 0: off).
     pub fn with_stud_cap(mut self, pixels: f32) -> Self {
         self.stud_cap = pixels;
+        self
+    }
+
+    /// The same settings with tubes and posts skipped where hidden, or not
+    /// ([`RenderSettings::skip_inner`]).
+    pub fn with_skip_inner(mut self, on: bool) -> Self {
+        self.skip_inner = on;
         self
     }
 

@@ -12,7 +12,7 @@
 //! changes only where a small stud's outline does, by the bound that
 //! `docs/PERFORMANCE.md` documents and `tests/lod.rs` checks.
 
-use konstrukt_math::glam::{Affine3A, Mat3, Mat4, Vec3};
+use konstrukt_math::glam::{Affine3A, Mat3, Mat4, Vec3, Vec4};
 use konstrukt_mesh::{ConditionalLine, EdgeLine, Mesh, Paint, StudKind, StudRun};
 
 /// Sides of a low-detail stud.
@@ -50,6 +50,138 @@ pub(crate) struct LodStud {
     pub reach: f32,
 }
 
+/// How far, in the primitive's own units (its height is 4), the eye must be on the
+/// closed side of a tube's or post's free end for the tube to be skipped: an eighth of
+/// its height, so that an opening seen nearly edge-on still draws what is inside.
+pub(crate) const INNER_MARGIN: f32 = 0.5;
+
+/// A tube or a post under a brick or plate ([`StudKind::Tube`], [`StudKind::Post`]):
+/// where its geometry lies among the mesh's clusters and runs of lines, and the plane
+/// of its free end. Such a primitive stands under the part's top, inside its walls,
+/// and reaches down to the open bottom; seen from the closed side of that opening
+/// (the eye above the plane of the free end, in the primitive's frame) the walls and
+/// the top hide it, and with the level of detail on it is not drawn.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct InnerStud {
+    /// Its clusters (first and one past the last).
+    pub clusters: [u32; 2],
+    /// Its runs of edges, then of conditional edges, among the mesh's runs of lines.
+    pub edge_runs: [u32; 2],
+    pub cond_runs: [u32; 2],
+    /// In the mesh's frame, `plane.xyz · p + plane.w` is the height of `p` above the
+    /// free end in the primitive's own frame (`y + 4`, the free end at `y = −4` and
+    /// the end that meets the part's top at `y = 0`).
+    pub plane: Vec4,
+}
+
+impl InnerStud {
+    /// Whether it is skipped for an eye at `eye` (in the mesh's frame): the eye is on
+    /// the closed side of the free end by [`INNER_MARGIN`] (`false` for a NaN).
+    #[inline]
+    pub fn hidden_from(&self, eye: Vec3) -> bool {
+        self.plane.truncate().dot(eye) + self.plane.w > INNER_MARGIN
+    }
+}
+
+/// The plane of [`InnerStud::plane`] for a primitive placed with `placement`, or `None`
+/// if the placement cannot be inverted.
+pub(crate) fn free_end_plane(placement: &Affine3A) -> Option<Vec4> {
+    let det = placement.matrix3.determinant();
+    if !det.is_finite() || det.abs() < 1e-12 || !placement.is_finite() {
+        return None;
+    }
+    let inv = placement.inverse();
+    let row = Mat3::from(inv.matrix3).row(1);
+    let plane = row.extend(inv.translation.y + HEIGHT);
+    plane.is_finite().then_some(plane)
+}
+
+/// Directions of the rays that [`enclosed`] casts, in the primitive's own frame: the
+/// axis towards the closed side, then rings at 60°, 30° and 6° from the plane of the
+/// free end.
+fn enclosure_directions() -> Vec<Vec3> {
+    let mut dirs = vec![Vec3::Y];
+    for (ring, elevation) in [60.0f32, 30.0, 6.0].into_iter().enumerate() {
+        let (sy, cy) = elevation.to_radians().sin_cos();
+        for k in 0..8 {
+            let a = (k as f32 + 0.5 * ring as f32) * std::f32::consts::TAU / 8.0;
+            dirs.push(Vec3::new(cy * a.cos(), sy, cy * a.sin()));
+        }
+    }
+    dirs
+}
+
+/// Whether the tube or post `run` of `mesh` is enclosed by the rest of the mesh on
+/// the closed side of its free end: from points of it (up to 32 of its vertices),
+/// every ray in a set of directions into that side ([`enclosure_directions`]) meets a
+/// triangle of the mesh that faces along the ray (one an eye out there would see;
+/// either side for a mesh that does not cull back faces), none of them in the ranges
+/// `exclude` (the tubes and studs the level of detail may change). A brick's or
+/// plate's tubes are; a post that is a minifig's hand or the end of a bar is not.
+/// A sampled test, not a proof: what it lets through is measured by `tests/lod.rs`.
+pub(crate) fn enclosed(mesh: &Mesh, run: &StudRun, exclude: &[[u32; 2]]) -> bool {
+    let [t0, t1] = run.triangles.map(|t| t as usize);
+    let mut points: Vec<u32> = mesh.indices[t0..t1].iter().flatten().copied().collect();
+    points.sort_unstable();
+    points.dedup();
+    if points.is_empty() {
+        return false;
+    }
+    let stride = points.len().div_ceil(32);
+    let m = Mat3::from(run.placement.matrix3);
+    let dirs: Vec<Vec3> = (enclosure_directions().into_iter())
+        .map(|d| (m * d).normalize_or_zero())
+        .collect();
+    if dirs.contains(&Vec3::ZERO) {
+        return false;
+    }
+    let excluded = |t: usize| {
+        exclude
+            .iter()
+            .any(|&[a, b]| (a as usize..b as usize).contains(&t))
+    };
+    let others: Vec<([Vec3; 3], Vec3)> = (0..mesh.triangle_count())
+        .filter(|&t| !excluded(t))
+        .map(|t| {
+            let [a, b, c] = mesh.triangle(t);
+            ([a, b, c], (b - a).cross(c - a))
+        })
+        .filter(|(_, n)| n.length_squared() > 0.0)
+        .collect();
+    let two_sided = !mesh.cull_back_faces;
+    points.iter().step_by(stride).all(|&i| {
+        let p = mesh.positions[i as usize];
+        dirs.iter().all(|&d| {
+            (others.iter()).any(|(tri, n)| (two_sided || n.dot(d) > 0.0) && ray_hits(p, d, tri))
+        })
+    })
+}
+
+/// Whether the ray from `p` along `d` meets triangle `tri` (Möller and Trumbore) at
+/// a positive distance.
+fn ray_hits(p: Vec3, d: Vec3, tri: &[Vec3; 3]) -> bool {
+    let e1 = tri[1] - tri[0];
+    let e2 = tri[2] - tri[0];
+    let h = d.cross(e2);
+    let det = e1.dot(h);
+    if det.abs() < 1e-12 {
+        return false;
+    }
+    let inv = 1.0 / det;
+    let s = p - tri[0];
+    let u = s.dot(h) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return false;
+    }
+    let q = s.cross(e1);
+    let v = d.dot(q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return false;
+    }
+    let t = e2.dot(q) * inv;
+    t > 1e-4 * (1.0 + p.abs().max_element())
+}
+
 /// What decides a stud's detail in one frame: the camera and the threshold.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LodView {
@@ -65,6 +197,8 @@ pub(crate) struct LodView {
     pub pixels: f32,
     /// ... and below this many as its cap alone.
     pub cap_pixels: f32,
+    /// Whether hidden tubes and posts are skipped ([`InnerStud`]).
+    pub skip_inner: bool,
 }
 
 /// How a stud is drawn in one frame.
@@ -339,6 +473,7 @@ mod tests {
             near: 0.1,
             pixels: 4.0,
             cap_pixels: 2.0,
+            skip_inner: true,
         };
         // Diameter 12 at focal 100: 4 pixels at a depth of 300 (the nearest point of
         // the stud), 2 pixels at 600.
@@ -351,6 +486,145 @@ mod tests {
         let scaled = view(600.0).level(&stud, &Mat4::IDENTITY, 3.0);
         assert_eq!(scaled, Level::Full, "three times as large");
     }
+
+    /// The starter library's mesh of `name`, if it has the part.
+    fn starter_part(name: &str) -> Option<std::sync::Arc<Mesh>> {
+        use konstrukt_ldraw::{Library, Limits};
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/ldraw");
+        let lib = Library::open(&root).expect("the starter library");
+        lib.part_mesh(name, &Limits::default()).ok()
+    }
+
+    #[test]
+    fn a_bricks_tubes_are_enclosed_and_a_lone_tube_is_not() {
+        let mut inner = 0;
+        for name in ["3001.dat", "3003.dat", "3004.dat", "3010.dat", "3020.dat"] {
+            let Some(mesh) = starter_part(name) else {
+                continue;
+            };
+            let studs: Vec<[u32; 2]> = mesh.studs.iter().map(|r| r.triangles).collect();
+            for run in &mesh.studs {
+                if matches!(run.kind, StudKind::Tube | StudKind::Post) {
+                    inner += 1;
+                    assert!(enclosed(&mesh, run, &studs), "{name}: {run:?}");
+                    // The same tube with nothing around it is not.
+                    let [t0, t1] = run.triangles.map(|t| t as usize);
+                    let alone = Mesh {
+                        indices: mesh.indices[t0..t1].to_vec(),
+                        ..(*mesh).clone()
+                    };
+                    let lone = StudRun {
+                        triangles: [0, (t1 - t0) as u32],
+                        ..*run
+                    };
+                    assert!(!enclosed(&alone, &lone, &[]), "{name}: alone");
+                }
+            }
+        }
+        assert!(inner >= 3, "the bricks have tubes or posts: {inner}");
+    }
+
+    #[test]
+    fn a_tube_is_hidden_from_the_closed_side_of_its_free_end() {
+        // A post placed as in a 1×2 brick: own y = −4 (the free end) at the brick's
+        // bottom (y = 24), own y = 0 at its top's underside (y = 4).
+        let placement = Affine3A::from_cols(
+            Vec3::X.into(),
+            Vec3::new(0.0, -5.0, 0.0).into(),
+            Vec3::Z.into(),
+            Vec3::new(0.0, 4.0, 0.0).into(),
+        );
+        let plane = free_end_plane(&placement).expect("invertible");
+        let stud = InnerStud {
+            clusters: [0, 1],
+            edge_runs: [0, 0],
+            cond_runs: [0, 0],
+            plane,
+        };
+        assert!(stud.hidden_from(Vec3::new(30.0, -100.0, 40.0)), "above");
+        assert!(
+            stud.hidden_from(Vec3::new(300.0, 20.0, 0.0)),
+            "beside, above the bottom"
+        );
+        assert!(
+            !stud.hidden_from(Vec3::new(300.0, 23.0, 0.0)),
+            "within the margin"
+        );
+        assert!(!stud.hidden_from(Vec3::new(0.0, 100.0, 50.0)), "below");
+        assert!(!stud.hidden_from(Vec3::NAN));
+        assert!(free_end_plane(&Affine3A::from_scale(Vec3::ZERO)).is_none());
+    }
+
+    /// Bricks seen from above skip their tubes and posts and draw the same bytes as
+    /// with them; seen from below (the tubes in view) they skip none.
+    #[test]
+    fn skipped_tubes_do_not_show_from_above_and_stay_from_below() {
+        use crate::{Rasterizer, RenderSettings};
+        use konstrukt_math::{Camera, Color, Transform};
+        use konstrukt_scene::{Light, Material, Overlay, RenderScene};
+
+        let scene = |eye: Vec3| {
+            let camera = Camera::look_at(eye, Vec3::ZERO, Vec3::Y, 50.0, 0.1, 100.0);
+            let mut scene =
+                RenderScene::new(vec![Light::white(Vec3::new(4.0, 9.0, 6.0))], 0.2, camera);
+            let mut k = 0;
+            for name in ["3001.dat", "3003.dat", "3004.dat", "3010.dat"] {
+                let Some(mesh) = starter_part(name) else {
+                    continue;
+                };
+                for j in 0..2 {
+                    let at = Vec3::new(k as f32 * 5.0 - 7.0, 0.0, j as f32 * 4.5 - 2.0);
+                    let turn = Quat::from_rotation_y(0.7 * k as f32 + j as f32);
+                    let scale = Vec3::new(if j == 1 { -1.0 } else { 1.0 }, 1.0, 1.0);
+                    let material = Material {
+                        color: Color::rgb(0.2 + 0.2 * k as f32, 0.5, 0.8),
+                        ..Material::default()
+                    };
+                    let transform = Transform::new(at, turn, scale);
+                    scene.push((2 * k + j) as u32, mesh.clone(), transform, material, None);
+                }
+                k += 1;
+            }
+            assert!(k >= 2, "the starter library has bricks");
+            scene
+        };
+        // Part meshes are +Y up, a stud pitch apart per unit.
+        let above = scene(Vec3::new(3.0, 14.0, 9.0));
+        let below = scene(Vec3::new(2.0, -12.0, 7.0));
+        for ssaa in [1, 2] {
+            let lod = RenderSettings::new(320, 200)
+                .with_ssaa(ssaa)
+                .with_stud_lod(STUD_PIXELS_FOR_TEST);
+            let draw = |scene: &RenderScene, settings: &RenderSettings| {
+                let mut r = Rasterizer::new();
+                r.render(scene, &Overlay::none(), settings);
+                (r.frame().clone(), r.stats())
+            };
+            let (skipped, stats) = draw(&above, &lod);
+            let (kept, kept_stats) = draw(&above, &lod.with_skip_inner(false));
+            assert!(stats.inner_skipped >= 8, "{stats:?}");
+            assert_eq!(kept_stats.inner_skipped, 0);
+            assert!(stats.triangles_drawn < kept_stats.triangles_drawn);
+            let covered = skipped
+                .ids()
+                .iter()
+                .filter(|&&id| id != crate::NO_PART)
+                .count();
+            assert!(covered > 4000, "{covered}");
+            assert!(
+                skipped == kept,
+                "ssaa {ssaa}: a skipped tube showed from above"
+            );
+            let (_, from_below) = draw(&below, &lod);
+            assert_eq!(from_below.inner_skipped, 0, "{from_below:?}");
+            // Without the level of detail nothing is skipped.
+            let (_, full) = draw(&above, &RenderSettings::new(320, 200));
+            assert_eq!(full.inner_skipped, 0);
+        }
+    }
+
+    /// A stud threshold that some studs of the test scenes are below.
+    const STUD_PIXELS_FOR_TEST: f32 = 8.0;
 
     /// `mesh` with every solid stud replaced by its low-detail geometry, as one mesh
     /// drawn whole: what the rasterizer must draw when every stud is low.

@@ -146,6 +146,7 @@ impl Rasterizer {
                 near: camera.near,
                 pixels: settings.stud_lod,
                 cap_pixels: settings.stud_cap,
+                skip_inner: settings.skip_inner,
             });
             cull(&mut items, &shapes, settings, &vp, lod.as_ref(), &mut stats);
         }

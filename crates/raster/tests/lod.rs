@@ -87,11 +87,12 @@ fn small_studs_change_few_pixels_at_the_default_view() {
         let (covered, changed, other) = differences(&full, &low);
         let pixels = (w * h) as f64;
         println!(
-            "{file} at {w}×{h}: {} studs low ({} caps), {} of {} triangles and {} of {} lines drawn \
+            "{file} at {w}×{h}: {} studs low ({} caps), {} tubes and posts skipped, {} of {} triangles and {} of {} lines drawn \
              (full detail: {} and {}); {changed} pixels changed, {other} show another \
              part, of {covered} covered",
             stats.studs_low,
             stats.studs_cap,
+            stats.inner_skipped,
             stats.triangles_drawn,
             stats.triangles,
             stats.lines_drawn,
