@@ -26,10 +26,12 @@
 
 use crate::cull::MeshInfo;
 use crate::lod::{
-    InnerStud, LodStud, enclosed, free_end_plane, lod_paints, push_low_stud, stud_sphere,
+    InnerStud, LodStud, Shell, enclosed, free_end_plane, inside, lod_paints, push_low_stud,
+    stud_sphere,
 };
 use konstrukt_math::Aabb;
-use konstrukt_mesh::Mesh;
+use konstrukt_math::glam::Vec4;
+use konstrukt_mesh::{Mesh, StudKind};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::{Arc, Weak};
@@ -126,7 +128,37 @@ impl Clustered {
                 fits
             })
             .collect();
-        let tri_cuts: Vec<u32> = studs.iter().flat_map(|r| r.triangles).collect();
+        // The tubes and posts under the part's top that the rest of it encloses, and
+        // what else lies inside it with them (see `lod::inside`).
+        let stud_tris: Vec<[u32; 2]> = studs.iter().map(|r| r.triangles).collect();
+        let shell = Shell::new(mesh, &stud_tris, &[]);
+        let candidates: Vec<(&konstrukt_mesh::StudRun, Vec4)> = (studs.iter())
+            .filter(|r| matches!(r.kind, StudKind::Tube | StudKind::Post))
+            .filter_map(|r| Some((*r, free_end_plane(&r.placement)?)))
+            .filter(|(r, _)| enclosed(mesh, r, &shell))
+            .collect();
+        let mut inside_tris = match candidates.first() {
+            Some((first, _)) => inside(mesh, first, &stud_tris),
+            None => Vec::new(),
+        };
+        // Each tube again, without what is inside: it must be enclosed by what is drawn.
+        let shell = Shell::new(mesh, &stud_tris, &inside_tris);
+        let inner_runs: Vec<(&konstrukt_mesh::StudRun, Vec4)> = (candidates.iter().copied())
+            .filter(|(r, _)| enclosed(mesh, r, &shell))
+            .collect();
+        if inner_runs.first().map(|r| r.0.triangles) != candidates.first().map(|r| r.0.triangles) {
+            // What is inside was found from the first tube's side; without it, nothing.
+            inside_tris.clear();
+        }
+        let flips = |flags: &[bool]| -> Vec<u32> {
+            (1..flags.len())
+                .filter(|&k| flags[k] != flags[k - 1])
+                .map(|k| k as u32)
+                .collect()
+        };
+        let tri_cuts: Vec<u32> = (studs.iter().flat_map(|r| r.triangles))
+            .chain(flips(&inside_tris))
+            .collect();
         let line_cuts: Vec<u32> = studs
             .iter()
             .flat_map(|r| {
@@ -256,26 +288,11 @@ impl Clustered {
             }
             lod.push(stud);
         }
-        // The tubes and posts under the part's top.
+        // The tubes and posts under the part's top, and what lies inside with them.
         let mut inner: Vec<InnerStud> = Vec::new();
         let mut cluster_inner = vec![NO_STUD; clusters.len()];
         let mut run_inner = vec![NO_STUD; line_runs.len()];
-        let changed: Vec<[u32; 2]> = (studs.iter())
-            .filter(|r| r.kind != konstrukt_mesh::StudKind::Hollow)
-            .map(|r| r.triangles)
-            .collect();
-        for run in studs.iter().filter(|r| {
-            matches!(
-                r.kind,
-                konstrukt_mesh::StudKind::Tube | konstrukt_mesh::StudKind::Post
-            )
-        }) {
-            let Some(plane) = free_end_plane(&run.placement) else {
-                continue;
-            };
-            if !enclosed(mesh, run, &changed) {
-                continue;
-            }
+        for &(run, plane) in &inner_runs {
             let [c0, c1] = run.conditional_edges.map(|c| first_run(n_edges + c));
             let stud = InnerStud {
                 clusters: run.triangles.map(first_cluster),
@@ -292,6 +309,22 @@ impl Clustered {
             }
             inner.push(stud);
         }
+        if !inner.is_empty() {
+            // Triangles inside are hidden from the same side as the first tube. Lines
+            // inside are drawn: a face in front of them is pushed back by its polygon
+            // offset, at a slant by more than their depth behind it, so they show
+            // through in the picture in full detail and skipping them would change
+            // more pixels than the level of detail's bound allows.
+            let all = |flags: &[bool], [a, b]: [u32; 2]| {
+                a < b && (a as usize..b as usize).all(|k| flags.get(k).copied().unwrap_or(false))
+            };
+            for (c, cl) in clusters.iter().enumerate() {
+                let free = cluster_inner[c] == NO_STUD && cluster_stud[c] == NO_STUD;
+                if free && all(&inside_tris, cl.tris) {
+                    cluster_inner[c] = 0;
+                }
+            }
+        }
         let low_edges = low.edges.len() as u32;
         for stud in &mut lod {
             stud.low_conds = stud.low_conds.map(|c| c + low_edges);
@@ -299,7 +332,6 @@ impl Clustered {
         // Neither the studs that may be drawn with less detail nor the tubes that
         // may be skipped stand for the mesh in the coarse depth buffer.
         let skip: Vec<[u32; 2]> = (lod.iter().map(|s| s.clusters))
-            .chain(inner.iter().map(|s| s.clusters))
             .filter(|[c0, c1]| c0 < c1)
             .map(|[c0, c1]| {
                 [
@@ -307,6 +339,11 @@ impl Clustered {
                     clusters[c1 as usize - 1].tris[1],
                 ]
             })
+            .chain(
+                (clusters.iter().zip(&cluster_inner))
+                    .filter(|(_, i)| **i != NO_STUD)
+                    .map(|(c, _)| c.tris),
+            )
             .collect();
         Self {
             info: MeshInfo::new(mesh, &skip),

@@ -111,50 +111,118 @@ fn enclosure_directions() -> Vec<Vec3> {
     dirs
 }
 
-/// Whether the tube or post `run` of `mesh` is enclosed by the rest of the mesh on
-/// the closed side of its free end: from points of it (up to 32 of its vertices),
-/// every ray in a set of directions into that side ([`enclosure_directions`]) meets a
-/// triangle of the mesh that faces along the ray (one an eye out there would see;
-/// either side for a mesh that does not cull back faces), none of them in the ranges
-/// `exclude` (the tubes and studs the level of detail may change). A brick's or
-/// plate's tubes are; a post that is a minifig's hand or the end of a bar is not.
-/// A sampled test, not a proof: what it lets through is measured by `tests/lod.rs`.
-pub(crate) fn enclosed(mesh: &Mesh, run: &StudRun, exclude: &[[u32; 2]]) -> bool {
+/// The faces of a mesh that may stand between a point inside it and an eye outside:
+/// every triangle outside the ranges `exclude`, with its (unnormalized) normal,
+/// largest first so that a ray inside a closed part meets one early.
+pub(crate) struct Shell {
+    faces: Vec<([Vec3; 3], Vec3)>,
+    two_sided: bool,
+}
+
+impl Shell {
+    /// The triangles of `mesh` outside `exclude` (first and one past the last), and
+    /// outside those `skip` marks (if it has one flag per triangle).
+    pub fn new(mesh: &Mesh, exclude: &[[u32; 2]], skip: &[bool]) -> Self {
+        let mut out = vec![false; mesh.triangle_count()];
+        for &[a, b] in exclude {
+            let n = out.len();
+            out[(a as usize).min(n)..(b as usize).min(n)].fill(true);
+        }
+        let mut faces: Vec<([Vec3; 3], Vec3)> = (0..mesh.triangle_count())
+            .filter(|&t| !out[t] && !skip.get(t).copied().unwrap_or(false))
+            .map(|t| {
+                let [a, b, c] = mesh.triangle(t);
+                ([a, b, c], (b - a).cross(c - a))
+            })
+            .filter(|(_, n)| n.length_squared() > 0.0 && n.is_finite())
+            .collect();
+        faces.sort_by(|x, y| y.1.length_squared().total_cmp(&x.1.length_squared()));
+        Self {
+            faces,
+            two_sided: !mesh.cull_back_faces,
+        }
+    }
+
+    /// Whether every ray from each of `points` along each of `dirs` meets a face that
+    /// faces along the ray (one an eye out there would see; either side for a mesh
+    /// that does not cull back faces).
+    pub fn encloses(&self, points: &[Vec3], dirs: &[Vec3]) -> bool {
+        !points.is_empty()
+            && points.iter().all(|&p| {
+                dirs.iter().all(|&d| {
+                    (self.faces.iter())
+                        .any(|(tri, n)| (self.two_sided || n.dot(d) > 0.0) && ray_hits(p, d, tri))
+                })
+            })
+    }
+}
+
+/// The directions of [`enclosure_directions`] in the mesh's frame for a primitive
+/// placed with `placement`, or `None` if one of them is lost.
+pub(crate) fn closed_side_directions(placement: &Affine3A) -> Option<Vec<Vec3>> {
+    let m = Mat3::from(placement.matrix3);
+    let dirs: Vec<Vec3> = (enclosure_directions().into_iter())
+        .map(|d| (m * d).normalize_or_zero())
+        .collect();
+    (!dirs.contains(&Vec3::ZERO)).then_some(dirs)
+}
+
+/// Whether the tube or post `run` of `mesh` is enclosed by the rest of the mesh
+/// (`shell`, which holds none of the tubes and studs the level of detail may change)
+/// on the closed side of its free end: from up to 32 of its vertices, every ray in a
+/// set of directions into that side ([`enclosure_directions`]) meets a face of the
+/// shell that an eye there would see. A brick's or plate's tubes are; a post that is
+/// a minifig's hand or the end of a bar is not. A sampled test, not a proof: what it
+/// lets through is measured by `tests/lod.rs`.
+pub(crate) fn enclosed(mesh: &Mesh, run: &StudRun, shell: &Shell) -> bool {
     let [t0, t1] = run.triangles.map(|t| t as usize);
     let mut points: Vec<u32> = mesh.indices[t0..t1].iter().flatten().copied().collect();
     points.sort_unstable();
     points.dedup();
-    if points.is_empty() {
-        return false;
-    }
-    let stride = points.len().div_ceil(32);
-    let m = Mat3::from(run.placement.matrix3);
-    let dirs: Vec<Vec3> = (enclosure_directions().into_iter())
-        .map(|d| (m * d).normalize_or_zero())
+    let stride = points.len().div_ceil(32).max(1);
+    let points: Vec<Vec3> = (points.iter().step_by(stride))
+        .map(|&i| mesh.positions[i as usize])
         .collect();
-    if dirs.contains(&Vec3::ZERO) {
-        return false;
-    }
-    let excluded = |t: usize| {
-        exclude
-            .iter()
-            .any(|&[a, b]| (a as usize..b as usize).contains(&t))
+    closed_side_directions(&run.placement).is_some_and(|dirs| shell.encloses(&points, &dirs))
+}
+
+/// Which triangles of `mesh` lie inside it, hidden like its tube `run` (see
+/// [`InnerStud`]): those whose corners and centre the shell encloses on the closed
+/// side of the tube's free end (a brick's inner walls and the underside of its top).
+/// `exclude` are the stud runs (never inside: they have their own level of detail).
+/// The faces found inside are taken out of the shell and each is tested again, until
+/// none drops out, so that no face is hidden only by another hidden face.
+pub(crate) fn inside(mesh: &Mesh, run: &StudRun, exclude: &[[u32; 2]]) -> Vec<bool> {
+    let n = mesh.triangle_count();
+    let mut tris: Vec<bool> = vec![false; n];
+    let Some(dirs) = closed_side_directions(&run.placement) else {
+        return tris;
     };
-    let others: Vec<([Vec3; 3], Vec3)> = (0..mesh.triangle_count())
-        .filter(|&t| !excluded(t))
-        .map(|t| {
-            let [a, b, c] = mesh.triangle(t);
-            ([a, b, c], (b - a).cross(c - a))
-        })
-        .filter(|(_, n)| n.length_squared() > 0.0)
-        .collect();
-    let two_sided = !mesh.cull_back_faces;
-    points.iter().step_by(stride).all(|&i| {
-        let p = mesh.positions[i as usize];
-        dirs.iter().all(|&d| {
-            (others.iter()).any(|(tri, n)| (two_sided || n.dot(d) > 0.0) && ray_hits(p, d, tri))
-        })
-    })
+    let mut stud = vec![false; n];
+    for &[a, b] in exclude {
+        stud[(a as usize).min(n)..(b as usize).min(n)].fill(true);
+    }
+    let tri_points = |t: usize| {
+        let [a, b, c] = mesh.triangle(t);
+        [a, b, c, (a + b + c) / 3.0]
+    };
+    let mut shell = Shell::new(mesh, exclude, &[]);
+    let mut candidates: Vec<usize> = (0..n).filter(|&t| !stud[t]).collect();
+    loop {
+        let found: Vec<usize> = (candidates.iter().copied())
+            .filter(|&t| shell.encloses(&tri_points(t), &dirs))
+            .collect();
+        let stable = found.len() == candidates.len();
+        tris.fill(false);
+        for &t in &found {
+            tris[t] = true;
+        }
+        if stable || found.is_empty() {
+            return tris;
+        }
+        candidates = found;
+        shell = Shell::new(mesh, exclude, &tris);
+    }
 }
 
 /// Whether the ray from `p` along `d` meets triangle `tri` (Möller and Trumbore) at
@@ -506,7 +574,8 @@ mod tests {
             for run in &mesh.studs {
                 if matches!(run.kind, StudKind::Tube | StudKind::Post) {
                     inner += 1;
-                    assert!(enclosed(&mesh, run, &studs), "{name}: {run:?}");
+                    let shell = Shell::new(&mesh, &studs, &[]);
+                    assert!(enclosed(&mesh, run, &shell), "{name}: {run:?}");
                     // The same tube with nothing around it is not.
                     let [t0, t1] = run.triangles.map(|t| t as usize);
                     let alone = Mesh {
@@ -517,11 +586,28 @@ mod tests {
                         triangles: [0, (t1 - t0) as u32],
                         ..*run
                     };
-                    assert!(!enclosed(&alone, &lone, &[]), "{name}: alone");
+                    let shell = Shell::new(&alone, &[lone.triangles], &[]);
+                    assert!(!enclosed(&alone, &lone, &shell), "{name}: alone");
                 }
             }
         }
         assert!(inner >= 3, "the bricks have tubes or posts: {inner}");
+        // What lies inside a 1×2 brick with its post: its inner walls and the underside
+        // of its top, none of the outer walls or the top.
+        if let Some(mesh) = starter_part("3004.dat") {
+            let studs: Vec<[u32; 2]> = mesh.studs.iter().map(|r| r.triangles).collect();
+            let post = (mesh.studs.iter().find(|r| r.kind == StudKind::Post)).expect("a post");
+            let found = inside(&mesh, post, &studs);
+            let b = mesh.bounds();
+            let count = found.iter().filter(|f| **f).count();
+            assert!(count >= 8, "{count}");
+            for t in (0..mesh.triangle_count()).filter(|&t| found[t]) {
+                for p in mesh.triangle(t) {
+                    let margin = (p - b.min).min(b.max - p);
+                    assert!(margin.x > 0.01 && margin.z > 0.01, "{t}: {p}");
+                }
+            }
+        }
     }
 
     #[test]
