@@ -285,6 +285,13 @@ struct Coarse {
     samples: Vec<f32>,
 }
 
+/// The coarse depth buffer's storage, kept by the rasterizer between frames.
+#[derive(Default)]
+pub(crate) struct CoarseStore {
+    depth: Vec<f32>,
+    samples: Vec<f32>,
+}
+
 /// An occluding triangle on screen, oriented to positive area, and how much farther
 /// than its depth plane any depth the fill loop writes for it may be.
 #[derive(Clone, Copy)]
@@ -309,12 +316,17 @@ impl Coarse {
     /// at most its farthest vertex, padded), and a tile takes the farthest of its
     /// samples. Bands of rows are drawn in parallel; each sample keeps the nearest
     /// bound, so the order of the triangles does not matter.
-    fn new(vp: &Viewport, tris: &[Occluder]) -> Self {
+    /// `store` lends the buffers (kept between frames, so that a frame does not
+    /// fault in fresh pages for them).
+    fn new(vp: &Viewport, tris: &[Occluder], store: &mut CoarseStore) -> Self {
         let (w, h) = (vp.width as usize, vp.height as usize);
         let cols = w.div_ceil(TILE);
         let rows = h.div_ceil(TILE);
-        let mut depth = vec![1.0; cols * rows];
-        let mut samples = vec![1.0f32; w * h];
+        let mut depth = std::mem::take(&mut store.depth);
+        depth.clear();
+        depth.resize(cols * rows, 1.0);
+        let mut samples = std::mem::take(&mut store.samples);
+        samples.resize(w * h, 1.0);
         depth
             .par_chunks_mut(cols * (COARSE_BAND / TILE))
             .zip(samples.par_chunks_mut(w * COARSE_BAND))
@@ -323,6 +335,7 @@ impl Coarse {
                 let y0 = band * COARSE_BAND;
                 let nrows = COARSE_BAND.min(h - y0);
                 let limit = [y0 as i32, (y0 + nrows) as i32 - 1];
+                samples.fill(1.0);
                 for o in tris {
                     let tri = &o.v;
                     let top = tri[0].y.min(tri[1].y).min(tri[2].y) >> SUB_BITS;
@@ -506,6 +519,7 @@ pub(crate) fn cull<'a>(
     vp: &Viewport,
     lod: Option<&LodView>,
     stats: &mut RenderStats,
+    store: &mut CoarseStore,
 ) {
     let culling = settings.culling;
     if !culling.frustum && !culling.occlusion {
@@ -546,7 +560,7 @@ pub(crate) fn cull<'a>(
             })
             .flatten_iter()
             .collect();
-        Coarse::new(vp, &tris)
+        Coarse::new(vp, &tris, store)
     });
     if let Some(coarse) = &coarse {
         let hidden: Vec<bool> = items
@@ -576,8 +590,6 @@ pub(crate) fn cull<'a>(
             if !kept || item.phantom {
                 return None;
             }
-            let many = shape.clusters.len() > 1 || shape.line_runs.len() > 1;
-            let split = many.then(|| split(item, shape, culling, coarse.as_ref(), vp, margin));
             let low = lod.filter(|_| !shape.studs.is_empty()).and_then(|view| {
                 let scale = largest_column(Mat3::from_mat4(item.model));
                 let low: Vec<Level> = (shape.studs.iter())
@@ -598,6 +610,16 @@ pub(crate) fn cull<'a>(
                         .collect();
                     hidden.iter().any(|h| *h).then_some(hidden)
                 });
+            // What is skipped as hidden inside is not tested.
+            let skipped = |s: u32| matches!(&inner, Some(h) if s != NO_STUD && h[s as usize]);
+            let many = shape.clusters.len() > 1 || shape.line_runs.len() > 1;
+            let split = many.then(|| {
+                let test = Tested {
+                    cluster: &|c| !skipped(shape.cluster_inner[c]),
+                    run: &|r| !skipped(shape.run_inner[r]),
+                };
+                split(item, shape, culling, coarse.as_ref(), vp, margin, &test)
+            });
             Some(Plan { split, low, inner })
         })
         .collect();
@@ -617,6 +639,9 @@ pub(crate) fn cull<'a>(
         }
     }
     *items = out;
+    if let Some(c) = coarse {
+        (store.depth, store.samples) = (c.depth, c.samples);
+    }
 }
 
 /// What to draw of an item that stays: which clusters and lines (`None`: the mesh
@@ -828,29 +853,42 @@ fn split(
     coarse: Option<&Coarse>,
     vp: &Viewport,
     margin: f32,
+    test: &Tested<'_>,
 ) -> Split {
     let shows = |bounds: &Aabb, margin: f32| match place(item, bounds, vp, margin) {
         Place::Outside => !culling.frustum,
         Place::Inside(Some(sb)) => !coarse.is_some_and(|c| c.hides(&sb, margin)),
         Place::Inside(None) => true,
     };
+    // An untested cluster is marked shown here; `pieces` drops it as skipped.
+    let tested = (0..shape.clusters.len())
+        .filter(|&c| (test.cluster)(c))
+        .count();
     let (tris, culled) = kept_mask(
-        shape
-            .clusters
-            .iter()
-            .map(|c| shows(&c.bounds, CLUSTER_MARGIN)),
+        (shape.clusters.iter().enumerate())
+            .map(|(c, cl)| !(test.cluster)(c) || shows(&cl.bounds, CLUSTER_MARGIN)),
     );
     let lines = if item.line_count > 0 {
-        kept_mask(shape.line_runs.iter().map(|r| shows(&r.bounds, margin))).0
+        kept_mask(
+            (shape.line_runs.iter().enumerate())
+                .map(|(r, run)| !(test.run)(r) || shows(&run.bounds, margin)),
+        )
+        .0
     } else {
         None
     };
     Split {
         tris,
         lines,
-        tested: shape.clusters.len(),
+        tested,
         culled,
     }
+}
+
+/// Which clusters and runs of lines [`split`] tests: the others are skipped anyway.
+struct Tested<'a> {
+    cluster: &'a dyn Fn(usize) -> bool,
+    run: &'a dyn Fn(usize) -> bool,
 }
 
 /// `shows` collected (`None` if all are `true`), and how many are `false`.

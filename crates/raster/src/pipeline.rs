@@ -10,7 +10,7 @@
 //! filled. The picture is therefore the same bytes on one thread or sixteen.
 use crate::clip::{MAX_CORNERS, clip_triangle};
 use crate::clusters::ClusterCache;
-use crate::cull::{RenderStats, cull};
+use crate::cull::{CoarseStore, RenderStats, cull};
 use crate::fill::{Band, Paint, draw_triangle};
 use crate::frame::{Frame, NO_PART, NO_PHANTOM, RenderSettings, Shading};
 use crate::items::{
@@ -78,6 +78,7 @@ pub struct Rasterizer {
     frame: Frame,
     stats: RenderStats,
     clusters: ClusterCache,
+    coarse: CoarseStore,
 }
 
 impl std::fmt::Debug for Rasterizer {
@@ -148,7 +149,16 @@ impl Rasterizer {
                 cap_pixels: settings.stud_cap,
                 skip_inner: settings.skip_inner,
             });
-            cull(&mut items, &shapes, settings, &vp, lod.as_ref(), &mut stats);
+            let store = &mut self.coarse;
+            cull(
+                &mut items,
+                &shapes,
+                settings,
+                &vp,
+                lod.as_ref(),
+                &mut stats,
+                store,
+            );
         }
         number_items(&mut items);
         stats.triangles_drawn = items.last().map_or(0, Item::tri_end);
@@ -181,6 +191,7 @@ impl Rasterizer {
             frame,
             stats: _,
             clusters: _,
+            coarse: _,
         } = self;
 
         // Vertex stage.
