@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Rounds of the design view's benchmark against llvmpipe, side by side (issue 16):
 # per round and model, `konstrukt bench raster --scene` with culling on (and the studs'
-# level of detail), with --no-lod, with --no-cull, and the llvmpipe peer on the model
+# level of detail, tubes and inner faces skipped), with --keep-inner (the studs' level of
+# detail alone), with --no-lod, with --no-cull, and the llvmpipe peer on the model
 # flattened to OBJ, from the same view.
 #
 #   scripts/bench-design-view.sh KONSTRUKT LDRAW_DIR RASTER_OSMESA OUT_DIR MODEL...
@@ -27,6 +28,7 @@ for r in $(seq 1 "${ROUNDS:-3}"); do
       --frames "${FRAMES:-10}")
     echo "$r $n on $("$B" "${run[@]}")"
     if [ -n "${BEFORE:-}" ]; then echo "$r $n before $("$BEFORE" "${run[@]}")"; fi
+    echo "$r $n keepinner $("$B" "${run[@]}" --keep-inner)"
     echo "$r $n nolod $("$B" "${run[@]}" --no-lod)"
     echo "$r $n off $("$B" "${run[@]}" --no-cull)"
     echo "$r $n llvmpipe $(LP_NUM_THREADS=2 "$PEER" --obj "$OUT/$n.obj" \
