@@ -73,9 +73,12 @@
 //!   [`RenderSettings::stud_lod`] set (the design view's [`STUD_LOD_PIXELS`] and
 //!   [`STUD_CAP_PIXELS`]), a solid stud that the mesh tags ([`Mesh::studs`]) and that
 //!   projects below a few pixels is drawn with 8 sides instead of 16, or as its top
-//!   disc alone, in its place in the mesh's order. This is the one thing that changes
-//!   the picture, by a bound that `tests/lod.rs` checks; it is off by default, so
-//!   golden images, books and `Culling::NONE` frames draw every stud in full.
+//!   disc alone, in its place in the mesh's order; and the tubes and posts under an
+//!   opaque brick ([`RenderSettings::skip_inner`]), with the faces inside it, are
+//!   not drawn where the eye is on the closed side of their free end, so that the
+//!   brick's walls and top hide them. This is the one thing that changes the picture,
+//!   by a bound that `tests/lod.rs` checks; it is off by default, so golden images,
+//!   books and `Culling::NONE` frames draw every stud and tube in full.
 //! - **Overlays last.** Phantoms are blended after every part, opaque and translucent,
 //!   depth-tested against the opaque ones but not writing depth, the highlighted one
 //!   brighter; the selected part gets an outline
