@@ -25,9 +25,13 @@
 //! Built once per distinct mesh and kept between frames by [`ClusterCache`].
 
 use crate::cull::MeshInfo;
-use crate::lod::{LodStud, lod_paints, push_low_stud, stud_sphere};
+use crate::lod::{
+    InnerStud, LodStud, Shell, enclosed, free_end_plane, inside, lod_paints, push_low_stud,
+    stud_sphere,
+};
 use konstrukt_math::Aabb;
-use konstrukt_mesh::Mesh;
+use konstrukt_math::glam::Vec4;
+use konstrukt_mesh::{Mesh, StudKind};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::{Arc, Weak};
@@ -84,6 +88,14 @@ pub(crate) struct Clustered {
     pub cluster_stud: Vec<u32>,
     /// Per run of lines, likewise.
     pub run_stud: Vec<u32>,
+    /// The tubes and posts that the level of detail skips when the eye is on the
+    /// closed side of their free end, in the order of their triangles (see `lod`).
+    pub inner: Vec<InnerStud>,
+    /// Per cluster, the index in [`Clustered::inner`] of the tube or post it belongs
+    /// to, or [`NO_STUD`].
+    pub cluster_inner: Vec<u32>,
+    /// Per run of lines, likewise.
+    pub run_inner: Vec<u32>,
 }
 
 /// In [`Clustered::cluster_stud`] and [`Clustered::run_stud`]: no stud.
@@ -116,7 +128,37 @@ impl Clustered {
                 fits
             })
             .collect();
-        let tri_cuts: Vec<u32> = studs.iter().flat_map(|r| r.triangles).collect();
+        // The tubes and posts under the part's top that the rest of it encloses, and
+        // what else lies inside it with them (see `lod::inside`).
+        let stud_tris: Vec<[u32; 2]> = studs.iter().map(|r| r.triangles).collect();
+        let shell = Shell::new(mesh, &stud_tris, &[]);
+        let candidates: Vec<(&konstrukt_mesh::StudRun, Vec4)> = (studs.iter())
+            .filter(|r| matches!(r.kind, StudKind::Tube | StudKind::Post))
+            .filter_map(|r| Some((*r, free_end_plane(&r.placement)?)))
+            .filter(|(r, _)| enclosed(mesh, r, &shell))
+            .collect();
+        let mut inside_tris = match candidates.first() {
+            Some((first, _)) => inside(mesh, first, &stud_tris),
+            None => Vec::new(),
+        };
+        // Each tube again, without what is inside: it must be enclosed by what is drawn.
+        let shell = Shell::new(mesh, &stud_tris, &inside_tris);
+        let inner_runs: Vec<(&konstrukt_mesh::StudRun, Vec4)> = (candidates.iter().copied())
+            .filter(|(r, _)| enclosed(mesh, r, &shell))
+            .collect();
+        if inner_runs.first().map(|r| r.0.triangles) != candidates.first().map(|r| r.0.triangles) {
+            // What is inside was found from the first tube's side; without it, nothing.
+            inside_tris.clear();
+        }
+        let flips = |flags: &[bool]| -> Vec<u32> {
+            (1..flags.len())
+                .filter(|&k| flags[k] != flags[k - 1])
+                .map(|k| k as u32)
+                .collect()
+        };
+        let tri_cuts: Vec<u32> = (studs.iter().flat_map(|r| r.triangles))
+            .chain(flips(&inside_tris))
+            .collect();
         let line_cuts: Vec<u32> = studs
             .iter()
             .flat_map(|r| {
@@ -246,19 +288,62 @@ impl Clustered {
             }
             lod.push(stud);
         }
+        // The tubes and posts under the part's top, and what lies inside with them.
+        let mut inner: Vec<InnerStud> = Vec::new();
+        let mut cluster_inner = vec![NO_STUD; clusters.len()];
+        let mut run_inner = vec![NO_STUD; line_runs.len()];
+        for &(run, plane) in &inner_runs {
+            let [c0, c1] = run.conditional_edges.map(|c| first_run(n_edges + c));
+            let stud = InnerStud {
+                clusters: run.triangles.map(first_cluster),
+                edge_runs: run.edges.map(first_run),
+                cond_runs: [c0, c1],
+                plane,
+            };
+            let index = inner.len() as u32;
+            for c in stud.clusters[0]..stud.clusters[1] {
+                cluster_inner[c as usize] = index;
+            }
+            for r in (stud.edge_runs[0]..stud.edge_runs[1]).chain(c0..c1) {
+                run_inner[r as usize] = index;
+            }
+            inner.push(stud);
+        }
+        if !inner.is_empty() {
+            // Triangles inside are hidden from the same side as the first tube. Lines
+            // inside are drawn: a face in front of them is pushed back by its polygon
+            // offset, at a slant by more than their depth behind it, so they show
+            // through in the picture in full detail and skipping them would change
+            // more pixels than the level of detail's bound allows.
+            let all = |flags: &[bool], [a, b]: [u32; 2]| {
+                a < b && (a as usize..b as usize).all(|k| flags.get(k).copied().unwrap_or(false))
+            };
+            for (c, cl) in clusters.iter().enumerate() {
+                let free = cluster_inner[c] == NO_STUD && cluster_stud[c] == NO_STUD;
+                if free && all(&inside_tris, cl.tris) {
+                    cluster_inner[c] = 0;
+                }
+            }
+        }
         let low_edges = low.edges.len() as u32;
         for stud in &mut lod {
             stud.low_conds = stud.low_conds.map(|c| c + low_edges);
         }
-        let skip: Vec<[u32; 2]> = lod
-            .iter()
-            .map(|s| {
-                let [c0, c1] = s.clusters;
+        // Neither the studs that may be drawn with less detail nor the tubes that
+        // may be skipped stand for the mesh in the coarse depth buffer.
+        let skip: Vec<[u32; 2]> = (lod.iter().map(|s| s.clusters))
+            .filter(|[c0, c1]| c0 < c1)
+            .map(|[c0, c1]| {
                 [
                     clusters[c0 as usize].tris[0],
                     clusters[c1 as usize - 1].tris[1],
                 ]
             })
+            .chain(
+                (clusters.iter().zip(&cluster_inner))
+                    .filter(|(_, i)| **i != NO_STUD)
+                    .map(|(c, _)| c.tris),
+            )
             .collect();
         Self {
             info: MeshInfo::new(mesh, &skip),
@@ -269,6 +354,9 @@ impl Clustered {
             studs: lod,
             cluster_stud,
             run_stud,
+            inner,
+            cluster_inner,
+            run_inner,
         }
     }
 }
