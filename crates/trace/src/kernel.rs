@@ -425,6 +425,32 @@ unsafe fn hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
 #[cfg(target_arch = "x86_64")]
 const STACK: usize = 256;
 
+/// Orders the entries of `stack` from `first` on (at most eight, a node's children
+/// just pushed) by decreasing `t(entry)`, so that the nearest is popped first: an
+/// insertion sort, which for so few entries beats any other.
+///
+/// # Safety
+///
+/// Every entry of `stack` from `first` on is initialised.
+#[inline(always)]
+unsafe fn nearest_on_top<E: Copy>(
+    stack: &mut [MaybeUninit<E>],
+    first: usize,
+    t: impl Fn(&E) -> f32,
+) {
+    for i in first + 1..stack.len() {
+        // SAFETY: `i` lies in `first..`, which the caller initialised.
+        let e = unsafe { stack[i].assume_init() };
+        let mut j = i;
+        // SAFETY: as above; `j - 1 >= first`.
+        while j > first && t(unsafe { stack[j - 1].assume_init_ref() }) < t(&e) {
+            stack[j] = stack[j - 1];
+            j -= 1;
+        }
+        stack[j] = MaybeUninit::new(e);
+    }
+}
+
 /// Decodes the children of `node` that the ray enters (`mask`, from [`slabs_avx2`]), in
 /// child order: `inner(index, c)` for an interior child `c` and its node index,
 /// `leaf(slots)` for a leaf child and the BVH slots of its triangles. Stops and returns
@@ -504,18 +530,8 @@ unsafe fn closest_avx2(nodes: &[CwBvhNode], tris: &[RtTri], ray: &Ray) -> Option
                 true
             },
         );
-        // Nearest on top: insertion sort of the (at most 8) new entries.
-        for i in first + 1..sp {
-            // SAFETY: every entry below `sp` was written above.
-            let e = unsafe { stack[i].assume_init() };
-            let mut j = i;
-            // SAFETY: as above; `j - 1 >= first >= 0`.
-            while j > first && unsafe { stack[j - 1].assume_init().1 } < e.1 {
-                stack[j] = stack[j - 1];
-                j -= 1;
-            }
-            stack[j] = MaybeUninit::new(e);
-        }
+        // SAFETY: every entry below `sp` was written above.
+        unsafe { nearest_on_top(&mut stack[..sp], first, |e| e.1) };
         loop {
             if sp == 0 {
                 return (best != u32::MAX).then_some((r.tmax, best));

@@ -12,7 +12,7 @@
 //! answer, and a closest-hit query the same nearest distance (the unit tests check
 //! both on every ray of whole frames).
 
-use super::{NODE_EPSILON, RayPre, STACK};
+use super::{NODE_EPSILON, RayPre, STACK, nearest_on_top};
 use crate::triangle::{EDGE_TOLERANCE, RtTri};
 use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::ray::Ray;
@@ -370,18 +370,8 @@ pub(crate) fn closest8_avx2(
                 }
             }
         }
-        // Nearest on top: insertion sort of the (at most 8) new entries.
-        for i in first + 1..sp {
-            // SAFETY: every entry below `sp` was written above.
-            let e = unsafe { stack[i].assume_init() };
-            let mut j = i;
-            // SAFETY: as above; `j - 1 >= first`.
-            while j > first && unsafe { stack[j - 1].assume_init().2 } < e.2 {
-                stack[j] = stack[j - 1];
-                j -= 1;
-            }
-            stack[j] = MaybeUninit::new(e);
-        }
+        // SAFETY: every entry below `sp` was written above.
+        unsafe { nearest_on_top(&mut stack[..sp], first, |e| e.2) };
         loop {
             if sp == 0 {
                 break 'walk;
@@ -465,18 +455,8 @@ pub(crate) fn walk8_avx2(
                 }
             }
         }
-        // Nearest on top: insertion sort of the (at most 8) new entries.
-        for i in first + 1..sp {
-            // SAFETY: every entry below `sp` was written above.
-            let e = unsafe { stack[i].assume_init() };
-            let mut j = i;
-            // SAFETY: as above; `j - 1 >= first`.
-            while j > first && unsafe { stack[j - 1].assume_init().2 } < e.2 {
-                stack[j] = stack[j - 1];
-                j -= 1;
-            }
-            stack[j] = MaybeUninit::new(e);
-        }
+        // SAFETY: every entry below `sp` was written above.
+        unsafe { nearest_on_top(&mut stack[..sp], first, |e| e.2) };
         loop {
             if sp == 0 {
                 return;
@@ -563,17 +543,8 @@ pub(crate) fn occluded8_avx2(
         }
         // Nearest on top, as for closest hits: an occluder near the ray's origin (the
         // surface's own neighbourhood) is found sooner.
-        for i in first + 1..sp {
-            // SAFETY: every entry below `sp` was written above.
-            let e = unsafe { stack[i].assume_init() };
-            let mut j = i;
-            // SAFETY: as above; `j - 1 >= first`.
-            while j > first && unsafe { stack[j - 1].assume_init().2 } < e.2 {
-                stack[j] = stack[j - 1];
-                j -= 1;
-            }
-            stack[j] = MaybeUninit::new(e);
-        }
+        // SAFETY: every entry below `sp` was written above.
+        unsafe { nearest_on_top(&mut stack[..sp], first, |e| e.2) };
         loop {
             if sp == 0 {
                 return done as u8;
