@@ -280,12 +280,14 @@ impl Clustered {
                 reach,
             };
             let index = lod.len() as u32;
-            for c in stud.clusters[0]..stud.clusters[1] {
-                cluster_stud[c as usize] = index;
-            }
-            for r in (stud.edge_runs[0]..stud.edge_runs[1]).chain(c0..c1) {
-                run_stud[r as usize] = index;
-            }
+            let spans = [stud.edge_runs, stud.cond_runs];
+            mark(
+                &mut cluster_stud,
+                &mut run_stud,
+                stud.clusters,
+                spans,
+                index,
+            );
             lod.push(stud);
         }
         // The tubes and posts under the part's top, and what lies inside with them.
@@ -301,12 +303,14 @@ impl Clustered {
                 plane,
             };
             let index = inner.len() as u32;
-            for c in stud.clusters[0]..stud.clusters[1] {
-                cluster_inner[c as usize] = index;
-            }
-            for r in (stud.edge_runs[0]..stud.edge_runs[1]).chain(c0..c1) {
-                run_inner[r as usize] = index;
-            }
+            let spans = [stud.edge_runs, stud.cond_runs];
+            mark(
+                &mut cluster_inner,
+                &mut run_inner,
+                stud.clusters,
+                spans,
+                index,
+            );
             inner.push(stud);
         }
         if !inner.is_empty() {
@@ -362,6 +366,25 @@ impl Clustered {
 }
 
 /// Half the surface area of a box (0 for an empty one).
+/// Marks clusters `clusters` and the runs of lines in `runs` (edges, then conditional
+/// lines) as belonging to stud `index`.
+fn mark(
+    cluster_of: &mut [u32],
+    run_of: &mut [u32],
+    clusters: [u32; 2],
+    runs: [[u32; 2]; 2],
+    index: u32,
+) {
+    for c in clusters[0]..clusters[1] {
+        cluster_of[c as usize] = index;
+    }
+    for [r0, r1] in runs {
+        for r in r0..r1 {
+            run_of[r as usize] = index;
+        }
+    }
+}
+
 fn half_area(b: &Aabb) -> f32 {
     if b.is_empty() {
         return 0.0;
