@@ -147,6 +147,18 @@ impl Camera {
         self.orientation = (yawed * Quat::from_rotation_x(pitch)).normalize();
     }
 
+    /// Orbits the camera about `pivot`: the turn of [`Self::turn`] (`yaw` about the
+    /// world's Y axis, then `pitch` about the camera's right axis, with the same limit),
+    /// applied to the eye's offset from the pivot too, so the pivot stays at the same
+    /// place in the picture and at the same distance. Positive `yaw` carries the eye to
+    /// its right, positive `pitch` below the pivot.
+    pub fn orbit(&mut self, pivot: Vec3, yaw: f32, pitch: f32) {
+        let before = self.orientation;
+        self.turn(yaw, pitch);
+        let rotation = self.orientation * before.inverse();
+        self.position = pivot + rotation * (self.position - pivot);
+    }
+
     /// Whether every field is finite and the clipping planes make sense.
     pub fn is_valid(&self) -> bool {
         self.position.is_finite()
@@ -263,6 +275,33 @@ mod tests {
         assert!((p.z_axis.z + 2.0).abs() < 1e-6);
         assert!((p.w_axis.z + 3.0).abs() < 1e-6);
         assert!((p.z_axis.w + 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn orbiting_keeps_the_pivot_in_place() {
+        let pivot = Vec3::new(1.0, 2.0, -3.0);
+        let start = Camera::look_at(Vec3::new(1.0, 6.0, 7.0), pivot, Vec3::Y, 60.0, 0.1, 100.0);
+        let (w, h) = (640, 480);
+        let project = |c: &Camera| {
+            let p = c.view_projection(w, h) * pivot.extend(1.0);
+            p.truncate() / p.w
+        };
+        let mut c = start;
+        c.orbit(pivot, 0.7, -0.3);
+        // The pivot stays where it was in the picture, at the same distance.
+        assert!((project(&c) - project(&start)).length() < 1e-4);
+        assert!(((c.position - pivot).length() - (start.position - pivot).length()).abs() < 1e-4);
+        assert!(c.is_valid());
+        // A positive yaw carries the eye to its right; the eye went round, not along.
+        assert!((c.position - start.position).dot(start.right()) > 0.5);
+        // Pitch stops short of the pole: the view never flips over the top.
+        let mut top = start;
+        for _ in 0..100 {
+            top.orbit(pivot, 0.0, -0.1);
+        }
+        assert!(top.forward().y > -1.0 && top.forward().y < -0.99);
+        assert!(top.up().y > 0.0);
+        assert!(((top.position - pivot).length() - (start.position - pivot).length()).abs() < 1e-3);
     }
 
     #[test]

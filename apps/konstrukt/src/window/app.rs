@@ -35,6 +35,8 @@ pub struct App {
     last_tick: Instant,
     cursor: Option<(f32, f32)>,
     looking: Option<(f32, f32)>,
+    /// The middle button is held: a drag orbits the model instead of turning the view.
+    orbiting: bool,
     modifiers: ModifiersState,
     fatal: Option<anyhow::Error>,
     /// `KONSTRUKT_TIMINGS`: a file that gets one JSON line per frame, for the
@@ -56,6 +58,7 @@ impl App {
             last_tick: Instant::now(),
             cursor: None,
             looking: None,
+            orbiting: false,
             modifiers: ModifiersState::empty(),
             fatal: None,
             timings: std::env::var_os("KONSTRUKT_TIMINGS")
@@ -109,9 +112,11 @@ impl App {
         let Some(gui) = self.gui.as_mut() else {
             return Ok(());
         };
-        if !gui.ctx.egui_wants_keyboard_input() {
+        if !gui.ctx.egui_wants_keyboard_input() && self.keys.moving() {
+            let pivot = self.editor.orbit_pivot();
             let keys = &self.keys;
-            self.editor.move_camera(|camera| keys.apply(camera, dt));
+            self.editor
+                .move_camera(|camera| keys.apply(camera, pivot, dt));
         }
 
         let raw_input = gui.state.take_egui_input(&gui.window);
@@ -337,10 +342,22 @@ impl ApplicationHandler for App {
                 let p = (position.x as f32, position.y as f32);
                 if let Some(last) = self.looking {
                     let (dx, dy) = (p.0 - last.0, p.1 - last.1);
-                    self.editor.move_camera(|camera| {
-                        camera.turn(-dx * TURN_PER_PIXEL, -dy * TURN_PER_PIXEL);
-                        true
-                    });
+                    let (yaw, pitch) = (-dx * TURN_PER_PIXEL, -dy * TURN_PER_PIXEL);
+                    if self.orbiting {
+                        // Dragging right turns the model right: the eye goes left.
+                        let pivot = self.editor.orbit_pivot();
+                        self.editor.move_camera(|camera| {
+                            pivot.is_finite() && {
+                                camera.orbit(pivot, yaw, pitch);
+                                true
+                            }
+                        });
+                    } else {
+                        self.editor.move_camera(|camera| {
+                            camera.turn(yaw, pitch);
+                            true
+                        });
+                    }
                     self.looking = Some(p);
                 }
                 self.cursor = Some(p);
@@ -365,6 +382,7 @@ impl ApplicationHandler for App {
                         } else {
                             None
                         };
+                        self.orbiting = button == MouseButton::Middle && self.looking.is_some();
                     }
                     MouseButton::Left if pressed && !over_ui => {
                         if let Some((x, y)) =

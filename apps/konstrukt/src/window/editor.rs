@@ -449,6 +449,15 @@ impl Editor {
         self.trace.as_ref().map(|t| (t.tiles_done, t.tiles_total))
     }
 
+    /// The point the camera orbits (Q and E, the middle mouse button): the centre of the
+    /// model's box, or NaN for an empty scene, which leaves the camera where it is.
+    pub fn orbit_pivot(&mut self) -> Vec3 {
+        match self.render_scene().map(|r| r.bounds()) {
+            Ok(b) if !b.is_empty() => b.center(),
+            _ => Vec3::NAN,
+        }
+    }
+
     fn render_scene(&mut self) -> Result<&RenderScene> {
         if self.render_cache.as_ref().map(|c| c.0) != Some(self.revision) {
             let rs = RenderScene::from_scene(self.doc.scene(), &mut self.assets)?;
