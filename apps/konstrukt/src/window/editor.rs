@@ -99,6 +99,8 @@ pub struct Editor {
     camera_revision: u64,
     render_cache: Option<(u64, RenderScene)>,
     snapper_cache: Option<(u64, Snapper)>,
+    /// The orbit's pivot at a revision (see [`Self::orbit_pivot`]).
+    pivot_cache: Option<(u64, Vec3)>,
     raster: Rasterizer,
     /// What the view showed last, RGBA8 (for the PNG export).
     pixels: Vec<u8>,
@@ -213,6 +215,7 @@ impl Editor {
             camera_revision: 0,
             render_cache: None,
             snapper_cache: None,
+            pivot_cache: None,
             raster: Rasterizer::new(),
             pixels: Vec::new(),
             design_key: None,
@@ -451,11 +454,19 @@ impl Editor {
 
     /// The point the camera orbits (Q and E, the middle mouse button): the centre of the
     /// model's box, or NaN for an empty scene, which leaves the camera where it is.
+    /// Kept per revision: the box goes over every vertex of every part.
     pub fn orbit_pivot(&mut self) -> Vec3 {
-        match self.render_scene().map(|r| r.bounds()) {
+        if let Some((rev, p)) = self.pivot_cache
+            && rev == self.revision
+        {
+            return p;
+        }
+        let p = match self.render_scene().map(|r| r.bounds()) {
             Ok(b) if !b.is_empty() => b.center(),
             _ => Vec3::NAN,
-        }
+        };
+        self.pivot_cache = Some((self.revision, p));
+        p
     }
 
     fn render_scene(&mut self) -> Result<&RenderScene> {
