@@ -105,15 +105,32 @@ pub fn load_obj_normals(
 
 /// Parses OBJ text read from `reader` `block` bytes at a time (more for a longer line).
 pub(crate) fn parse_stream(
-    mut reader: impl Read,
+    reader: impl Read,
     path: &Path,
     options: &LoadOptions,
     missing: MissingNormals,
     block: usize,
 ) -> Result<Mesh, MeshError> {
-    let mut parser = Parser::new(path, options);
+    parse_stream_pieces(reader, path, options, missing, block, MIN_PIECE)
+}
+
+/// [`parse_stream`], each block cut into pieces of at least `min_piece` bytes (whole
+/// lines) that are parsed on all cores while the block before is merged.
+pub(crate) fn parse_stream_pieces(
+    mut reader: impl Read,
+    path: &Path,
+    options: &LoadOptions,
+    missing: MissingNormals,
+    block: usize,
+    min_piece: usize,
+) -> Result<Mesh, MeshError> {
+    let mut merger = Merger::new(path, options);
     let mut buf = vec![0u8; block.max(1)];
     let mut filled = 0;
+    // Lines before the text in `buf`.
+    let mut line = 0;
+    // The pieces of the block before, merged while this block is parsed.
+    let mut parsed: Vec<Piece> = Vec::new();
     loop {
         if filled == buf.len() {
             // A line longer than the buffer: make room for the rest of it.
@@ -133,20 +150,34 @@ pub(crate) fn parse_stream(
                 None => continue,
             }
         };
-        parser.feed(&buf[..end], n == 0)?;
+        let text = &buf[..end];
+        let last = n == 0;
+        let before = std::mem::take(&mut parsed);
+        let (merged, pieces) = rayon::join(
+            || merger.add_all(before),
+            || parse_pieces(text, line, last, path, min_piece),
+        );
+        merged?;
+        parsed = pieces;
+        line += count_lines(text);
         buf.copy_within(end..filled, 0);
         filled -= end;
-        if n == 0 {
+        if last {
             break;
         }
     }
     drop(buf);
-    parser.finish(missing)
+    merger.add_all(parsed)?;
+    merger.finish(missing)
 }
 
 /// Bytes read at a time: large enough that reading costs nothing next to parsing,
 /// small next to any mesh worth measuring.
-const BLOCK: usize = 1 << 20;
+const BLOCK: usize = 1 << 21;
+
+/// The least text a piece parsed on a core of its own gets: below it, sharing the
+/// work out costs more than it saves.
+const MIN_PIECE: usize = 1 << 18;
 
 fn io_error(path: &Path, e: std::io::Error) -> MeshError {
     match e.kind() {
@@ -171,70 +202,150 @@ pub fn parse_obj_normals(
     options: &LoadOptions,
     missing: MissingNormals,
 ) -> Result<Mesh, MeshError> {
-    let mut parser = Parser::new(path, options);
-    parser.feed(bytes, true)?;
-    parser.finish(missing)
+    parse_obj_pieces(bytes, path, options, missing, MIN_PIECE)
+}
+
+/// [`parse_obj_normals`] with pieces of at least `min_piece` bytes.
+pub(crate) fn parse_obj_pieces(
+    bytes: &[u8],
+    path: &Path,
+    options: &LoadOptions,
+    missing: MissingNormals,
+    min_piece: usize,
+) -> Result<Mesh, MeshError> {
+    let mut merger = Merger::new(path, options);
+    merger.add_all(parse_pieces(bytes, 0, true, path, min_piece))?;
+    merger.finish(missing)
+}
+
+/// Cuts `text` (whole lines, the first of them line `line + 1`; the last may lack its
+/// line feed only when `last`) into pieces at line feeds and parses them in parallel.
+/// Pieces of the same text give the same mesh and errors however it is cut.
+fn parse_pieces(
+    text: &[u8],
+    line: usize,
+    last: bool,
+    path: &Path,
+    min_piece: usize,
+) -> Vec<Piece> {
+    use rayon::prelude::*;
+    let min_piece = min_piece.max(1);
+    let wanted = (text.len() / min_piece).clamp(1, 2 * rayon::current_num_threads().max(1));
+    let mut cuts = vec![0];
+    for k in 1..wanted {
+        let at = (text.len() * k / wanted).max(*cuts.last().unwrap_or(&0));
+        match text[at..].iter().position(|&b| b == b'\n') {
+            Some(i) if at + i + 1 < text.len() => cuts.push(at + i + 1),
+            _ => break,
+        }
+    }
+    cuts.dedup();
+    cuts.push(text.len());
+    // The line each piece starts after.
+    let mut starts = Vec::with_capacity(cuts.len());
+    let mut l = line;
+    for w in cuts.windows(2) {
+        starts.push(l);
+        l += count_lines(&text[w[0]..w[1]]);
+    }
+    let count = cuts.len() - 1;
+    (0..count)
+        .into_par_iter()
+        .map(|k| {
+            let piece = &text[cuts[k]..cuts[k + 1]];
+            Parser::new(path, starts[k]).run(piece, last && k + 1 == count)
+        })
+        .collect()
 }
 
 /// Marks an absent texture coordinate or normal in a corner's index triple.
 const MISSING: u32 = u32::MAX;
 
+/// An absent index in a [`RawCorner`].
+const ABSENT: i64 = i64::MIN;
+
 const KINDS: [&str; 3] = ["vertex", "texture coordinate", "normal"];
 
-/// The one pass: validation with line numbers, and the mesh's raw lists.
-struct Parser<'a> {
-    path: &'a Path,
-    max_triangles: u64,
-    /// Lines seen so far (the number of the line being parsed, once it is counted).
+/// A face corner as a piece read it: 1-based `[v, vt, vn]` ([`ABSENT`] where not
+/// given); those marked in `relative` (bit `k`) still need the number of elements of
+/// their kind before the piece added.
+#[derive(Clone, Copy)]
+struct RawCorner {
+    index: [i64; 3],
+    relative: u8,
+}
+
+/// A relative index that reaches before its piece: it is bad when the elements before
+/// the piece are fewer than `-reach`.
+struct Pending {
     line: usize,
-    /// `v`, `vt` and `vn` lines so far.
+    kind: usize,
+    index: i64,
+    /// Elements of the kind read in the piece before this line.
+    local: usize,
+    /// The index relative to the piece's start (< 1).
+    reach: i64,
+}
+
+/// What one piece of the file gives, parsed on its own: its lists, its faces with
+/// indices that may still depend on what came before, and its first error.
+struct Piece {
+    /// The first binary byte's line.
+    binary: Option<usize>,
+    /// The first bad line's error (no line after it was parsed).
+    error: Option<MeshError>,
+    /// Relative indices reaching before the piece, in order, all before `error`.
+    pending: Vec<Pending>,
+    /// `v`, `vt` and `vn` lines.
     counts: [usize; 3],
     /// Largest positive index per kind, with the line where it first appeared.
     max_ref: [(i64, usize); 3],
-    triangles: u64,
-    /// The first bad line's error; after it the rest is only scanned for binary data.
-    error: Option<MeshError>,
-    /// Whether the mesh is still being built (false past the triangle limit).
-    store: bool,
     positions: Vec<Vec3>,
     texcoords: Vec<Vec2>,
     normals: Vec<Vec3>,
-    vertices: Vertices,
-    /// The current face's corners, resolved to 0-based `[v, vt, vn]`.
-    corners: Vec<[u32; 3]>,
+    /// All faces' corners, in order.
+    corners: Vec<RawCorner>,
+    /// The number of corners of each face.
+    faces: Vec<u32>,
+}
+
+/// Parses one piece: validation with line numbers, and the piece's raw lists.
+struct Parser<'a> {
+    path: &'a Path,
+    /// Lines seen so far (the number of the line being parsed, once it is counted).
+    line: usize,
+    piece: Piece,
 }
 
 impl<'a> Parser<'a> {
-    fn new(path: &'a Path, options: &LoadOptions) -> Self {
+    fn new(path: &'a Path, line: usize) -> Self {
         Self {
             path,
-            max_triangles: options.max_triangles,
-            line: 0,
-            counts: [0; 3],
-            max_ref: [(0, 0); 3],
-            triangles: 0,
-            error: None,
-            store: true,
-            positions: Vec::new(),
-            texcoords: Vec::new(),
-            normals: Vec::new(),
-            vertices: Vertices::default(),
-            corners: Vec::new(),
+            line,
+            piece: Piece {
+                binary: None,
+                error: None,
+                pending: Vec::new(),
+                counts: [0; 3],
+                max_ref: [(0, 0); 3],
+                positions: Vec::new(),
+                texcoords: Vec::new(),
+                normals: Vec::new(),
+                corners: Vec::new(),
+                faces: Vec::new(),
+            },
         }
     }
 
     /// Parses `block`, whole lines of the file (the last one may lack its line feed
-    /// only when `last`). Fails at once only on binary data, which no other error
-    /// outranks.
-    fn feed(&mut self, block: &[u8], last: bool) -> Result<(), MeshError> {
+    /// only when `last`). Only binary data is looked for after the first bad line.
+    fn run(mut self, block: &[u8], last: bool) -> Piece {
         if let Some(pos) = first_binary_byte(block) {
-            return Err(MeshError::NotText {
-                path: self.path.into(),
-                line: self.line + count_lines(&block[..pos]) + 1,
-            });
+            self.piece.binary = Some(self.line + count_lines(&block[..pos]) + 1);
+            return self.piece;
         }
         let mut rest = block;
-        while self.error.is_none() {
+        loop {
             let (line, next) = match rest.iter().position(|&b| b == b'\n') {
                 Some(i) => (&rest[..i], Some(&rest[i + 1..])),
                 None => (rest, None),
@@ -245,21 +356,18 @@ impl<'a> Parser<'a> {
                 if last {
                     self.line += 1;
                     if let Err(e) = self.parse_line(line) {
-                        self.error = Some(e);
+                        self.piece.error = Some(e);
                     }
                 }
-                return Ok(());
+                return self.piece;
             };
             self.line += 1;
             if let Err(e) = self.parse_line(line) {
-                self.error = Some(e);
-                self.line += count_lines(next);
-                return Ok(());
+                self.piece.error = Some(e);
+                return self.piece;
             }
             rest = next;
         }
-        self.line += count_lines(rest);
-        Ok(())
     }
 
     fn parse_line(&mut self, raw: &[u8]) -> Result<(), MeshError> {
@@ -311,29 +419,27 @@ impl<'a> Parser<'a> {
                         value: one_line(line),
                     });
                 }
-                if self.store {
-                    self.positions.push(Vec3::new(x as f32, y as f32, z as f32));
-                    self.vertices.first.push(MISSING);
-                }
-                self.counts[0] += 1;
+                self.piece
+                    .positions
+                    .push(Vec3::new(x as f32, y as f32, z as f32));
+                self.piece.counts[0] += 1;
             }
             Some("vt") => {
                 let mut v = [0f64; 3];
                 let len = self.numbers(words, &mut v, 1, "a texture coordinate needs u")?;
-                if self.store {
-                    let second = if len > 1 { v[1] } else { 0.0 };
-                    self.texcoords.push(Vec2::new(v[0] as f32, second as f32));
-                }
-                self.counts[1] += 1;
+                let second = if len > 1 { v[1] } else { 0.0 };
+                self.piece
+                    .texcoords
+                    .push(Vec2::new(v[0] as f32, second as f32));
+                self.piece.counts[1] += 1;
             }
             Some("vn") => {
                 let mut v = [0f64; 3];
                 self.numbers(words, &mut v, 3, "a normal needs x, y and z")?;
-                if self.store {
-                    self.normals
-                        .push(Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32));
-                }
-                self.counts[2] += 1;
+                self.piece
+                    .normals
+                    .push(Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32));
+                self.piece.counts[2] += 1;
             }
             Some("f") => self.face(words, n)?,
             // Everything else (o, g, s, mtllib, usemtl, l, p, unknown) does not shape a part.
@@ -382,11 +488,14 @@ impl<'a> Parser<'a> {
         words: impl Iterator<Item = &'w str>,
         n: usize,
     ) -> Result<(), MeshError> {
-        self.corners.clear();
+        let first = self.piece.corners.len();
         for word in words {
-            let mut corner = [MISSING; 3];
+            let mut corner = RawCorner {
+                index: [ABSENT; 3],
+                relative: 0,
+            };
             let mut parts = word.split('/');
-            for (k, slot) in corner.iter_mut().enumerate() {
+            for k in 0..3 {
                 let Some(part) = parts.next() else { break };
                 if part.is_empty() {
                     if k == 0 {
@@ -396,23 +505,193 @@ impl<'a> Parser<'a> {
                     }
                     continue;
                 }
-                let index: i64 = part
-                    .parse()
-                    .map_err(|_| self.parse(n, &format!("face corner `{word}` is not an index")))?;
-                let resolved = self.resolve(index, k, n)?;
-                // Positive and past the end only until the end of the file, where that
-                // is an error; a vertex index that large never reaches a mesh.
-                *slot = u32::try_from(resolved - 1)
-                    .unwrap_or(MISSING - 1)
-                    .min(MISSING - 1);
+                let index = parse_index(part)
+                    .ok_or_else(|| self.parse(n, &format!("face corner `{word}` is not an index")))?;
+                self.resolve(index, k, n, &mut corner)?;
             }
             if parts.next().is_some() {
                 return Err(self.parse(n, &format!("face corner `{word}` has more than 3 indices")));
             }
-            self.corners.push(corner);
+            self.piece.corners.push(corner);
         }
-        let corners = self.corners.len() as u64;
-        if corners >= 3 {
+        let corners = self.piece.corners.len() - first;
+        self.piece.faces.push(corners as u32);
+        Ok(())
+    }
+
+    /// Puts an OBJ index into slot `kind` of `corner`, checking what can be checked
+    /// now: zero, a positive index (the largest is checked at the end of the file),
+    /// a relative one (within the piece now, or before it once that is known).
+    fn resolve(
+        &mut self,
+        index: i64,
+        kind: usize,
+        line: usize,
+        corner: &mut RawCorner,
+    ) -> Result<(), MeshError> {
+        match index {
+            0 => Err(MeshError::ZeroIndex {
+                path: self.path.into(),
+                line,
+            }),
+            i if i < 0 => {
+                let local = self.piece.counts[kind];
+                let reach = local as i64 + i + 1;
+                if reach < 1 {
+                    self.piece.pending.push(Pending {
+                        line,
+                        kind,
+                        index: i,
+                        local,
+                        reach,
+                    });
+                }
+                corner.index[kind] = reach;
+                corner.relative |= 1 << kind;
+                Ok(())
+            }
+            i => {
+                if i > self.piece.max_ref[kind].0 {
+                    self.piece.max_ref[kind] = (i, line);
+                }
+                corner.index[kind] = i;
+                Ok(())
+            }
+        }
+    }
+
+    fn parse(&self, line: usize, what: &str) -> MeshError {
+        MeshError::Parse {
+            path: self.path.into(),
+            line: Some(line),
+            what: one_line(what),
+        }
+    }
+}
+
+/// `str::parse::<i64>`, with the common case (a few ASCII digits, perhaps a sign)
+/// read directly.
+#[inline]
+fn parse_index(text: &str) -> Option<i64> {
+    let bytes = text.as_bytes();
+    let (negative, digits) = match bytes.first() {
+        Some(b'-') => (true, &bytes[1..]),
+        Some(b'+') => (false, &bytes[1..]),
+        _ => (false, bytes),
+    };
+    if digits.is_empty() || digits.len() > 18 {
+        return text.parse().ok();
+    }
+    let mut value: i64 = 0;
+    for &b in digits {
+        if !b.is_ascii_digit() {
+            return None;
+        }
+        value = value * 10 + (b - b'0') as i64;
+    }
+    Some(if negative { -value } else { value })
+}
+
+/// The pieces put together in file order: the whole file's checks and the mesh.
+struct Merger<'a> {
+    path: &'a Path,
+    max_triangles: u64,
+    /// `v`, `vt` and `vn` lines so far.
+    counts: [usize; 3],
+    /// Largest positive index per kind, with the line where it first appeared.
+    max_ref: [(i64, usize); 3],
+    triangles: u64,
+    /// The first bad line's error; after it only binary data counts.
+    error: Option<MeshError>,
+    /// Whether the mesh is still being built (false past the triangle limit).
+    store: bool,
+    positions: Vec<Vec3>,
+    texcoords: Vec<Vec2>,
+    normals: Vec<Vec3>,
+    vertices: Vertices,
+    /// The current face's corners, resolved to 0-based `[v, vt, vn]`.
+    corners: Vec<[u32; 3]>,
+}
+
+impl<'a> Merger<'a> {
+    fn new(path: &'a Path, options: &LoadOptions) -> Self {
+        Self {
+            path,
+            max_triangles: options.max_triangles,
+            counts: [0; 3],
+            max_ref: [(0, 0); 3],
+            triangles: 0,
+            error: None,
+            store: true,
+            positions: Vec::new(),
+            texcoords: Vec::new(),
+            normals: Vec::new(),
+            vertices: Vertices::default(),
+            corners: Vec::new(),
+        }
+    }
+
+    fn add_all(&mut self, pieces: Vec<Piece>) -> Result<(), MeshError> {
+        pieces.into_iter().try_for_each(|p| self.add(p))
+    }
+
+    /// Adds the next piece. Fails at once only on binary data, which no other error
+    /// outranks.
+    fn add(&mut self, piece: Piece) -> Result<(), MeshError> {
+        if let Some(line) = piece.binary {
+            return Err(MeshError::NotText {
+                path: self.path.into(),
+                line,
+            });
+        }
+        if self.error.is_some() {
+            return Ok(());
+        }
+        // A relative index reaching past the file's start is the first error in the
+        // piece where it is: the piece stopped at its own first error, after it.
+        if let Some(p) = piece
+            .pending
+            .iter()
+            .find(|p| self.counts[p.kind] as i64 + p.reach < 1)
+        {
+            self.error = Some(MeshError::IndexOutOfRange {
+                path: self.path.into(),
+                line: p.line,
+                kind: KINDS[p.kind],
+                index: p.index,
+                count: self.counts[p.kind] + p.local,
+            });
+            return Ok(());
+        }
+        if let Some(e) = piece.error {
+            self.error = Some(e);
+            return Ok(());
+        }
+        for (mine, theirs) in self.max_ref.iter_mut().zip(piece.max_ref) {
+            if theirs.0 > mine.0 {
+                *mine = theirs;
+            }
+        }
+        let before = self.counts;
+        for (c, n) in self.counts.iter_mut().zip(piece.counts) {
+            *c += n;
+        }
+        if self.store {
+            let first = &mut self.vertices.first;
+            first.resize(first.len() + piece.positions.len(), MISSING);
+            self.positions.extend_from_slice(&piece.positions);
+            self.texcoords.extend_from_slice(&piece.texcoords);
+            self.normals.extend_from_slice(&piece.normals);
+        }
+        drop((piece.positions, piece.texcoords, piece.normals));
+        let mut at = 0;
+        for &count in &piece.faces {
+            let face = &piece.corners[at..at + count as usize];
+            at += count as usize;
+            let corners = count as u64;
+            if corners < 3 {
+                continue;
+            }
             self.triangles += corners - 2;
             if self.triangles > self.max_triangles && self.store {
                 // Past the limit: keep checking, stop storing.
@@ -422,42 +701,38 @@ impl<'a> Parser<'a> {
                 self.normals = Vec::new();
                 self.vertices = Vertices::default();
             }
-            if self.store {
-                let vertices = &mut self.vertices;
-                let first = vertices.vertex(self.corners[0]);
-                let mut prev = vertices.vertex(self.corners[1]);
-                for &c in &self.corners[2..] {
-                    let next = vertices.vertex(c);
-                    vertices.indices.push([first, prev, next]);
-                    prev = next;
-                }
+            if !self.store {
+                continue;
+            }
+            self.corners.clear();
+            self.corners.extend(face.iter().map(|c| {
+                std::array::from_fn(|k| match c.index[k] {
+                    ABSENT => MISSING,
+                    i => {
+                        let i = if c.relative & (1 << k) != 0 {
+                            before[k] as i64 + i
+                        } else {
+                            i
+                        };
+                        // Positive and past the end only until the end of the file,
+                        // where that is an error; a vertex index that large never
+                        // reaches a mesh.
+                        u32::try_from(i - 1)
+                            .unwrap_or(MISSING - 1)
+                            .min(MISSING - 1)
+                    }
+                })
+            }));
+            let vertices = &mut self.vertices;
+            let first = vertices.vertex(self.corners[0]);
+            let mut prev = vertices.vertex(self.corners[1]);
+            for &c in &self.corners[2..] {
+                let next = vertices.vertex(c);
+                vertices.indices.push([first, prev, next]);
+                prev = next;
             }
         }
         Ok(())
-    }
-
-    /// Turns an OBJ index into a positive 1-based one, checking what can be checked now.
-    fn resolve(&mut self, index: i64, kind: usize, line: usize) -> Result<i64, MeshError> {
-        match index {
-            0 => Err(MeshError::ZeroIndex {
-                path: self.path.into(),
-                line,
-            }),
-            i if i < 0 => {
-                let r = self.counts[kind] as i64 + i + 1;
-                if r < 1 {
-                    Err(self.out_of_range(line, kind, i))
-                } else {
-                    Ok(r)
-                }
-            }
-            i => {
-                if i > self.max_ref[kind].0 {
-                    self.max_ref[kind] = (i, line);
-                }
-                Ok(i)
-            }
-        }
     }
 
     fn out_of_range(&self, line: usize, kind: usize, index: i64) -> MeshError {
@@ -467,14 +742,6 @@ impl<'a> Parser<'a> {
             kind: KINDS[kind],
             index,
             count: self.counts[kind],
-        }
-    }
-
-    fn parse(&self, line: usize, what: &str) -> MeshError {
-        MeshError::Parse {
-            path: self.path.into(),
-            line: Some(line),
-            what: one_line(what),
         }
     }
 

@@ -510,8 +510,26 @@ mod tests {
             let block = 1 + r.below(40) as usize;
             let streamed =
                 crate::obj::parse_stream(&bytes[..], path, &options, Default::default(), block);
+            // Cut into pieces of a few lines, parsed in parallel and merged.
+            let piece = 1 + r.below(60) as usize;
+            let pieces =
+                crate::obj::parse_obj_pieces(&bytes, path, &options, Default::default(), piece);
+            let block = 8 + r.below(200) as usize;
+            let streamed_pieces = crate::obj::parse_stream_pieces(
+                &bytes[..],
+                path,
+                &options,
+                Default::default(),
+                block,
+                piece,
+            );
             let text = String::from_utf8_lossy(&bytes);
-            for (how, got) in [("whole", got), ("streamed", streamed)] {
+            for (how, got) in [
+                ("whole", got),
+                ("streamed", streamed),
+                ("pieces", pieces),
+                ("streamed pieces", streamed_pieces),
+            ] {
                 match (&want, got) {
                     (Ok(a), Ok(b)) => {
                         assert!(*a == b, "case {case} ({how}): meshes differ for\n{text}")
@@ -552,6 +570,17 @@ mod tests {
             )
             .expect("loads");
             assert!(want == streamed, "{file}");
+            for piece in [1, 100, 5000] {
+                let pieces = crate::obj::parse_obj_pieces(
+                    &bytes,
+                    Path::new(file),
+                    &options,
+                    Default::default(),
+                    piece,
+                )
+                .expect("loads");
+                assert!(want == pieces, "{file}, pieces of {piece}");
+            }
         }
     }
 }
