@@ -221,13 +221,7 @@ pub(crate) fn parse_obj_pieces(
 /// Cuts `text` (whole lines, the first of them line `line + 1`; the last may lack its
 /// line feed only when `last`) into pieces at line feeds and parses them in parallel.
 /// Pieces of the same text give the same mesh and errors however it is cut.
-fn parse_pieces(
-    text: &[u8],
-    line: usize,
-    last: bool,
-    path: &Path,
-    min_piece: usize,
-) -> Vec<Piece> {
+fn parse_pieces(text: &[u8], line: usize, last: bool, path: &Path, min_piece: usize) -> Vec<Piece> {
     use rayon::prelude::*;
     let min_piece = min_piece.max(1);
     let wanted = (text.len() / min_piece).clamp(1, 2 * rayon::current_num_threads().max(1));
@@ -379,6 +373,9 @@ impl<'a> Parser<'a> {
             // ASCII is valid UTF-8, and its whitespace is what `split_whitespace` splits
             // at (the control characters that remain after the binary check included).
             let text = std::str::from_utf8(line).unwrap_or_default();
+            if self.fast_line(text).is_some() {
+                return Ok(());
+            }
             self.line_words(text, AsciiWords(text.as_bytes(), text))
         } else {
             // What the old loader read: the line decoded lossily, split at Unicode
@@ -386,6 +383,110 @@ impl<'a> Parser<'a> {
             let text = String::from_utf8_lossy(line);
             self.line_words(&text, text.split_whitespace())
         }
+    }
+
+    /// The common lines (`v`, `vt`, `vn`, `f` with well-formed numbers and indices)
+    /// read straight from the bytes of an ASCII line, with what [`Self::line_words`]
+    /// would store. `None` when the line is anything else, or has anything wrong with
+    /// it: then nothing was stored, and `line_words` reads it (and says what is wrong).
+    fn fast_line(&mut self, line: &str) -> Option<()> {
+        let bytes = line.as_bytes();
+        let mut words = bytes
+            .split(|&b| matches!(b, b' ' | b'\t' | b'\n' | 0x0b | 0x0c | b'\r'))
+            .filter(|w| !w.is_empty())
+            .map(|w| {
+                // The word as text: the same bytes of `line`, found by their offset.
+                let at = w.as_ptr() as usize - bytes.as_ptr() as usize;
+                line.get(at..at + w.len()).unwrap_or_default()
+            });
+        let number = |w: &str| -> Option<f64> {
+            let x: f64 = w.parse().ok()?;
+            (x.is_finite() && x.abs() <= f32::MAX as f64).then_some(x)
+        };
+        match words.next()? {
+            "v" => {
+                let mut v = [0f64; 7];
+                let mut len = 0;
+                for w in words {
+                    *v.get_mut(len)? = number(w)?;
+                    len += 1;
+                }
+                let (x, y, z) = match len {
+                    3 | 6 | 7 => (v[0], v[1], v[2]),
+                    4 if v[3] != 0.0 => (v[0] / v[3], v[1] / v[3], v[2] / v[3]),
+                    _ => return None,
+                };
+                if ![x, y, z]
+                    .iter()
+                    .all(|x| x.is_finite() && x.abs() <= f32::MAX as f64)
+                {
+                    return None;
+                }
+                self.piece
+                    .positions
+                    .push(Vec3::new(x as f32, y as f32, z as f32));
+                self.piece.counts[0] += 1;
+            }
+            "vt" => {
+                let mut v = [0f64; 3];
+                let mut len = 0;
+                for w in words {
+                    *v.get_mut(len)? = number(w)?;
+                    len += 1;
+                }
+                if len == 0 {
+                    return None;
+                }
+                let second = if len > 1 { v[1] } else { 0.0 };
+                self.piece
+                    .texcoords
+                    .push(Vec2::new(v[0] as f32, second as f32));
+                self.piece.counts[1] += 1;
+            }
+            "vn" => {
+                let mut v = [0f64; 3];
+                let mut len = 0;
+                for w in words {
+                    *v.get_mut(len)? = number(w)?;
+                    len += 1;
+                }
+                if len != 3 {
+                    return None;
+                }
+                self.piece
+                    .normals
+                    .push(Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32));
+                self.piece.counts[2] += 1;
+            }
+            "f" => {
+                // Every corner checked before anything is stored.
+                let mut corners = [[0i64; 3]; 16];
+                let mut len = 0;
+                for w in words {
+                    *corners.get_mut(len)? = fast_corner(w.as_bytes())?;
+                    len += 1;
+                }
+                let n = self.line;
+                let first = self.piece.corners.len();
+                for c in &corners[..len] {
+                    let mut corner = RawCorner {
+                        index: [ABSENT; 3],
+                        relative: 0,
+                    };
+                    for (k, &i) in c.iter().enumerate() {
+                        if i != 0 {
+                            // Zero (absent here) was refused by `fast_corner`.
+                            self.resolve(i, k, n, &mut corner).ok()?;
+                        }
+                    }
+                    self.piece.corners.push(corner);
+                }
+                let count = self.piece.corners.len() - first;
+                self.piece.faces.push(count as u32);
+            }
+            _ => return None,
+        }
+        Some(())
     }
 
     fn line_words<'w>(
@@ -505,8 +606,9 @@ impl<'a> Parser<'a> {
                     }
                     continue;
                 }
-                let index = parse_index(part)
-                    .ok_or_else(|| self.parse(n, &format!("face corner `{word}` is not an index")))?;
+                let index = parse_index(part).ok_or_else(|| {
+                    self.parse(n, &format!("face corner `{word}` is not an index"))
+                })?;
                 self.resolve(index, k, n, &mut corner)?;
             }
             if parts.next().is_some() {
@@ -567,6 +669,40 @@ impl<'a> Parser<'a> {
             what: one_line(what),
         }
     }
+}
+
+/// A face corner `v`, `v/vt`, `v//vn` or `v/vt/vn` of plain indices (a sign and at most
+/// 18 digits, none of them zero), with 0 for the absent ones; `None` for anything else.
+#[inline]
+fn fast_corner(word: &[u8]) -> Option<[i64; 3]> {
+    let mut out = [0i64; 3];
+    let mut parts = word.split(|&b| b == b'/');
+    for (k, slot) in out.iter_mut().enumerate() {
+        let Some(part) = parts.next() else { break };
+        if part.is_empty() && k > 0 {
+            continue;
+        }
+        let (negative, digits) = match part.first()? {
+            b'-' => (true, &part[1..]),
+            b'+' => (false, &part[1..]),
+            _ => (false, part),
+        };
+        if digits.is_empty() || digits.len() > 18 {
+            return None;
+        }
+        let mut value: i64 = 0;
+        for &b in digits {
+            if !b.is_ascii_digit() {
+                return None;
+            }
+            value = value * 10 + (b - b'0') as i64;
+        }
+        if value == 0 {
+            return None;
+        }
+        *slot = if negative { -value } else { value };
+    }
+    parts.next().is_none().then_some(out)
 }
 
 /// `str::parse::<i64>`, with the common case (a few ASCII digits, perhaps a sign)
@@ -717,9 +853,7 @@ impl<'a> Merger<'a> {
                         // Positive and past the end only until the end of the file,
                         // where that is an error; a vertex index that large never
                         // reaches a mesh.
-                        u32::try_from(i - 1)
-                            .unwrap_or(MISSING - 1)
-                            .min(MISSING - 1)
+                        u32::try_from(i - 1).unwrap_or(MISSING - 1).min(MISSING - 1)
                     }
                 })
             }));

@@ -350,45 +350,99 @@ impl Regions {
     }
 }
 
+/// The pairs `(a, b)` (`a < b`) of live triangles that share an edge between welded
+/// corners and for which `joins(a, b)` holds, each such edge once: the triangles
+/// around each corner are listed (a range of corners at a time, on all cores, so the
+/// lists stay small) and two of them around corner `c` share the edge to corner
+/// `d > c` when both have `d`. The pairs come in a fixed order.
+fn pairs_across_edges(
+    mesh: &Mesh,
+    corner: &[u32],
+    live: &[bool],
+    joins: impl Fn(usize, usize) -> bool + Sync,
+) -> Vec<(u32, u32)> {
+    use rayon::prelude::*;
+    let corners = corner.iter().max().map_or(0, |&c| c as usize + 1);
+    let welded = |t: usize| mesh.indices[t].map(|i| corner[i as usize]);
+    // Each distinct corner of a triangle once.
+    let distinct = |c: [u32; 3]| {
+        [
+            Some(c[0]),
+            (c[1] != c[0]).then_some(c[1]),
+            (c[2] != c[0] && c[2] != c[1]).then_some(c[2]),
+        ]
+    };
+    let span = corners.div_ceil(8).max(1 << 16);
+    let ranges: Vec<usize> = (0..corners).step_by(span).collect();
+    let per_range: Vec<Vec<(u32, u32)>> = ranges
+        .par_iter()
+        .map(|&lo| {
+            let hi = (lo + span).min(corners);
+            let in_range = |c: &u32| (lo..hi).contains(&(*c as usize));
+            let mut start = vec![0u32; hi - lo + 1];
+            for t in (0..mesh.indices.len()).filter(|&t| live[t]) {
+                for c in distinct(welded(t)).into_iter().flatten().filter(in_range) {
+                    start[c as usize - lo + 1] += 1;
+                }
+            }
+            for k in 1..start.len() {
+                start[k] += start[k - 1];
+            }
+            let mut list = vec![0u32; start[hi - lo] as usize];
+            let mut fill = start.clone();
+            for t in (0..mesh.indices.len()).filter(|&t| live[t]) {
+                for c in distinct(welded(t)).into_iter().flatten().filter(in_range) {
+                    let slot = &mut fill[c as usize - lo];
+                    list[*slot as usize] = t as u32;
+                    *slot += 1;
+                }
+            }
+            drop(fill);
+            let mut pairs = Vec::new();
+            for c in lo..hi {
+                let around = &list[start[c - lo] as usize..start[c - lo + 1] as usize];
+                for (x, &a) in around.iter().enumerate() {
+                    let wa = welded(a as usize);
+                    for &b in &around[x + 1..] {
+                        let wb = welded(b as usize);
+                        for d in distinct(wa).into_iter().flatten() {
+                            if d as usize > c && wb.contains(&d) && joins(a as usize, b as usize) {
+                                pairs.push((a, b));
+                            }
+                        }
+                    }
+                }
+            }
+            pairs
+        })
+        .collect();
+    per_range.concat()
+}
+
 fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace> {
     let eps = PLANE_EPS * diag;
     // Vertices split for UV or normal seams are one corner here.
     let corner = weld(&mesh.positions, diag);
 
-    // Unit normals and plane offsets; degenerate triangles take part in nothing.
+    // Unit normals and areas, computed where they are needed rather than kept for every
+    // triangle (a million-triangle OBJ would keep 16 MB); degenerate triangles take part
+    // in nothing.
     let tri_count = mesh.indices.len();
-    let mut normal = vec![Vec3::ZERO; tri_count];
-    let mut area = vec![0.0f32; tri_count];
-    for t in 0..tri_count {
+    let min_cross = diag * diag * 1e-12;
+    let plane = |t: usize| -> Option<(Vec3, f32)> {
         let c = mesh.face_cross(t);
         let len = c.length();
-        if len.is_finite() && len > diag * diag * 1e-12 {
-            normal[t] = c / len;
-            area[t] = 0.5 * len;
-        }
-    }
+        (len.is_finite() && len > min_cross).then(|| (c / len, 0.5 * len))
+    };
+    let normal = |t: usize| plane(t).map_or(Vec3::ZERO, |p| p.0);
+    let area = |t: usize| plane(t).map_or(0.0, |p| p.1);
+    let live: Vec<bool> = (0..tri_count).map(|t| plane(t).is_some()).collect();
 
     // Join triangles across shared edges when they are coplanar.
-    let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(tri_count * 3);
-    for (t, tri) in mesh.indices.iter().enumerate() {
-        if area[t] == 0.0 {
-            continue;
-        }
-        for k in 0..3 {
-            let a = corner[tri[k] as usize];
-            let b = corner[tri[(k + 1) % 3] as usize];
-            if a != b {
-                edges.push((a.min(b), a.max(b), t as u32));
-            }
-        }
-    }
-    // On every core: a million-triangle OBJ has three million edges (the order is the
-    // tuples' own, so the result is the same on any thread count).
-    edges.par_sort_unstable();
     let mut regions = Regions::new(tri_count);
     let coplanar = |a: usize, b: usize| {
-        let na = normal[a];
-        if na.dot(normal[b]) < 1.0 - NORMAL_EPS {
+        let na = normal(a);
+        if na.dot(normal(b)) < 1.0 - NORMAL_EPS {
             return false;
         }
         let pa = mesh.triangle(a)[0];
@@ -396,29 +450,20 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
             .iter()
             .all(|&p| na.dot(p - pa).abs() <= eps)
     };
-    let mut i = 0;
-    while i < edges.len() {
-        let mut j = i + 1;
-        while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
-            j += 1;
-        }
-        for x in i..j {
-            for y in x + 1..j {
-                let (a, b) = (edges[x].2 as usize, edges[y].2 as usize);
-                if coplanar(a, b) {
-                    regions.union(a as u32, b as u32);
-                }
-            }
-        }
-        i = j;
+    // A region's root is its first triangle whatever order the unions come in.
+    for (a, b) in pairs_across_edges(mesh, &corner, &live, coplanar) {
+        regions.union(a, b);
     }
 
     // Gather each region's triangles in order of their first triangle.
-    let mut members: Vec<(u32, u32)> = (0..tri_count as u32)
-        .filter(|&t| area[t as usize] > 0.0)
-        .map(|t| (regions.find(t), t))
+    let root: Vec<u32> = (0..tri_count as u32).map(|t| regions.find(t)).collect();
+    drop(regions);
+    let mut members: Vec<u32> = (0..tri_count as u32)
+        .filter(|&t| live[t as usize])
         .collect();
-    members.par_sort_unstable();
+    drop(live);
+    // (root, triangle) pairs are all different: any sort gives the same order.
+    members.par_sort_unstable_by_key(|&t| (root[t as usize], t));
 
     let bounds = mesh.bounds();
     let smallest = bounds.size().min_element().max(diag * 1e-3);
@@ -426,17 +471,14 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
     let mut faces = Vec::new();
     let mut start = 0;
     while start < members.len() {
-        let root = members[start].0;
+        let first = root[members[start] as usize];
         let mut end = start;
-        while end < members.len() && members[end].0 == root {
+        while end < members.len() && root[members[end] as usize] == first {
             end += 1;
         }
-        let tris: Vec<usize> = members[start..end]
-            .iter()
-            .map(|&(_, t)| t as usize)
-            .collect();
+        let tris: Vec<usize> = members[start..end].iter().map(|&t| t as usize).collect();
         start = end;
-        let Some(face) = region_face(mesh, &tris, &normal, &area, &corner, min_width, eps) else {
+        let Some(face) = region_face(mesh, &tris, &plane, &corner, min_width, eps) else {
             continue;
         };
         // Winding may be inside out: the hull decides which side is outside.
@@ -449,7 +491,7 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
             }
         }
     }
-    let surface: f32 = area.iter().sum();
+    let surface: f32 = (0..tri_count).map(area).sum();
     let flat: f32 = faces.iter().map(|f| f.area).sum();
     if flat < MIN_FLAT_FRACTION * surface {
         faces.clear();
@@ -462,13 +504,14 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
 fn region_face(
     mesh: &Mesh,
     tris: &[usize],
-    normal: &[Vec3],
-    area: &[f32],
+    plane: &dyn Fn(usize) -> Option<(Vec3, f32)>,
     corner: &[u32],
     min_width: f32,
     eps: f32,
 ) -> Option<AttachFace> {
-    let total: f32 = tris.iter().map(|&t| area[t]).sum();
+    let normal = |t: usize| plane(t).map_or(Vec3::ZERO, |p| p.0);
+    let area = |t: usize| plane(t).map_or(0.0, |p| p.1);
+    let total: f32 = tris.iter().map(|&t| area(t)).sum();
     // Too small a region is no face, whatever its shape: said before the work (a
     // curved mesh is a million regions of one triangle each).
     if total.is_nan() || total <= 0.0 || total < 0.5 * min_width * min_width {
@@ -478,8 +521,9 @@ fn region_face(
     let mut centroid = Vec3::ZERO;
     for &t in tris {
         let [a, b, c] = mesh.triangle(t);
-        n += normal[t] * area[t];
-        centroid += (a + b + c) / 3.0 * area[t];
+        let (nt, at) = (normal(t), area(t));
+        n += nt * at;
+        centroid += (a + b + c) / 3.0 * at;
     }
     let n = n.normalize_or_zero();
     if n == Vec3::ZERO {

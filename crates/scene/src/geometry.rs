@@ -73,6 +73,50 @@ pub(crate) fn convex_hull(points: &[Vec3]) -> Option<Hull> {
 /// corner number, numbered in order of first appearance.
 pub(crate) fn weld(positions: &[Vec3], size: f32) -> Vec<u32> {
     let quantum = size * WELD_FRACTION;
+    let key = |p: Vec3| (p / quantum).round();
+    // Sorted keys where they fit in 32 bits (16 bytes a position, against some 60 for
+    // a hash map of a million positions); a hash map for the rest.
+    let fits = |k: Vec3| k.is_finite() && k.abs().max_element() < 2.0e9;
+    if positions.len() > u32::MAX as usize || !positions.iter().all(|&p| fits(key(p))) {
+        return weld_hashed(positions, quantum);
+    }
+    use rayon::prelude::*;
+    let mut keys: Vec<([i32; 3], u32)> = positions
+        .par_iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            let k = key(p);
+            ([k.x as i32, k.y as i32, k.z as i32], i as u32)
+        })
+        .collect();
+    // Keys with their index are all different: any sort gives the same order.
+    keys.par_sort_unstable();
+    // Each position first points at the first position with its key...
+    let mut corner = vec![0u32; positions.len()];
+    for group in keys.chunk_by(|a, b| a.0 == b.0) {
+        let first = group[0].1;
+        for &(_, i) in group {
+            corner[i as usize] = first;
+        }
+    }
+    drop(keys);
+    // ...then, in order, a first position takes the next number and every other one
+    // the number its first position took (which comes before it).
+    let mut next = 0;
+    for i in 0..corner.len() {
+        let first = corner[i] as usize;
+        corner[i] = if first == i {
+            next += 1;
+            next - 1
+        } else {
+            corner[first]
+        };
+    }
+    corner
+}
+
+/// [`weld`] by a hash map of the quantised positions.
+fn weld_hashed(positions: &[Vec3], quantum: f32) -> Vec<u32> {
     let mut id: FxHashMap<[i64; 3], u32> =
         FxHashMap::with_capacity_and_hasher(positions.len(), Default::default());
     positions
@@ -312,6 +356,32 @@ mod tests {
             Vec3::X,
         ];
         assert_eq!(weld(&p, 1.0), vec![0, 1, 0, 2, 1]);
+    }
+
+    #[test]
+    fn sorted_and_hashed_welds_agree() {
+        // Random points on a coarse grid (many repeats), some nudged within a quantum.
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let p: Vec<Vec3> = (0..5000)
+            .map(|_| {
+                let c = |r: u64| (r % 9) as f32 - 4.0 + ((r >> 20) % 3) as f32 * 1e-9;
+                Vec3::new(c(next()), c(next()), c(next()))
+            })
+            .collect();
+        let quantum = 10.0 * WELD_FRACTION;
+        assert_eq!(weld(&p, 10.0), weld_hashed(&p, quantum));
+        // A point too far for 32-bit keys takes the hash map, with the same numbers.
+        let mut far = p.clone();
+        far.push(Vec3::new(1e9, 0.0, 0.0));
+        far.push(Vec3::new(f32::NAN, 0.0, 0.0));
+        assert_eq!(weld(&far, 10.0), weld_hashed(&far, quantum));
+        assert_eq!(weld(&[], 1.0), Vec::<u32>::new());
     }
 
     #[test]
