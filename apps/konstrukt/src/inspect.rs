@@ -32,12 +32,16 @@ pub fn run(file: &Path) -> Result<()> {
         crate::output::print_line(line)?;
         return Ok(());
     }
-    let mesh = load_obj_with(file, &LoadOptions::from_env())?;
+    let mut mesh = load_obj_with(file, &LoadOptions::from_env())?;
+    // The attach faces need positions and triangles only: the normals' memory goes
+    // back before they are found (a million-triangle file holds 6 MB of them).
+    let has_normals = mesh.normals_given;
+    mesh.normals = Vec::new();
     let b = mesh.bounds();
     let line = json!({
         "triangles": mesh.triangle_count(),
         "vertices": mesh.vertex_count(),
-        "has_normals": mesh.normals_given,
+        "has_normals": has_normals,
         "has_uvs": mesh.has_uvs(),
         "bounds": {"min": b.min.to_array(), "max": b.max.to_array()},
         "attach_faces": konstrukt_scene::attach_faces(&mesh).len(),

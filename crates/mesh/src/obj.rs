@@ -173,7 +173,7 @@ pub(crate) fn parse_stream_pieces(
 
 /// Bytes read at a time: large enough that reading costs nothing next to parsing,
 /// small next to any mesh worth measuring.
-const BLOCK: usize = 1 << 21;
+const BLOCK: usize = 1 << 20;
 
 /// The least text a piece parsed on a core of its own gets: below it, sharing the
 /// work out costs more than it saves.
@@ -998,14 +998,21 @@ impl Vertices {
         };
         let uvs_complete = gather(1, texcoords.is_empty());
         let normals_complete = gather(2, normals.is_empty());
-        let pick = |list: &[Vec3], k: usize| -> Vec<Vec3> {
+        // Where vertex `i` takes element `i` (files whose faces use each position once,
+        // with its normal of the same number), the list is the gathered one: no copy.
+        let identity = |len: usize, k: usize| {
+            len == triples.len() && triples.iter().enumerate().all(|(i, t)| t[k] as usize == i)
+        };
+        let pick = |list: Vec<Vec3>, k: usize| -> Vec<Vec3> {
+            if identity(list.len(), k) {
+                return list;
+            }
             triples
                 .iter()
                 .map(|t| list.get(t[k] as usize).copied().unwrap_or(Vec3::ZERO))
                 .collect()
         };
-        let out_positions = pick(&positions, 0);
-        drop(positions);
+        let out_positions = pick(positions, 0);
         let uvs = if uvs_complete {
             triples
                 .iter()
@@ -1015,6 +1022,11 @@ impl Vertices {
             Vec::new()
         };
         drop(texcoords);
+        // The lists grew by doubling while the file streamed in: give back the rest.
+        let mut indices = indices;
+        indices.shrink_to_fit();
+        let mut out_positions = out_positions;
+        out_positions.shrink_to_fit();
         let mut mesh = Mesh {
             positions: out_positions,
             uvs,
@@ -1022,11 +1034,12 @@ impl Vertices {
             ..Mesh::default()
         };
         if normals_complete {
-            let given: Vec<Vec3> = triples
-                .iter()
-                .map(|t| unit(normals.get(t[2] as usize).copied().unwrap_or(Vec3::ZERO)))
-                .collect();
+            let mut given = pick(normals, 2);
+            for n in &mut given {
+                *n = unit(*n);
+            }
             if given.iter().all(|n| *n != Vec3::ZERO) {
+                given.shrink_to_fit();
                 mesh.normals = given;
                 mesh.normals_given = true;
             }

@@ -340,6 +340,16 @@ impl Regions {
         i
     }
 
+    /// Each element's root, in place: a parent always comes before its child (the
+    /// smaller index wins), so in order every parent's root is known already.
+    fn into_roots(mut self) -> Vec<u32> {
+        for i in 0..self.parent.len() {
+            let p = self.parent[i] as usize;
+            self.parent[i] = self.parent[p];
+        }
+        self.parent
+    }
+
     fn union(&mut self, a: u32, b: u32) {
         let (a, b) = (self.find(a), self.find(b));
         if a != b {
@@ -350,17 +360,19 @@ impl Regions {
     }
 }
 
-/// The pairs `(a, b)` (`a < b`) of live triangles that share an edge between welded
-/// corners and for which `joins(a, b)` holds, each such edge once: the triangles
+/// Calls `join(a, b)` for the pairs `(a, b)` (`a < b`) of live triangles that share an
+/// edge between welded corners and for which `joins(a, b)` holds, each such edge once,
+/// in a fixed order: the triangles
 /// around each corner are listed (a range of corners at a time, on all cores, so the
 /// lists stay small) and two of them around corner `c` share the edge to corner
-/// `d > c` when both have `d`. The pairs come in a fixed order.
+/// `d > c` when both have `d`.
 fn pairs_across_edges(
     mesh: &Mesh,
     corner: &[u32],
     live: &[bool],
     joins: impl Fn(usize, usize) -> bool + Sync,
-) -> Vec<(u32, u32)> {
+    mut join: impl FnMut(u32, u32),
+) {
     use rayon::prelude::*;
     let corners = corner.iter().max().map_or(0, |&c| c as usize + 1);
     let welded = |t: usize| mesh.indices[t].map(|i| corner[i as usize]);
@@ -374,49 +386,58 @@ fn pairs_across_edges(
     };
     let span = corners.div_ceil(8).max(1 << 16);
     let ranges: Vec<usize> = (0..corners).step_by(span).collect();
-    let per_range: Vec<Vec<(u32, u32)>> = ranges
-        .par_iter()
-        .map(|&lo| {
-            let hi = (lo + span).min(corners);
-            let in_range = |c: &u32| (lo..hi).contains(&(*c as usize));
-            let mut start = vec![0u32; hi - lo + 1];
-            for t in (0..mesh.indices.len()).filter(|&t| live[t]) {
-                for c in distinct(welded(t)).into_iter().flatten().filter(in_range) {
-                    start[c as usize - lo + 1] += 1;
+    // As many ranges at a time as there are cores, their pairs handed on before the
+    // next ones start (a sphere of quads has a pair for every quad).
+    for batch in ranges.chunks(rayon::current_num_threads().max(1)) {
+        let found: Vec<Vec<(u32, u32)>> = batch
+            .par_iter()
+            .map(|&lo| {
+                let hi = (lo + span).min(corners);
+                let in_range = |c: &u32| (lo..hi).contains(&(*c as usize));
+                let mut start = vec![0u32; hi - lo + 1];
+                for t in (0..mesh.indices.len()).filter(|&t| live[t]) {
+                    for c in distinct(welded(t)).into_iter().flatten().filter(in_range) {
+                        start[c as usize - lo + 1] += 1;
+                    }
                 }
-            }
-            for k in 1..start.len() {
-                start[k] += start[k - 1];
-            }
-            let mut list = vec![0u32; start[hi - lo] as usize];
-            let mut fill = start.clone();
-            for t in (0..mesh.indices.len()).filter(|&t| live[t]) {
-                for c in distinct(welded(t)).into_iter().flatten().filter(in_range) {
-                    let slot = &mut fill[c as usize - lo];
-                    list[*slot as usize] = t as u32;
-                    *slot += 1;
+                for k in 1..start.len() {
+                    start[k] += start[k - 1];
                 }
-            }
-            drop(fill);
-            let mut pairs = Vec::new();
-            for c in lo..hi {
-                let around = &list[start[c - lo] as usize..start[c - lo + 1] as usize];
-                for (x, &a) in around.iter().enumerate() {
-                    let wa = welded(a as usize);
-                    for &b in &around[x + 1..] {
-                        let wb = welded(b as usize);
-                        for d in distinct(wa).into_iter().flatten() {
-                            if d as usize > c && wb.contains(&d) && joins(a as usize, b as usize) {
-                                pairs.push((a, b));
+                let mut list = vec![0u32; start[hi - lo] as usize];
+                let mut fill = start.clone();
+                for t in (0..mesh.indices.len()).filter(|&t| live[t]) {
+                    for c in distinct(welded(t)).into_iter().flatten().filter(in_range) {
+                        let slot = &mut fill[c as usize - lo];
+                        list[*slot as usize] = t as u32;
+                        *slot += 1;
+                    }
+                }
+                drop(fill);
+                let mut pairs = Vec::new();
+                for c in lo..hi {
+                    let around = &list[start[c - lo] as usize..start[c - lo + 1] as usize];
+                    for (x, &a) in around.iter().enumerate() {
+                        let wa = welded(a as usize);
+                        for &b in &around[x + 1..] {
+                            let wb = welded(b as usize);
+                            for d in distinct(wa).into_iter().flatten() {
+                                if d as usize > c
+                                    && wb.contains(&d)
+                                    && joins(a as usize, b as usize)
+                                {
+                                    pairs.push((a, b));
+                                }
                             }
                         }
                     }
                 }
-            }
-            pairs
-        })
-        .collect();
-    per_range.concat()
+                pairs
+            })
+            .collect();
+        for (a, b) in found.into_iter().flatten() {
+            join(a, b);
+        }
+    }
 }
 
 fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace> {
@@ -451,13 +472,10 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
             .all(|&p| na.dot(p - pa).abs() <= eps)
     };
     // A region's root is its first triangle whatever order the unions come in.
-    for (a, b) in pairs_across_edges(mesh, &corner, &live, coplanar) {
-        regions.union(a, b);
-    }
+    pairs_across_edges(mesh, &corner, &live, coplanar, |a, b| regions.union(a, b));
 
     // Gather each region's triangles in order of their first triangle.
-    let root: Vec<u32> = (0..tri_count as u32).map(|t| regions.find(t)).collect();
-    drop(regions);
+    let root = regions.into_roots();
     let mut members: Vec<u32> = (0..tri_count as u32)
         .filter(|&t| live[t as usize])
         .collect();
