@@ -290,6 +290,15 @@ struct Coarse {
 pub(crate) struct CoarseStore {
     depth: Vec<f32>,
     samples: Vec<f32>,
+    /// Per band of rows of the coarse pass, the occluders that reach it.
+    bins: Vec<Vec<u32>>,
+}
+
+/// The rows of samples an occluder's corners span (floor of their y), unclamped.
+fn occluder_rows(v: &[ScreenVertex; 3]) -> [i32; 2] {
+    let top = v[0].y.min(v[1].y).min(v[2].y) >> SUB_BITS;
+    let bottom = v[0].y.max(v[1].y).max(v[2].y) >> SUB_BITS;
+    [top, bottom]
 }
 
 /// An occluding triangle on screen, oriented to positive area, and how much farther
@@ -327,32 +336,46 @@ impl Coarse {
         depth.resize(cols * rows, 1.0);
         let mut samples = std::mem::take(&mut store.samples);
         samples.resize(w * h, 1.0);
+        // Each band visits only the triangles that reach its rows.
+        let nbands = h.div_ceil(COARSE_BAND);
+        let mut binned = std::mem::take(&mut store.bins);
+        binned.resize_with(nbands, Vec::new);
+        binned.truncate(nbands);
+        binned.iter_mut().for_each(Vec::clear);
+        for (i, o) in tris.iter().enumerate() {
+            let [top, bottom] = occluder_rows(&o.v);
+            if bottom < 0 || top >= h as i32 {
+                continue;
+            }
+            let (top, bottom) = (top.max(0) as usize, (bottom as usize).min(h - 1));
+            for band in &mut binned[top / COARSE_BAND..=bottom / COARSE_BAND] {
+                band.push(i as u32);
+            }
+        }
         depth
             .par_chunks_mut(cols * (COARSE_BAND / TILE))
             .zip(samples.par_chunks_mut(w * COARSE_BAND))
+            .zip(&binned)
             .enumerate()
-            .for_each(|(band, (tiles, samples))| {
+            .for_each(|(band, ((tiles, samples), binned))| {
                 let y0 = band * COARSE_BAND;
                 let nrows = COARSE_BAND.min(h - y0);
                 let limit = [y0 as i32, (y0 + nrows) as i32 - 1];
                 samples.fill(1.0);
-                for o in tris {
+                for o in binned.iter().map(|&i| &tris[i as usize]) {
                     let tri = &o.v;
-                    let top = tri[0].y.min(tri[1].y).min(tri[2].y) >> SUB_BITS;
-                    let bottom = tri[0].y.max(tri[1].y).max(tri[2].y) >> SUB_BITS;
-                    if bottom < limit[0] || top > limit[1] {
-                        continue;
-                    }
                     let Some(setup) = Setup::new(tri, vp.width, limit) else {
                         continue;
                     };
                     let plane = DepthPlane::new(tri, o.area);
                     setup.spans(|r, first, last| {
                         let row = (r as usize - y0) * w;
-                        let mut z = plane.at(first, r);
-                        for d in &mut samples[row + first as usize..=row + last as usize] {
+                        let z0 = plane.at(first, r);
+                        // Each sample's depth from the row's first: no chain of sums.
+                        let run = &mut samples[row + first as usize..=row + last as usize];
+                        for (k, d) in run.iter_mut().enumerate() {
+                            let z = z0 + plane.ddx * k as f64;
                             *d = d.min((z as f32 + o.pad).min(o.cap));
-                            z += plane.ddx;
                         }
                     });
                 }
@@ -369,6 +392,7 @@ impl Coarse {
                     *tile = far;
                 }
             });
+        store.bins = binned;
         Self {
             width: w,
             cols,
@@ -455,8 +479,23 @@ impl DepthPlane {
 
 /// The triangles of `tris` (of `item`) that will be drawn unclipped, on screen, with
 /// how far the depths the fill loop writes for each may lie behind its plane.
-fn occluders(item: &Item<'_>, tris: &[[Vec3; 3]], vp: &Viewport, out: &mut Vec<Occluder>) {
+///
+/// With `eye` (the eye in the mesh's frame, given when the item culls its back faces)
+/// a triangle that does not face it is left out before it is transformed: it is a back
+/// face or edge-on, so it is not drawn, or at most as a sliver that the rounding of
+/// the fixed-point area lets through. An occluder left out only leaves the buffer
+/// farther, so this can never hide what shows.
+fn occluders(
+    item: &Item<'_>,
+    tris: &[[Vec3; 3]],
+    eye: Option<Vec3>,
+    vp: &Viewport,
+    out: &mut Vec<Occluder>,
+) {
     for tri in tris {
+        if eye.is_some_and(|eye| !faces(tri, eye)) {
+            continue;
+        }
         let clip = tri.map(|p| item.to_clip(p));
         if clip.iter().any(|&c| vp.outcode(c) != 0) {
             continue; // clipped: left out, which is safe
@@ -482,6 +521,15 @@ fn occluders(item: &Item<'_>, tris: &[[Vec3; 3]], vp: &Viewport, out: &mut Vec<O
             cap: zmax + pad,
         });
     }
+}
+
+/// Whether `eye` is strictly on the front side of `tri`, which is counter-clockwise
+/// seen from its front (`setup::is_drawn`; a mirroring transform turns the screen's
+/// winding and the rule around alike, so the test in the mesh's frame holds for it
+/// too). A NaN eye faces nothing.
+fn faces(tri: &[Vec3; 3], eye: Vec3) -> bool {
+    let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+    n.dot(eye - tri[0]) > 0.0
 }
 
 /// How much farther than its depth plane (and its farthest vertex) a depth the fill
@@ -511,12 +559,14 @@ fn depth_pad(v: &[ScreenVertex; 3], area: i64, depth_offset: f32) -> f32 {
 /// the scene; phantoms are kept whole. An item some of whose clusters are dropped is
 /// cut into one item per run of kept clusters, drawing the clustered copy of its mesh
 /// (the first run keeps the lines; an item all of whose clusters are dropped keeps
-/// only its lines). The order of what stays does not change.
+/// only its lines). The order of what stays does not change. `eye` is the camera's
+/// position.
 pub(crate) fn cull<'a>(
     items: &mut Vec<Item<'a>>,
     shapes: &'a [Arc<Clustered>],
     settings: &RenderSettings,
     vp: &Viewport,
+    eye: Vec3,
     lod: Option<&LodView>,
     stats: &mut RenderStats,
     store: &mut CoarseStore,
@@ -552,8 +602,14 @@ pub(crate) fn cull<'a>(
             .map(|job| {
                 let mut out = Vec::new();
                 for &i in job {
-                    if let Some(slot) = items[i].slot {
-                        occluders(&items[i], &shapes[slot].info.occluders, vp, &mut out);
+                    let item = &items[i];
+                    if let Some(slot) = item.slot {
+                        // In the mesh's frame; NaN (no occluder) if the transform
+                        // cannot be inverted.
+                        let eye = item
+                            .cull
+                            .then(|| item.model.inverse().transform_point3(eye));
+                        occluders(item, &shapes[slot].info.occluders, eye, vp, &mut out);
                     }
                 }
                 out
@@ -901,6 +957,7 @@ fn kept_mask(shows: impl Iterator<Item = bool>) -> (Option<Vec<bool>>, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use konstrukt_math::Transform;
     use konstrukt_mesh::StandardPart;
 
     #[test]
@@ -944,6 +1001,133 @@ mod tests {
             info.occluders.len(),
             mesh.triangle_count().min(OCCLUDER_TRIANGLES)
         );
+    }
+
+    /// The occluders of a BFC cube at `transform`, seen from `eye`, with and without
+    /// leaving out the triangles that do not face the eye before they are transformed,
+    /// and how many the facing test left out.
+    fn cube_occluders(transform: Transform, eye: Vec3) -> (Vec<Occluder>, Vec<Occluder>, usize) {
+        use konstrukt_math::Camera;
+        use konstrukt_scene::{Material, Overlay, RenderScene};
+        let mut cube = StandardPart::Cube.generate();
+        cube.cull_back_faces = true;
+        let camera = Camera::look_at(eye, transform.translation, Vec3::Y, 50.0, 0.1, 100.0);
+        let mut scene = RenderScene::new(Vec::new(), 0.2, camera);
+        scene.push(1, Arc::new(cube), transform, Material::default(), None);
+        let settings = RenderSettings::new(160, 120);
+        let vp = Viewport::new(160, 120);
+        let overlay = Overlay::none();
+        let items = crate::items::build_items(
+            &scene,
+            &overlay,
+            &settings,
+            camera.view_projection(160, 120),
+        );
+        let item = &items[0];
+        assert!(item.cull);
+        let tris: Vec<[Vec3; 3]> = (0..item.mesh.triangle_count())
+            .map(|t| item.mesh.triangle(t))
+            .collect();
+        let local = item.model.inverse().transform_point3(eye);
+        let (mut all, mut facing) = (Vec::new(), Vec::new());
+        occluders(item, &tris, None, &vp, &mut all);
+        occluders(item, &tris, Some(local), &vp, &mut facing);
+        let left_out = tris.iter().filter(|t| !faces(t, local)).count();
+        (all, facing, left_out)
+    }
+
+    #[test]
+    fn occluders_facing_away_are_left_out_before_the_transform() {
+        use konstrukt_math::glam::Quat;
+        let key = |o: &Occluder| o.v.map(|v| (v.x, v.y, v.z.to_bits()));
+        let mirror = Transform {
+            scale: Vec3::new(-1.0, 1.0, 1.0),
+            ..Transform::IDENTITY
+        };
+        let turned = Transform {
+            translation: Vec3::new(0.3, -0.2, 0.1),
+            rotation: Quat::from_euler(konstrukt_math::glam::EulerRot::XYZ, 0.4, 1.1, -0.3),
+            scale: Vec3::new(1.0, 2.0, 0.5),
+            linear: None,
+        };
+        for transform in [Transform::IDENTITY, mirror, turned] {
+            for eye in [
+                Vec3::new(2.0, 3.0, 4.0),
+                Vec3::new(-3.0, 1.5, -2.5),
+                Vec3::new(0.7, -4.0, 1.9),
+            ] {
+                let (all, facing, left_out) = cube_occluders(transform, eye);
+                // It must leave out the back faces (at least half the cube's
+                // triangles: an eye outside a box sees one to three of its faces)...
+                assert!((6..12).contains(&left_out), "{transform:?} from {eye}");
+                // ...and keep every triangle that the fixed-point test draws.
+                assert!(!all.is_empty());
+                assert_eq!(
+                    all.iter().map(key).collect::<Vec<_>>(),
+                    facing.iter().map(key).collect::<Vec<_>>(),
+                    "{transform:?} from {eye}"
+                );
+            }
+        }
+        // A NaN eye (a transform that cannot be inverted) faces nothing: no occluders,
+        // which is safe.
+        let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        assert!(faces(&tri, Vec3::Z) && !faces(&tri, -Vec3::Z));
+        assert!(!faces(&tri, Vec3::NAN));
+    }
+
+    #[test]
+    fn coarse_bands_see_every_occluder_they_reach() {
+        // One tall thin triangle across every band of the coarse pass and a small one
+        // in the last band: the buffer is as if each band had visited every triangle.
+        let v = |x: i32, y: i32, z: f32| ScreenVertex {
+            x: x * SUB as i32,
+            y: y * SUB as i32,
+            z,
+            ..ScreenVertex::default()
+        };
+        let (w, h) = (96u32, 3 * COARSE_BAND as u32 + 5);
+        let vp = Viewport::new(w, h);
+        let tall = [v(2, 0, 0.25), v(40, h as i32, 0.5), v(2, h as i32, 0.25)];
+        let small = [
+            v(60, h as i32 - 4, 0.75),
+            v(66, h as i32 - 4, 0.75),
+            v(60, h as i32, 0.75),
+        ];
+        let mut tris = Vec::new();
+        for t in [tall, small] {
+            let mut t = t;
+            let mut area = area2(&t);
+            if area < 0 {
+                t.swap(1, 2);
+                area = -area;
+            }
+            tris.push(Occluder {
+                v: t,
+                area,
+                pad: 0.0,
+                cap: 1.0,
+            });
+        }
+        let coarse = Coarse::new(&vp, &tris, &mut CoarseStore::default());
+        let mut expected = vec![1.0f32; (w * h) as usize];
+        for o in &tris {
+            let setup = Setup::new(&o.v, w, [0, h as i32 - 1]).expect("covers samples");
+            let plane = DepthPlane::new(&o.v, o.area);
+            setup.scan(|c, r| {
+                let d = &mut expected[r as usize * w as usize + c as usize];
+                *d = d.min((plane.at(c, r) as f32 + o.pad).min(o.cap));
+            });
+        }
+        // The same samples, and the same bounds up to the `f64` rounding of the plane.
+        assert_eq!(coarse.samples.len(), expected.len());
+        for (i, (a, b)) in coarse.samples.iter().zip(&expected).enumerate() {
+            assert!(
+                (*a < 1.0) == (*b < 1.0) && (a - b).abs() <= 1e-7,
+                "sample {i}: {a} {b}"
+            );
+        }
+        assert!(expected.iter().filter(|&&d| d < 1.0).count() > 3 * COARSE_BAND);
     }
 
     #[test]

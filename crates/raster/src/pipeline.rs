@@ -28,9 +28,11 @@ use rayon::prelude::*;
 use std::ops::Range;
 
 /// Rows of samples per band: the unit of parallel rasterization. Small enough that a
-/// band's colour, depth and ids stay in a core's L2 cache, large enough that most small
-/// triangles fall in one band.
-const BAND_ROWS: usize = 16;
+/// band's colour, depth and ids stay in a core's L2 cache (480 KiB at 1280 samples
+/// wide) and that a frame has a few dozen bands to share out, large enough that most
+/// small triangles and lines fall in one band and are set up once (16 rows took some
+/// 5 % longer on the brick model of `scripts/brick-model.py`).
+const BAND_ROWS: usize = 32;
 /// Vertices per job of the vertex stage.
 const VERTEX_JOB: usize = 2048;
 /// Triangles per binning chunk.
@@ -155,6 +157,7 @@ impl Rasterizer {
                 &shapes,
                 settings,
                 &vp,
+                camera.position,
                 lod.as_ref(),
                 &mut stats,
                 store,
