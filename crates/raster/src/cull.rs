@@ -379,17 +379,14 @@ impl Coarse {
                         }
                     });
                 }
-                for (k, tile) in tiles.iter_mut().enumerate() {
-                    let (ty, tx) = (k / cols, k % cols);
-                    let (r0, c0) = (ty * TILE, tx * TILE);
-                    let (r1, c1) = ((r0 + TILE).min(nrows), (c0 + TILE).min(w));
-                    let mut far = 0.0f32;
-                    for r in r0..r1 {
-                        for &d in &samples[r * w + c0..r * w + c1] {
-                            far = far.max(d);
-                        }
+                // Each tile the farthest of its samples, row by row: the tiles of a
+                // row are independent, so their maxima overlap.
+                tiles.fill(0.0);
+                for (r, row) in samples.chunks_exact(w).take(nrows).enumerate() {
+                    let trow = &mut tiles[(r / TILE) * cols..(r / TILE + 1) * cols];
+                    for (tile, run) in trow.iter_mut().zip(row.chunks(TILE)) {
+                        *tile = run.iter().fold(*tile, |far, &d| far.max(d));
                     }
-                    *tile = far;
                 }
             });
         store.bins = binned;
@@ -1128,6 +1125,19 @@ mod tests {
             );
         }
         assert!(expected.iter().filter(|&&d| d < 1.0).count() > 3 * COARSE_BAND);
+        // Each tile (the last row and column of tiles cut short) holds the farthest of
+        // its samples.
+        let cols = (w as usize).div_ceil(TILE);
+        assert_eq!(coarse.depth.len(), cols * (h as usize).div_ceil(TILE));
+        for (k, &tile) in coarse.depth.iter().enumerate() {
+            let (ty, tx) = (k / cols, k % cols);
+            let far = (ty * TILE..(ty * TILE + TILE).min(h as usize))
+                .flat_map(|r| (tx * TILE..(tx * TILE + TILE).min(w as usize)).map(move |c| (r, c)))
+                .map(|(r, c)| coarse.samples[r * w as usize + c])
+                .fold(0.0f32, f32::max);
+            assert_eq!(tile, far, "tile {k}");
+        }
+        assert!(coarse.depth.iter().any(|&d| d < 1.0));
     }
 
     #[test]
