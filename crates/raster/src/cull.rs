@@ -41,7 +41,7 @@ use crate::lod::{Level, LodView, largest_column};
 use crate::setup::{Setup, area2, is_drawn, sample_bounds};
 use crate::viewport::{ATTRS, SUB, SUB_BITS, ScreenVertex, Viewport, floor_i32};
 use konstrukt_math::Aabb;
-use konstrukt_math::glam::{Mat3, Vec3};
+use konstrukt_math::glam::{Mat3, Vec3, Vec4};
 use konstrukt_mesh::{Mesh, Paint as MeshPaint};
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -234,40 +234,74 @@ enum Place {
 }
 
 /// Where `bounds` of `item` lies; the side planes are moved out by `margin` samples.
+///
+/// The eight corners are tested and projected four at a time, one corner per lane:
+/// the same operations as one corner at a time (`Viewport::project_unsnapped`), so the
+/// same box to the bit.
 fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
     if bounds.is_empty() {
         return Place::Outside; // no vertices, no lines
     }
     let kx = 1.0 + 2.0 * margin / vp.width as f32;
     let ky = 1.0 + 2.0 * margin / vp.height as f32;
-    let mut out = [true; 6];
+    let c = item.clip_corners(bounds);
+    let lanes = |h: usize, f: fn(&Vec4) -> f32| {
+        Vec4::new(
+            f(&c[4 * h]),
+            f(&c[4 * h + 1]),
+            f(&c[4 * h + 2]),
+            f(&c[4 * h + 3]),
+        )
+    };
+    let mut out = [0xffu32; 6];
     let mut front = true;
     let mut sb = ScreenBox {
         min: [f32::INFINITY; 2],
         max: [f32::NEG_INFINITY; 2],
         near: f32::INFINITY,
     };
-    for c in item.clip_corners(bounds) {
+    for h in 0..2 {
+        let (x, y, z, w) = (
+            lanes(h, |v| v.x),
+            lanes(h, |v| v.y),
+            lanes(h, |v| v.z),
+            lanes(h, |v| v.w),
+        );
         // Written so that a NaN is outside no plane (it is never culled). The corners
         // are found with a few more roundings than a vertex (`Item::clip_corners`):
         // the side planes' margin covers them, the near and far planes get their own.
-        let tol = NEAR_FAR_TOLERANCE * c.w.abs();
-        out[0] &= c.x < -kx * c.w;
-        out[1] &= c.x > kx * c.w;
-        out[2] &= c.y < -ky * c.w;
-        out[3] &= c.y > ky * c.w;
-        out[4] &= c.z < -c.w - tol;
-        out[5] &= c.z > c.w + tol;
-        if c.w > 0.0 && c.z >= -c.w && c.is_finite() {
-            let p = vp.project_unsnapped(c);
-            sb.min = [sb.min[0].min(p.x), sb.min[1].min(p.y)];
-            sb.max = [sb.max[0].max(p.x), sb.max[1].max(p.y)];
-            sb.near = sb.near.min(p.z);
+        let tol = w.abs() * NEAR_FAR_TOLERANCE;
+        let bits =
+            |m: konstrukt_math::glam::BVec4A| m.bitmask() << (4 * h) | !(0xf << (4 * h)) & 0xff;
+        out[0] &= bits(x.cmplt(-w * kx));
+        out[1] &= bits(x.cmpgt(w * kx));
+        out[2] &= bits(y.cmplt(-w * ky));
+        out[3] &= bits(y.cmpgt(w * ky));
+        out[4] &= bits(z.cmplt(-w - tol));
+        out[5] &= bits(z.cmpgt(w + tol));
+        let finite = |v: Vec4| (v - v).cmpeq(Vec4::ZERO);
+        let ahead =
+            w.cmpgt(Vec4::ZERO) & z.cmpge(-w) & finite(x) & finite(y) & finite(z) & finite(w);
+        if ahead.all() {
+            let [px, py, pz] = vp.project_unsnapped4(x, y, z, w);
+            if (px.is_nan_mask() | py.is_nan_mask() | pz.is_nan_mask()).any() {
+                front = false; // 0·∞ from a `w` too small to invert: not tested
+                continue;
+            }
+            sb.min = [
+                sb.min[0].min(px.min_element()),
+                sb.min[1].min(py.min_element()),
+            ];
+            sb.max = [
+                sb.max[0].max(px.max_element()),
+                sb.max[1].max(py.max_element()),
+            ];
+            sb.near = sb.near.min(pz.min_element());
         } else {
             front = false;
         }
     }
-    if out.iter().any(|&o| o) {
+    if out.iter().any(|&o| o == 0xff) {
         Place::Outside
     } else {
         Place::Inside(front.then_some(sb))
@@ -1071,6 +1105,106 @@ mod tests {
         let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
         assert!(faces(&tri, Vec3::Z) && !faces(&tri, -Vec3::Z));
         assert!(!faces(&tri, Vec3::NAN));
+    }
+
+    /// `place` one corner at a time, as it was written before it took four at a time.
+    fn place_by_corner(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
+        if bounds.is_empty() {
+            return Place::Outside;
+        }
+        let kx = 1.0 + 2.0 * margin / vp.width as f32;
+        let ky = 1.0 + 2.0 * margin / vp.height as f32;
+        let mut out = [true; 6];
+        let mut front = true;
+        let mut sb = ScreenBox {
+            min: [f32::INFINITY; 2],
+            max: [f32::NEG_INFINITY; 2],
+            near: f32::INFINITY,
+        };
+        for c in item.clip_corners(bounds) {
+            let tol = NEAR_FAR_TOLERANCE * c.w.abs();
+            out[0] &= c.x < -kx * c.w;
+            out[1] &= c.x > kx * c.w;
+            out[2] &= c.y < -ky * c.w;
+            out[3] &= c.y > ky * c.w;
+            out[4] &= c.z < -c.w - tol;
+            out[5] &= c.z > c.w + tol;
+            if c.w > 0.0 && c.z >= -c.w && c.is_finite() {
+                let p = vp.project_unsnapped(c);
+                sb.min = [sb.min[0].min(p.x), sb.min[1].min(p.y)];
+                sb.max = [sb.max[0].max(p.x), sb.max[1].max(p.y)];
+                sb.near = sb.near.min(p.z);
+            } else {
+                front = false;
+            }
+        }
+        if out.iter().any(|&o| o) {
+            Place::Outside
+        } else {
+            Place::Inside(front.then_some(sb))
+        }
+    }
+
+    #[test]
+    fn place_four_corners_at_a_time_is_place_one_at_a_time() {
+        use konstrukt_math::Camera;
+        use konstrukt_scene::{Material, Overlay, RenderScene};
+        let key = |p: &Place| match p {
+            Place::Outside => None,
+            Place::Inside(sb) => {
+                Some(sb.map(|b| [b.min[0], b.min[1], b.max[0], b.max[1], b.near].map(f32::to_bits)))
+            }
+        };
+        let mut seed = 0x2545_f491_u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32 * 2.0 - 1.0
+        };
+        let mirror = Transform {
+            translation: Vec3::new(0.5, 0.0, -1.0),
+            scale: Vec3::new(-1.0, 1.0, 2.0),
+            ..Transform::IDENTITY
+        };
+        let (mut outside, mut unprojected, mut boxes) = (0, 0, 0);
+        for transform in [Transform::IDENTITY, mirror] {
+            for eye in [Vec3::new(0.0, 1.0, 4.0), Vec3::new(-2.5, 2.0, -1.5)] {
+                let camera = Camera::look_at(eye, Vec3::ZERO, Vec3::Y, 60.0, 0.5, 50.0);
+                let mut scene = RenderScene::new(Vec::new(), 0.2, camera);
+                let cube = Arc::new(StandardPart::Cube.generate());
+                scene.push(1, cube, transform, Material::default(), None);
+                let settings = RenderSettings::new(200, 150);
+                let vp = Viewport::new(200, 150);
+                let overlay = Overlay::none();
+                let vpm = camera.view_projection(200, 150);
+                let items = crate::items::build_items(&scene, &overlay, &settings, vpm);
+                let empty = place(&items[0], &Aabb::EMPTY, &vp, 1.0);
+                assert!(matches!(empty, Place::Outside));
+                for _ in 0..2000 {
+                    let a = Vec3::new(next(), next(), next()) * 6.0;
+                    let d = Vec3::new(next().abs(), next().abs(), next().abs()) * 2.0;
+                    let b = Aabb::from_points([a, a + d]);
+                    for margin in [1.0, 1.5] {
+                        let (four, one) = (
+                            place(&items[0], &b, &vp, margin),
+                            place_by_corner(&items[0], &b, &vp, margin),
+                        );
+                        assert_eq!(key(&four), key(&one), "{b:?}");
+                        match one {
+                            Place::Outside => outside += 1,
+                            Place::Inside(None) => unprojected += 1,
+                            Place::Inside(Some(_)) => boxes += 1,
+                        }
+                    }
+                }
+            }
+        }
+        // Every case was met: outside, crossing the near plane, on screen.
+        assert!(
+            outside > 1000 && unprojected > 50 && boxes > 1000,
+            "{outside} {unprojected} {boxes}"
+        );
     }
 
     #[test]

@@ -21,7 +21,7 @@
 //!   once, so meshes have no cracks and translucent parts and phantoms no
 //!   double-blended seams.
 //! - **Sort-middle parallelism with rayon.** Vertices are transformed in parallel jobs,
-//!   triangles are binned in parallel chunks into horizontal bands of 16 sample rows,
+//!   triangles are binned in parallel chunks into horizontal bands of 32 sample rows,
 //!   and each band is rasterized by one worker that owns its rows of every buffer
 //!   (`par_chunks_mut`-style splitting, no locks, no `unsafe`). Work units are fixed by
 //!   the scene and frame size and each band draws in submission order, so **the output

@@ -135,6 +135,21 @@ impl Viewport {
     }
 }
 
+impl Viewport {
+    /// [`Self::project_unsnapped`] of four points given by their coordinates `x`, `y`,
+    /// `z`, `w` (one point per lane): the same operations lane by lane, so the same
+    /// values to the bit.
+    #[inline]
+    pub fn project_unsnapped4(&self, x: Vec4, y: Vec4, z: Vec4, w: Vec4) -> [Vec4; 3] {
+        let q = Vec4::ONE / w;
+        [
+            (x * q + Vec4::ONE) * self.half_w,
+            (Vec4::ONE - y * q) * self.half_h,
+            z * q * 0.5 + Vec4::splat(0.5),
+        ]
+    }
+}
+
 /// Rounds a sample coordinate to the nearest 1/256 (halves up). Branch-free and without
 /// `f32::round`, which is a library call on baseline x86-64.
 #[inline]
