@@ -279,9 +279,8 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
         out[3] &= bits(y.cmpgt(w * ky));
         out[4] &= bits(z.cmplt(-w - tol));
         out[5] &= bits(z.cmpgt(w + tol));
-        let finite = |v: Vec4| (v - v).cmpeq(Vec4::ZERO);
-        let ahead =
-            w.cmpgt(Vec4::ZERO) & z.cmpge(-w) & finite(x) & finite(y) & finite(z) & finite(w);
+        let finite = x.is_finite_mask() & y.is_finite_mask() & z.is_finite_mask();
+        let ahead = w.cmpgt(Vec4::ZERO) & z.cmpge(-w) & finite & w.is_finite_mask();
         if ahead.all() {
             let [px, py, pz] = vp.project_unsnapped4(x, y, z, w);
             if (px.is_nan_mask() | py.is_nan_mask() | pz.is_nan_mask()).any() {
@@ -301,7 +300,7 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
             front = false;
         }
     }
-    if out.iter().any(|&o| o == 0xff) {
+    if out.contains(&0xff) {
         Place::Outside
     } else {
         Place::Inside(front.then_some(sb))
@@ -592,6 +591,7 @@ fn depth_pad(v: &[ScreenVertex; 3], area: i64, depth_offset: f32) -> f32 {
 /// (the first run keeps the lines; an item all of whose clusters are dropped keeps
 /// only its lines). The order of what stays does not change. `eye` is the camera's
 /// position.
+#[allow(clippy::too_many_arguments)] // reason: one stage's inputs, called from one place
 pub(crate) fn cull<'a>(
     items: &mut Vec<Item<'a>>,
     shapes: &'a [Arc<Clustered>],

@@ -318,7 +318,7 @@ mod tests {
     #[test]
     fn bands_draw_the_same_samples_as_one_buffer() {
         // The oracle: every line drawn whole into one band must cover what the same
-        // lines cover when drawn band by band (bands of 1, 3 and 16 rows).
+        // lines cover when drawn band by band (bands of 1, 3, 16 and 32 rows).
         let mut seed = 0x9e37_79b9u32;
         let mut next = || {
             seed ^= seed << 13;
@@ -332,7 +332,7 @@ mod tests {
         for width in [1, 2, 4] {
             let whole = draw_banded(32, 32, 32, &lines, width);
             assert!(whole.iter().filter(|&&v| v == 255).count() > 200);
-            for rows in [1, 3, 16] {
+            for rows in [1, 3, 16, 32] {
                 assert!(
                     draw_banded(32, 32, rows, &lines, width) == whole,
                     "bands of {rows}, width {width}"
