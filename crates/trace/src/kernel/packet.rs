@@ -175,52 +175,50 @@ impl Planes {
     }
 }
 
-/// [`slabs_avx2`] on planes widened beforehand: the same operations in the same order,
-/// so the same mask and entry distances.
-#[target_feature(enable = "avx2")]
-#[inline]
-fn slabs_planes(pl: &Planes, r: &RayPre, tmax: f32) -> (u32, __m256) {
-    let near = r.near_k.map(|k| pl.q[k]);
-    let far = r.far_k.map(|k| pl.q[k]);
-    slabs_chosen(pl, &near, &far, r, tmax)
+/// What the packet node test needs of its rays: each ray's [`RayPre`] (its choice of
+/// near and far planes) and their origins and inverse directions per axis, lane `i`
+/// from ray `i`, so that a node's per-ray factors are computed for all eight rays at
+/// once.
+pub(crate) struct Packet {
+    pre: [RayPre; 8],
+    org: [__m256; 3],
+    inv: [__m256; 3],
 }
 
-/// [`slabs_planes`] with the ray's near and far planes per axis already chosen (once
-/// per node where all rays of a packet run the same way along every axis).
-#[target_feature(enable = "avx2")]
-#[inline]
-fn slabs_chosen(
-    pl: &Planes,
-    near: &[__m256; 3],
-    far: &[__m256; 3],
-    r: &RayPre,
-    tmax: f32,
-) -> (u32, __m256) {
-    let adj_dir = _mm_mul_ps(pl.extent, r.inv);
-    let adj_org = _mm_mul_ps(_mm_sub_ps(pl.p, r.org), r.inv);
-    let lane = |v: __m128, i: usize| match i {
-        0 => _mm256_broadcastss_ps(v),
-        1 => _mm256_broadcastss_ps(_mm_movehdup_ps(v)),
-        _ => _mm256_broadcastss_ps(_mm_unpackhi_ps(v, v)),
-    };
-    let plane = |q: __m256, axis: usize| {
-        _mm256_add_ps(_mm256_mul_ps(q, lane(adj_dir, axis)), lane(adj_org, axis))
-    };
-    let tmin = _mm256_max_ps(
-        _mm256_max_ps(plane(near[0], 0), plane(near[1], 1)),
-        _mm256_max_ps(plane(near[2], 2), _mm256_set1_ps(NODE_EPSILON)),
-    );
-    let tfar = _mm256_min_ps(
-        _mm256_min_ps(plane(far[0], 0), plane(far[1], 1)),
-        _mm256_min_ps(plane(far[2], 2), _mm256_set1_ps(tmax)),
-    );
-    let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tfar)) as u32;
-    (mask, tmin)
+impl Packet {
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(crate) fn new(rays: &[Ray; 8]) -> Self {
+        let col = |f: &dyn Fn(&Ray) -> f32| {
+            let v: [f32; 8] = std::array::from_fn(|i| f(&rays[i]));
+            // SAFETY: `v` holds 8 floats.
+            unsafe { _mm256_loadu_ps(v.as_ptr()) }
+        };
+        Self {
+            pre: std::array::from_fn(|i| RayPre::new(&rays[i])),
+            org: [
+                col(&|r| r.origin.x),
+                col(&|r| r.origin.y),
+                col(&|r| r.origin.z),
+            ],
+            inv: [
+                col(&|r| r.inv_direction.x),
+                col(&|r| r.inv_direction.y),
+                col(&|r| r.inv_direction.z),
+            ],
+        }
+    }
 }
 
 /// For each ray in `lanes`, the node test of `node`: byte `c` of the result holds the
 /// rays that enter child `c`, and lane `c` of the vector the nearest entry distance
 /// among them (infinity where none).
+///
+/// Per ray it is [`super::slabs_avx2`] with the same operations in the same order, so
+/// the same children and entry distances: the products `extent / d` and `(p − o) / d`
+/// of that test are computed here for all eight rays at once (a lane of one product is
+/// the same bits as the same product alone), and each ray's are broadcast from memory,
+/// which costs no shuffles.
 ///
 /// `octant` is the packet's shared choice of near planes (`RayPre::near_k`) where all
 /// its rays have the same one, so that the planes are chosen once per node.
@@ -228,13 +226,34 @@ fn slabs_chosen(
 #[inline]
 fn test_node(
     node: &CwBvhNode,
-    pre: &[RayPre; 8],
+    packet: &Packet,
     tmax: &[f32; 8],
     lanes: u32,
     octant: Option<[usize; 3]>,
 ) -> (u64, __m256) {
     let inf = _mm256_set1_ps(f32::INFINITY);
     let planes = Planes::new(node);
+    let (mut p, mut extent) = ([0f32; 4], [0f32; 4]);
+    // SAFETY: both arrays hold 4 floats.
+    unsafe {
+        _mm_storeu_ps(p.as_mut_ptr(), planes.p);
+        _mm_storeu_ps(extent.as_mut_ptr(), planes.extent);
+    }
+    // `adj[a]` is `extent / d` along axis `a`, `adj[3 + a]` is `(p − o) / d`, lane `i`
+    // for ray `i`.
+    let mut adj = [[0f32; 8]; 6];
+    for a in 0..3 {
+        let dir = _mm256_mul_ps(_mm256_set1_ps(extent[a]), packet.inv[a]);
+        let org = _mm256_mul_ps(
+            _mm256_sub_ps(_mm256_set1_ps(p[a]), packet.org[a]),
+            packet.inv[a],
+        );
+        // SAFETY: each row holds 8 floats.
+        unsafe {
+            _mm256_storeu_ps(adj[a].as_mut_ptr(), dir);
+            _mm256_storeu_ps(adj[3 + a].as_mut_ptr(), org);
+        }
+    }
     let mut per_child = 0u64;
     let mut near = inf;
     let mut m = lanes;
@@ -243,15 +262,37 @@ fn test_node(
     while m != 0 {
         let r = m.trailing_zeros() as usize;
         m &= m - 1;
-        let (hit, tmin) = match &chosen {
-            Some((qn, qf)) => slabs_chosen(&planes, qn, qf, &pre[r], tmax[r]),
-            None => slabs_planes(&planes, &pre[r], tmax[r]),
+        let (qn, qf) = match &chosen {
+            Some(c) => *c,
+            None => {
+                let pre = &packet.pre[r];
+                (
+                    pre.near_k.map(|k| planes.q[k]),
+                    pre.far_k.map(|k| planes.q[k]),
+                )
+            }
         };
-        if hit != 0 {
-            per_child |= SPREAD[hit as usize] << r;
-            let entered = lane_mask(hit);
-            near = _mm256_min_ps(near, _mm256_blendv_ps(inf, tmin, entered));
-        }
+        let plane = |q: __m256, axis: usize| {
+            _mm256_add_ps(
+                _mm256_mul_ps(q, _mm256_set1_ps(adj[axis][r])),
+                _mm256_set1_ps(adj[3 + axis][r]),
+            )
+        };
+        let tmin = _mm256_max_ps(
+            _mm256_max_ps(plane(qn[0], 0), plane(qn[1], 1)),
+            _mm256_max_ps(plane(qn[2], 2), _mm256_set1_ps(NODE_EPSILON)),
+        );
+        let tfar = _mm256_min_ps(
+            _mm256_min_ps(plane(qf[0], 0), plane(qf[1], 1)),
+            _mm256_min_ps(plane(qf[2], 2), _mm256_set1_ps(tmax[r])),
+        );
+        let entered = _mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tfar);
+        let hit = _mm256_movemask_ps(entered) as usize;
+        // No branch on `hit`: which rays enter a node is hard to predict, and a ray
+        // that enters nothing adds nothing (`SPREAD[0]` is zero, its lanes stay
+        // infinite).
+        per_child |= SPREAD[hit] << r;
+        near = _mm256_min_ps(near, _mm256_blendv_ps(inf, tmin, entered));
     }
     (per_child, near)
 }
@@ -298,9 +339,9 @@ pub(crate) fn closest8_avx2(
     rays: &[Ray; 8],
     active: u8,
 ) -> ([Option<(f32, u32)>; 8], u8) {
-    let pre: [RayPre; 8] = std::array::from_fn(|i| RayPre::new(&rays[i]));
+    let packet = Packet::new(rays);
     let soa = Soa::new(rays);
-    let octant = shared_octant(&pre, active as u32);
+    let octant = shared_octant(&packet.pre, active as u32);
     let mut tmax = _mm256_setr_ps(
         rays[0].tmax,
         rays[1].tmax,
@@ -326,7 +367,7 @@ pub(crate) fn closest8_avx2(
         let mut far = [0f32; 8];
         // SAFETY: `far` holds 8 floats.
         unsafe { _mm256_storeu_ps(far.as_mut_ptr(), widen8(tmax)) };
-        let (per_child, near) = test_node(node, &pre, &far, lanes, octant);
+        let (per_child, near) = test_node(node, &packet, &far, lanes, octant);
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
@@ -415,15 +456,15 @@ pub(crate) fn walk8_avx2(
     if nodes.is_empty() || active == 0 {
         return;
     }
-    let pre: [RayPre; 8] = std::array::from_fn(|i| RayPre::new(&rays[i]));
-    let octant = shared_octant(&pre, active as u32);
+    let packet = Packet::new(rays);
+    let octant = shared_octant(&packet.pre, active as u32);
     let mut done = 0u32;
     let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; STACK];
     let mut sp = 0usize;
     let (mut idx, mut lanes) = (0u32, active as u32);
     loop {
         let node = &nodes[idx as usize];
-        let (per_child, near) = test_node(node, &pre, tmax, lanes, octant);
+        let (per_child, near) = test_node(node, &packet, tmax, lanes, octant);
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
@@ -494,9 +535,9 @@ pub(crate) fn occluded8_avx2(
     active: u8,
 ) -> u8 {
     let active = active as u32;
-    let pre: [RayPre; 8] = std::array::from_fn(|i| RayPre::new(&rays[i]));
+    let packet = Packet::new(rays);
     let soa = Soa::new(rays);
-    let octant = shared_octant(&pre, active);
+    let octant = shared_octant(&packet.pre, active);
     let far: [f32; 8] = std::array::from_fn(|i| rays[i].tmax);
     // SAFETY: `far` holds 8 floats.
     let tmax = unsafe { _mm256_loadu_ps(far.as_ptr()) };
@@ -506,7 +547,7 @@ pub(crate) fn occluded8_avx2(
     let (mut idx, mut lanes) = (0u32, active);
     loop {
         let node = &nodes[idx as usize];
-        let (per_child, near) = test_node(node, &pre, &far, lanes, octant);
+        let (per_child, near) = test_node(node, &packet, &far, lanes, octant);
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
@@ -656,34 +697,75 @@ mod tests {
         assert!(hits > 5000, "{hits}");
     }
 
+    /// The packet node test against the single-ray one (`slabs_avx2`) ray by ray, on
+    /// every node of the teapot: packets of rays running the same way along every axis
+    /// (the planes chosen once per node) and of unrelated rays, some lanes switched off,
+    /// with their own ranges.
     #[test]
-    fn widened_planes_give_the_single_ray_node_test() {
+    fn the_packet_node_test_is_the_single_ray_one() {
         if Avx2::detect().is_none() {
             return; // nothing to compare on this CPU
         }
         let bvh = MeshBvh::build(teapot());
         let mut rng = Rng(11);
-        let mut entered = 0;
-        for _ in 0..200 {
-            let o = rng.vec(20.0);
-            let d = (rng.vec(2.0) - o * 0.05).normalize();
-            let ray = Ray::new(o, d, 0.0, 5.0 + rng.next() * 30.0);
-            let pre = RayPre::new(&ray);
+        let (mut entered, mut shared) = (0, 0);
+        for round in 0..120 {
+            let rays: [Ray; 8] = if round % 2 == 0 {
+                // A bundle from one corner towards the middle: one octant.
+                let o = Vec3A::new(-20.0, 15.0, 25.0) + rng.vec(2.0);
+                std::array::from_fn(|_| {
+                    let d = (rng.vec(8.0) - o).normalize();
+                    Ray::new(o, d, 0.0, 20.0 + rng.next() * 30.0)
+                })
+            } else {
+                std::array::from_fn(|_| {
+                    let o = rng.vec(40.0);
+                    let d = (rng.vec(4.0) - o * 0.05).normalize();
+                    Ray::new(o, d, 0.0, 5.0 + rng.next() * 40.0)
+                })
+            };
+            let lanes = if round % 3 == 0 {
+                (rng.next() * 255.0) as u32 + 1
+            } else {
+                0xff
+            };
+            let tmax: [f32; 8] = std::array::from_fn(|i| rays[i].tmax);
+            // SAFETY: the CPU has AVX2 (checked above).
+            let packet = unsafe { Packet::new(&rays) };
+            let octant = shared_octant(&packet.pre, lanes);
+            shared += octant.is_some() as usize;
             for node in bvh.nodes() {
-                // SAFETY: the CPU has AVX2 (checked above).
-                let (a, b) = unsafe {
-                    let (ma, ta) = super::super::slabs_avx2(node, &pre, ray.tmax);
-                    let (mb, tb) = slabs_planes(&Planes::new(node), &pre, ray.tmax);
-                    let (mut xa, mut xb) = ([0f32; 8], [0f32; 8]);
-                    _mm256_storeu_ps(xa.as_mut_ptr(), ta);
-                    _mm256_storeu_ps(xb.as_mut_ptr(), tb);
-                    ((ma, xa.map(f32::to_bits)), (mb, xb.map(f32::to_bits)))
+                let (mut want_children, mut want_near) = (0u64, [f32::INFINITY; 8]);
+                for r in (0..8).filter(|r| lanes >> r & 1 == 1) {
+                    let mut t = [0f32; 8];
+                    // SAFETY: the CPU has AVX2; `t` holds 8 floats.
+                    let mask = unsafe {
+                        let (mask, tmin) =
+                            super::super::slabs_avx2(node, &RayPre::new(&rays[r]), tmax[r]);
+                        _mm256_storeu_ps(t.as_mut_ptr(), tmin);
+                        mask
+                    };
+                    want_children |= SPREAD[mask as usize] << r;
+                    for c in (0..8).filter(|c| mask >> c & 1 == 1) {
+                        // `_mm256_min_ps`: the second operand unless the first is less.
+                        if want_near[c] >= t[c] {
+                            want_near[c] = t[c];
+                        }
+                    }
+                }
+                let mut near = [0f32; 8];
+                // SAFETY: the CPU has AVX2; `near` holds 8 floats.
+                let children = unsafe {
+                    let (children, v) = test_node(node, &packet, &tmax, lanes, octant);
+                    _mm256_storeu_ps(near.as_mut_ptr(), v);
+                    children
                 };
-                assert_eq!(a, b);
-                entered += (a.0 != 0) as usize;
+                assert_eq!(children, want_children);
+                assert_eq!(near.map(f32::to_bits), want_near.map(f32::to_bits));
+                entered += (children != 0) as usize;
             }
         }
-        assert!(entered > 50, "{entered}");
+        assert!(entered > 200 && shared >= 60, "{entered} {shared}");
     }
 
     fn teapot() -> Arc<Mesh> {
