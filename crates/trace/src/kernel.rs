@@ -310,10 +310,6 @@ pub(crate) struct RayPre {
     /// child's min plane is the near one where the ray runs up that axis.
     near: [usize; 3],
     far: [usize; 3],
-    /// The same planes as indices into the six plane arrays in field order (for the
-    /// packet kernel, which widens them once per node).
-    near_k: [usize; 3],
-    far_k: [usize; 3],
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -336,8 +332,6 @@ impl RayPre {
             inv: ray.inv_direction.into(),
             near: [nx, ny, nz],
             far: [fx, fy, fz],
-            near_k: [nx, ny, nz].map(|o| (o - MIN_X) / 8),
-            far_k: [fx, fy, fz].map(|o| (o - MIN_X) / 8),
         }
     }
 }

@@ -12,27 +12,21 @@
 //! answer, and a closest-hit query the same nearest distance (the unit tests check
 //! both on every ray of whole frames).
 
-use super::{NODE_EPSILON, RayPre, STACK, nearest_on_top};
+use super::{NODE_EPSILON, STACK, nearest_on_top};
 use crate::triangle::{EDGE_TOLERANCE, RtTri};
 use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::ray::Ray;
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
-/// Byte `c` of `SPREAD[m]` is bit `c` of `m`: turns a ray's child mask into its column
-/// of the child × ray bit matrix.
-static SPREAD: [u64; 256] = {
-    let mut table = [0u64; 256];
-    let mut m = 0;
-    while m < 256 {
-        let mut c = 0;
-        while c < 8 {
-            if (m >> c) & 1 == 1 {
-                table[m] |= 1 << (8 * c);
-            }
-            c += 1;
-        }
-        m += 1;
+/// Bit `r` in every lane of `RAY_BIT[r]`: a ray's lanes in the child × ray bit matrix
+/// that [`test_node`] gathers.
+static RAY_BIT: [[u32; 8]; 8] = {
+    let mut table = [[0u32; 8]; 8];
+    let mut r = 0;
+    while r < 8 {
+        table[r] = [1 << r; 8];
+        r += 1;
     }
     table
 };
@@ -175,12 +169,14 @@ impl Planes {
     }
 }
 
-/// What the packet node test needs of its rays: each ray's [`RayPre`] (its choice of
-/// near and far planes) and their origins and inverse directions per axis, lane `i`
+/// What the packet node test needs of its rays: the axes each runs down (its choice
+/// of near and far planes) and their origins and inverse directions per axis, lane `i`
 /// from ray `i`, so that a node's per-ray factors are computed for all eight rays at
 /// once.
 pub(crate) struct Packet {
-    pre: [RayPre; 8],
+    /// Bit `r` of `neg[a]` is set where ray `r` runs down axis `a` (`direction < 0`, as
+    /// [`super::RayPre::new`] chooses), so that its near plane there is the child's max.
+    neg: [u32; 3],
     org: [__m256; 3],
     inv: [__m256; 3],
 }
@@ -189,24 +185,46 @@ impl Packet {
     #[target_feature(enable = "avx2")]
     #[inline]
     pub(crate) fn new(rays: &[Ray; 8]) -> Self {
-        let col = |f: &dyn Fn(&Ray) -> f32| {
-            let v: [f32; 8] = std::array::from_fn(|i| f(&rays[i]));
-            // SAFETY: `v` holds 8 floats.
-            unsafe { _mm256_loadu_ps(v.as_ptr()) }
+        let col = |f: fn(&Ray) -> f32| {
+            _mm256_setr_ps(
+                f(&rays[0]),
+                f(&rays[1]),
+                f(&rays[2]),
+                f(&rays[3]),
+                f(&rays[4]),
+                f(&rays[5]),
+                f(&rays[6]),
+                f(&rays[7]),
+            )
+        };
+        let down = |d: __m256| {
+            _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(d, _mm256_setzero_ps())) as u32
         };
         Self {
-            pre: std::array::from_fn(|i| RayPre::new(&rays[i])),
+            neg: [
+                down(col(|r| r.direction.x)),
+                down(col(|r| r.direction.y)),
+                down(col(|r| r.direction.z)),
+            ],
             org: [
-                col(&|r| r.origin.x),
-                col(&|r| r.origin.y),
-                col(&|r| r.origin.z),
+                col(|r| r.origin.x),
+                col(|r| r.origin.y),
+                col(|r| r.origin.z),
             ],
             inv: [
-                col(&|r| r.inv_direction.x),
-                col(&|r| r.inv_direction.y),
-                col(&|r| r.inv_direction.z),
+                col(|r| r.inv_direction.x),
+                col(|r| r.inv_direction.y),
+                col(|r| r.inv_direction.z),
             ],
         }
+    }
+
+    /// Ray `r`'s near planes, as indices into the six plane arrays in field order
+    /// (as [`super::slabs_avx2`] picks them): along axis `a` the min plane `2a`, or the max `2a + 1` where
+    /// the ray runs down the axis.
+    #[inline(always)]
+    fn near_k(&self, r: usize) -> [usize; 3] {
+        std::array::from_fn(|a| 2 * a + (self.neg[a] >> r & 1) as usize)
     }
 }
 
@@ -220,7 +238,7 @@ impl Packet {
 /// the same bits as the same product alone), and each ray's are broadcast from memory,
 /// which costs no shuffles.
 ///
-/// `octant` is the packet's shared choice of near planes (`RayPre::near_k`) where all
+/// `octant` is the packet's shared choice of near planes ([`Packet::near_k`]) where all
 /// its rays have the same one, so that the planes are chosen once per node.
 #[target_feature(enable = "avx2")]
 #[inline]
@@ -254,7 +272,8 @@ fn test_node(
             _mm256_storeu_ps(adj[3 + a].as_mut_ptr(), org);
         }
     }
-    let mut per_child = 0u64;
+    // Lane `c`: the rays (bit `r` for ray `r`) that enter child `c`.
+    let mut per_child = _mm256_setzero_si256();
     let mut near = inf;
     let mut m = lanes;
     // The far plane of an axis is the other one of its pair (`k ^ 1`).
@@ -265,11 +284,8 @@ fn test_node(
         let (qn, qf) = match &chosen {
             Some(c) => *c,
             None => {
-                let pre = &packet.pre[r];
-                (
-                    pre.near_k.map(|k| planes.q[k]),
-                    pre.far_k.map(|k| planes.q[k]),
-                )
+                let n = packet.near_k(r);
+                (n.map(|k| planes.q[k]), n.map(|k| planes.q[k ^ 1]))
             }
         };
         let plane = |q: __m256, axis: usize| {
@@ -287,29 +303,38 @@ fn test_node(
             _mm256_min_ps(plane(qf[2], 2), _mm256_set1_ps(tmax[r])),
         );
         let entered = _mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tfar);
-        let hit = _mm256_movemask_ps(entered) as usize;
-        // No branch on `hit`: which rays enter a node is hard to predict, and a ray
-        // that enters nothing adds nothing (`SPREAD[0]` is zero, its lanes stay
-        // infinite).
-        per_child |= SPREAD[hit] << r;
+        // SAFETY: `RAY_BIT[r]` holds 8 lanes of 32 bits.
+        let bit = unsafe { _mm256_loadu_si256(RAY_BIT[r].as_ptr() as *const __m256i) };
+        // No branch, no shift by a variable: which rays enter a node is hard to
+        // predict, and a ray that enters nothing adds nothing.
+        per_child = _mm256_or_si256(
+            per_child,
+            _mm256_and_si256(_mm256_castps_si256(entered), bit),
+        );
         near = _mm256_min_ps(near, _mm256_blendv_ps(inf, tmin, entered));
     }
-    (per_child, near)
+    // Lane `c` (at most 255) to byte `c`.
+    let words = _mm_packus_epi32(
+        _mm256_castsi256_si128(per_child),
+        _mm256_extracti128_si256::<1>(per_child),
+    );
+    let bytes = _mm_packus_epi16(words, words);
+    (_mm_cvtsi128_si64(bytes) as u64, near)
 }
 
 /// The near planes all rays in `lanes` share, if they do (see [`test_node`]).
 #[inline(always)]
-fn shared_octant(pre: &[RayPre; 8], lanes: u32) -> Option<[usize; 3]> {
-    let first = pre[lanes.trailing_zeros() as usize & 7].near_k;
-    let mut m = lanes;
-    while m != 0 {
-        let r = m.trailing_zeros() as usize;
-        m &= m - 1;
-        if pre[r].near_k != first {
-            return None;
-        }
+fn shared_octant(packet: &Packet, lanes: u32) -> Option<[usize; 3]> {
+    let mut out = [0; 3];
+    for (a, k) in out.iter_mut().enumerate() {
+        let down = packet.neg[a] & lanes;
+        *k = match down {
+            0 => 2 * a,
+            _ if down == lanes => 2 * a + 1,
+            _ => return None,
+        };
     }
-    Some(first)
+    Some(out)
 }
 
 /// The node index of interior child `c` of `node` (`Ok`), or the triangle slots of a
@@ -341,7 +366,7 @@ pub(crate) fn closest8_avx2(
 ) -> ([Option<(f32, u32)>; 8], u8) {
     let packet = Packet::new(rays);
     let soa = Soa::new(rays);
-    let octant = shared_octant(&packet.pre, active as u32);
+    let octant = shared_octant(&packet, active as u32);
     let mut tmax = _mm256_setr_ps(
         rays[0].tmax,
         rays[1].tmax,
@@ -457,7 +482,7 @@ pub(crate) fn walk8_avx2(
         return;
     }
     let packet = Packet::new(rays);
-    let octant = shared_octant(&packet.pre, active as u32);
+    let octant = shared_octant(&packet, active as u32);
     let mut done = 0u32;
     let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; STACK];
     let mut sp = 0usize;
@@ -537,7 +562,7 @@ pub(crate) fn occluded8_avx2(
     let active = active as u32;
     let packet = Packet::new(rays);
     let soa = Soa::new(rays);
-    let octant = shared_octant(&packet.pre, active);
+    let octant = shared_octant(&packet, active);
     let far: [f32; 8] = std::array::from_fn(|i| rays[i].tmax);
     // SAFETY: `far` holds 8 floats.
     let tmax = unsafe { _mm256_loadu_ps(far.as_ptr()) };
@@ -606,7 +631,7 @@ pub(crate) fn occluded8_avx2(
 mod tests {
     use super::*;
     use crate::MeshBvh;
-    use crate::kernel::Avx2;
+    use crate::kernel::{Avx2, RayPre};
     use konstrukt_math::glam::{Vec3, Vec3A};
     use konstrukt_mesh::{Mesh, StandardPart, load_obj};
     use std::path::Path;
@@ -732,8 +757,16 @@ mod tests {
             let tmax: [f32; 8] = std::array::from_fn(|i| rays[i].tmax);
             // SAFETY: the CPU has AVX2 (checked above).
             let packet = unsafe { Packet::new(&rays) };
-            let octant = shared_octant(&packet.pre, lanes);
+            let octant = shared_octant(&packet, lanes);
             shared += octant.is_some() as usize;
+            const MIN_X: usize = std::mem::offset_of!(CwBvhNode, child_min_x);
+            for (r, ray) in rays.iter().enumerate() {
+                let single = RayPre::new(ray).near.map(|o| (o - MIN_X) / 8);
+                assert_eq!(packet.near_k(r), single);
+                if lanes >> r & 1 == 1 {
+                    assert!(octant.is_none_or(|o| o == single));
+                }
+            }
             for node in bvh.nodes() {
                 let (mut want_children, mut want_near) = (0u64, [f32::INFINITY; 8]);
                 for r in (0..8).filter(|r| lanes >> r & 1 == 1) {
@@ -745,8 +778,8 @@ mod tests {
                         _mm256_storeu_ps(t.as_mut_ptr(), tmin);
                         mask
                     };
-                    want_children |= SPREAD[mask as usize] << r;
                     for c in (0..8).filter(|c| mask >> c & 1 == 1) {
+                        want_children |= 1 << (8 * c + r);
                         // `_mm256_min_ps`: the second operand unless the first is less.
                         if want_near[c] >= t[c] {
                             want_near[c] = t[c];
