@@ -240,86 +240,88 @@ impl Packet {
 ///
 /// `octant` is the packet's shared choice of near planes ([`Packet::near_k`]) where all
 /// its rays have the same one, so that the planes are chosen once per node.
-#[target_feature(enable = "avx2")]
-#[inline]
-fn test_node(
+///
+/// # Safety
+///
+/// The CPU must have AVX2. (Not a `target_feature` function, so that it can be
+/// inlined into the AVX2 walks that call it once per node.)
+#[inline(always)]
+unsafe fn test_node(
     node: &CwBvhNode,
     packet: &Packet,
     tmax: &[f32; 8],
     lanes: u32,
     octant: Option<[usize; 3]>,
 ) -> (u64, __m256) {
-    let inf = _mm256_set1_ps(f32::INFINITY);
-    let planes = Planes::new(node);
-    let (mut p, mut extent) = ([0f32; 4], [0f32; 4]);
-    // SAFETY: both arrays hold 4 floats.
+    // SAFETY: the caller promises AVX2, which is all the intrinsics below need besides
+    // the bounds of the arrays they store to and load from (each holds what it reads or
+    // writes: 4 floats, 8 floats, 8 lanes of 32 bits).
     unsafe {
+        let inf = _mm256_set1_ps(f32::INFINITY);
+        let planes = Planes::new(node);
+        let (mut p, mut extent) = ([0f32; 4], [0f32; 4]);
         _mm_storeu_ps(p.as_mut_ptr(), planes.p);
         _mm_storeu_ps(extent.as_mut_ptr(), planes.extent);
-    }
-    // `adj[a]` is `extent / d` along axis `a`, `adj[3 + a]` is `(p − o) / d`, lane `i`
-    // for ray `i`.
-    let mut adj = [[0f32; 8]; 6];
-    for a in 0..3 {
-        let dir = _mm256_mul_ps(_mm256_set1_ps(extent[a]), packet.inv[a]);
-        let org = _mm256_mul_ps(
-            _mm256_sub_ps(_mm256_set1_ps(p[a]), packet.org[a]),
-            packet.inv[a],
-        );
-        // SAFETY: each row holds 8 floats.
-        unsafe {
+        // `adj[a]` is `extent / d` along axis `a`, `adj[3 + a]` is `(p − o) / d`, lane `i`
+        // for ray `i`.
+        let mut adj = [[0f32; 8]; 6];
+        for a in 0..3 {
+            let dir = _mm256_mul_ps(_mm256_set1_ps(extent[a]), packet.inv[a]);
+            let org = _mm256_mul_ps(
+                _mm256_sub_ps(_mm256_set1_ps(p[a]), packet.org[a]),
+                packet.inv[a],
+            );
             _mm256_storeu_ps(adj[a].as_mut_ptr(), dir);
             _mm256_storeu_ps(adj[3 + a].as_mut_ptr(), org);
         }
+        // Lane `c`: the rays (bit `r` for ray `r`) that enter child `c`.
+        let mut per_child = _mm256_setzero_si256();
+        let mut near = inf;
+        let mut m = lanes;
+        // The far plane of an axis is the other one of its pair (`k ^ 1`).
+        let chosen = octant.map(|n| (n.map(|k| planes.q[k]), n.map(|k| planes.q[k ^ 1])));
+        while m != 0 {
+            let r = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let (qn, qf) = match &chosen {
+                Some(c) => *c,
+                None => {
+                    let n = packet.near_k(r);
+                    (n.map(|k| planes.q[k]), n.map(|k| planes.q[k ^ 1]))
+                }
+            };
+            let plane = |q: __m256, axis: usize| {
+                _mm256_add_ps(
+                    _mm256_mul_ps(q, _mm256_set1_ps(adj[axis][r])),
+                    _mm256_set1_ps(adj[3 + axis][r]),
+                )
+            };
+            let tmin = _mm256_max_ps(
+                _mm256_max_ps(plane(qn[0], 0), plane(qn[1], 1)),
+                _mm256_max_ps(plane(qn[2], 2), _mm256_set1_ps(NODE_EPSILON)),
+            );
+            let tfar = _mm256_min_ps(
+                _mm256_min_ps(plane(qf[0], 0), plane(qf[1], 1)),
+                _mm256_min_ps(plane(qf[2], 2), _mm256_set1_ps(tmax[r])),
+            );
+            let entered = _mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tfar);
+            let bit = _mm256_loadu_si256(RAY_BIT[r].as_ptr() as *const __m256i);
+            // No branch, no shift by a variable: which rays enter a node is hard to
+            // predict, and a ray that enters nothing adds nothing.
+            per_child = _mm256_or_si256(
+                per_child,
+                _mm256_and_si256(_mm256_castps_si256(entered), bit),
+            );
+            near = _mm256_min_ps(near, _mm256_blendv_ps(inf, tmin, entered));
+        }
+        // Lane `c` (at most 255) to byte `c`.
+        let words = _mm_packus_epi32(
+            _mm256_castsi256_si128(per_child),
+            _mm256_extracti128_si256::<1>(per_child),
+        );
+        let bytes = _mm_packus_epi16(words, words);
+        (_mm_cvtsi128_si64(bytes) as u64, near)
     }
-    // Lane `c`: the rays (bit `r` for ray `r`) that enter child `c`.
-    let mut per_child = _mm256_setzero_si256();
-    let mut near = inf;
-    let mut m = lanes;
-    // The far plane of an axis is the other one of its pair (`k ^ 1`).
-    let chosen = octant.map(|n| (n.map(|k| planes.q[k]), n.map(|k| planes.q[k ^ 1])));
-    while m != 0 {
-        let r = m.trailing_zeros() as usize;
-        m &= m - 1;
-        let (qn, qf) = match &chosen {
-            Some(c) => *c,
-            None => {
-                let n = packet.near_k(r);
-                (n.map(|k| planes.q[k]), n.map(|k| planes.q[k ^ 1]))
-            }
-        };
-        let plane = |q: __m256, axis: usize| {
-            _mm256_add_ps(
-                _mm256_mul_ps(q, _mm256_set1_ps(adj[axis][r])),
-                _mm256_set1_ps(adj[3 + axis][r]),
-            )
-        };
-        let tmin = _mm256_max_ps(
-            _mm256_max_ps(plane(qn[0], 0), plane(qn[1], 1)),
-            _mm256_max_ps(plane(qn[2], 2), _mm256_set1_ps(NODE_EPSILON)),
-        );
-        let tfar = _mm256_min_ps(
-            _mm256_min_ps(plane(qf[0], 0), plane(qf[1], 1)),
-            _mm256_min_ps(plane(qf[2], 2), _mm256_set1_ps(tmax[r])),
-        );
-        let entered = _mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tfar);
-        // SAFETY: `RAY_BIT[r]` holds 8 lanes of 32 bits.
-        let bit = unsafe { _mm256_loadu_si256(RAY_BIT[r].as_ptr() as *const __m256i) };
-        // No branch, no shift by a variable: which rays enter a node is hard to
-        // predict, and a ray that enters nothing adds nothing.
-        per_child = _mm256_or_si256(
-            per_child,
-            _mm256_and_si256(_mm256_castps_si256(entered), bit),
-        );
-        near = _mm256_min_ps(near, _mm256_blendv_ps(inf, tmin, entered));
-    }
-    // Lane `c` (at most 255) to byte `c`.
-    let words = _mm_packus_epi32(
-        _mm256_castsi256_si128(per_child),
-        _mm256_extracti128_si256::<1>(per_child),
-    );
-    let bytes = _mm_packus_epi16(words, words);
-    (_mm_cvtsi128_si64(bytes) as u64, near)
 }
 
 /// The near planes all rays in `lanes` share, if they do (see [`test_node`]).
@@ -392,7 +394,8 @@ pub(crate) fn closest8_avx2(
         let mut far = [0f32; 8];
         // SAFETY: `far` holds 8 floats.
         unsafe { _mm256_storeu_ps(far.as_mut_ptr(), widen8(tmax)) };
-        let (per_child, near) = test_node(node, &packet, &far, lanes, octant);
+        // SAFETY: this function runs with AVX2.
+        let (per_child, near) = unsafe { test_node(node, &packet, &far, lanes, octant) };
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
@@ -489,7 +492,8 @@ pub(crate) fn walk8_avx2(
     let (mut idx, mut lanes) = (0u32, active as u32);
     loop {
         let node = &nodes[idx as usize];
-        let (per_child, near) = test_node(node, &packet, tmax, lanes, octant);
+        // SAFETY: this function runs with AVX2.
+        let (per_child, near) = unsafe { test_node(node, &packet, tmax, lanes, octant) };
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
@@ -572,7 +576,8 @@ pub(crate) fn occluded8_avx2(
     let (mut idx, mut lanes) = (0u32, active);
     loop {
         let node = &nodes[idx as usize];
-        let (per_child, near) = test_node(node, &packet, &far, lanes, octant);
+        // SAFETY: this function runs with AVX2.
+        let (per_child, near) = unsafe { test_node(node, &packet, &far, lanes, octant) };
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
