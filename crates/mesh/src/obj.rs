@@ -405,12 +405,7 @@ impl<'a> Parser<'a> {
         };
         match words.next()? {
             "v" => {
-                let mut v = [0f64; 7];
-                let mut len = 0;
-                for w in words {
-                    *v.get_mut(len)? = number(w)?;
-                    len += 1;
-                }
+                let (v, len) = fast_numbers::<7>(words, number)?;
                 let (x, y, z) = match len {
                     3 | 6 | 7 => (v[0], v[1], v[2]),
                     4 if v[3] != 0.0 => (v[0] / v[3], v[1] / v[3], v[2] / v[3]),
@@ -428,12 +423,7 @@ impl<'a> Parser<'a> {
                 self.piece.counts[0] += 1;
             }
             "vt" => {
-                let mut v = [0f64; 3];
-                let mut len = 0;
-                for w in words {
-                    *v.get_mut(len)? = number(w)?;
-                    len += 1;
-                }
+                let (v, len) = fast_numbers::<3>(words, number)?;
                 if len == 0 {
                     return None;
                 }
@@ -444,12 +434,7 @@ impl<'a> Parser<'a> {
                 self.piece.counts[1] += 1;
             }
             "vn" => {
-                let mut v = [0f64; 3];
-                let mut len = 0;
-                for w in words {
-                    *v.get_mut(len)? = number(w)?;
-                    len += 1;
-                }
+                let (v, len) = fast_numbers::<3>(words, number)?;
                 if len != 3 {
                     return None;
                 }
@@ -669,6 +654,22 @@ impl<'a> Parser<'a> {
             what: one_line(what),
         }
     }
+}
+
+/// At most `N` numbers read by `number` from `words`, and how many there were; `None`
+/// for more, or for a word `number` refuses.
+#[inline]
+fn fast_numbers<'w, const N: usize>(
+    words: impl Iterator<Item = &'w str>,
+    number: impl Fn(&str) -> Option<f64>,
+) -> Option<([f64; N], usize)> {
+    let mut v = [0f64; N];
+    let mut len = 0;
+    for w in words {
+        *v.get_mut(len)? = number(w)?;
+        len += 1;
+    }
+    Some((v, len))
 }
 
 /// A face corner `v`, `v/vt`, `v//vn` or `v/vt/vn` of plain indices (a sign and at most

@@ -43,23 +43,28 @@ pub(crate) struct Soa {
     tmin: __m256,
 }
 
+/// One field of eight rays as the lanes of a vector, lane `i` from `rays[i]`.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn column(rays: &[Ray; 8], f: fn(&Ray) -> f32) -> __m256 {
+    _mm256_setr_ps(
+        f(&rays[0]),
+        f(&rays[1]),
+        f(&rays[2]),
+        f(&rays[3]),
+        f(&rays[4]),
+        f(&rays[5]),
+        f(&rays[6]),
+        f(&rays[7]),
+    )
+}
+
 impl Soa {
     /// The rays' origins, directions and `tmin`, lane `i` from `rays[i]`.
     #[target_feature(enable = "avx2")]
     #[inline]
     pub(crate) fn new(rays: &[Ray; 8]) -> Self {
-        let col = |f: fn(&Ray) -> f32| {
-            _mm256_setr_ps(
-                f(&rays[0]),
-                f(&rays[1]),
-                f(&rays[2]),
-                f(&rays[3]),
-                f(&rays[4]),
-                f(&rays[5]),
-                f(&rays[6]),
-                f(&rays[7]),
-            )
-        };
+        let col = |f: fn(&Ray) -> f32| column(rays, f);
         Self {
             ox: col(|r| r.origin.x),
             oy: col(|r| r.origin.y),
@@ -185,18 +190,7 @@ impl Packet {
     #[target_feature(enable = "avx2")]
     #[inline]
     pub(crate) fn new(rays: &[Ray; 8]) -> Self {
-        let col = |f: fn(&Ray) -> f32| {
-            _mm256_setr_ps(
-                f(&rays[0]),
-                f(&rays[1]),
-                f(&rays[2]),
-                f(&rays[3]),
-                f(&rays[4]),
-                f(&rays[5]),
-                f(&rays[6]),
-                f(&rays[7]),
-            )
-        };
+        let col = |f: fn(&Ray) -> f32| column(rays, f);
         let down = |d: __m256| {
             _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(d, _mm256_setzero_ps())) as u32
         };
