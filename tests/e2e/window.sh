@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end test of the editor window under a real X server (Xvfb), driven with
 # xdotool as a person would: add a cube, add a second one and click one of its
-# phantoms, toggle Render, undo and redo, save with Ctrl+S, quit with Ctrl+Q.
+# phantoms, toggle Render, orbit with E, undo and redo, save with Ctrl+S, quit with Ctrl+Q.
 # It asserts on the saved scene file and on the screenshots' pixels.
 #
 # usage: tests/e2e/window.sh path/to/konstrukt [output-folder-for-screenshots]
@@ -124,6 +124,22 @@ check "the render shows the cubes ($red4 red pixels)" '[ "$red4" -gt "$red1" ]'
 check "the render differs from the design view ($changed pixels)" '[ "$changed" -gt 300 ]'
 click_widget render
 check "Render off returns to the design view" 'wait_for "not l[\"render\"]"'
+
+# Holding E orbits the camera about the model's centre: the view changes, and the
+# cubes stay in it.
+xdotool windowfocus --sync "$wid"
+xdotool mousemove --sync "$(layout "l['view'][0] + 20")" "$(layout "l['view'][1] + 20")"
+sleep 0.3
+shot 5-before-orbit
+xdotool keydown e
+sleep 0.8
+xdotool keyup e
+sleep 0.5
+shot 6-orbited
+orbited=$(changed_pixels 5-before-orbit 6-orbited)
+red6=$(view_pixels 6-orbited red)
+check "holding E orbits the view ($orbited pixels changed)" '[ "$orbited" -gt 300 ]'
+check "the orbited view still shows the cubes ($red6 red pixels)" '[ "$red6" -gt "$red1" ]'
 
 xdotool windowfocus --sync "$wid"
 xdotool mousemove --sync "$(layout "l['view'][0] + 20")" "$(layout "l['view'][1] + 20")"
