@@ -192,7 +192,7 @@ impl Editor {
 
     /// An editor of `scene` (from the file `path`, if any) keeping its unsaved work in
     /// `recovery`.
-    fn new(
+    pub(super) fn new(
         scene: Scene,
         assets: Assets,
         path: Option<PathBuf>,

@@ -381,13 +381,32 @@ impl PartsTree {
     }
 
     fn show(&self, ui: &mut egui::Ui, editor: &mut Editor, group: Option<u32>) {
+        // Only the rows in sight are laid out; the others are space of a row's height
+        // (a model of 3,000 parts spent a third of each frame in this list).
+        let mut row: Option<f32> = None;
+        let mut skipped = 0.0;
         for (id, name) in self.parts.get(&group).into_iter().flatten() {
-            if ui
-                .selectable_label(editor.selected() == Some(*id), name)
-                .clicked()
-            {
+            if let Some(h) = row {
+                let top = ui.cursor().top() + skipped;
+                let clip = ui.clip_rect();
+                if top + h < clip.top() || top > clip.bottom() {
+                    skipped += h;
+                    continue;
+                }
+            }
+            if skipped > 0.0 {
+                ui.add_space(skipped);
+                skipped = 0.0;
+            }
+            let response = ui.selectable_label(editor.selected() == Some(*id), name);
+            row.get_or_insert(response.rect.height() + ui.spacing().item_spacing.y);
+            if response.clicked() {
                 editor.select(Some(*id));
             }
+        }
+        if skipped > 0.0 {
+            // The last row has no spacing after it.
+            ui.add_space(skipped - ui.spacing().item_spacing.y);
         }
         for &child in self.groups.get(&group).into_iter().flatten() {
             let name = self.names.get(child as usize).map_or("", String::as_str);
@@ -918,6 +937,78 @@ fn color_edit(ui: &mut egui::Ui, c: &mut Color) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The parts list of a big model lays out only the rows in sight, and the list is
+    /// as tall as if it laid out every row (so scrolling reaches them all).
+    #[test]
+    fn the_parts_list_lays_out_only_the_rows_in_sight() {
+        use konstrukt_mesh::StandardPart;
+        use konstrukt_scene::{Part, PartId, PartSource, Scene};
+        let list = |n: u64, scroll: f32| {
+            let mut scene = Scene::default();
+            for i in 0..n {
+                scene.parts.push(Part {
+                    id: i as PartId,
+                    name: format!("Cube {i}"),
+                    source: PartSource::Standard(StandardPart::Cube),
+                    transform: Default::default(),
+                    material: Default::default(),
+                    group: None,
+                    step: 0,
+                });
+            }
+            let assets = konstrukt_scene::Assets::new(crate::parts::parts_dir().expect("parts"));
+            let mut editor = Editor::new(scene, assets, None, None);
+            let tree = PartsTree::of(editor.scene(), Lang::En);
+            let ctx = egui::Context::default();
+            let (mut height, mut labels) = (0.0, 0);
+            for _ in 0..2 {
+                let out = ctx.run_ui(egui::RawInput::default(), |ui| {
+                    let area = egui::ScrollArea::vertical()
+                        .id_salt("part list")
+                        .max_height(180.0)
+                        .vertical_scroll_offset(scroll)
+                        .show(ui, |ui| tree.show(ui, &mut editor, None));
+                    height = area.content_size.y;
+                });
+                labels = out
+                    .shapes
+                    .iter()
+                    .filter(|s| matches!(s.shape, egui::epaint::Shape::Text(_)))
+                    .count();
+            }
+            (height, labels)
+        };
+        // Every row laid out, the same widgets in the same scroll area.
+        let full = |n: u64| {
+            let ctx = egui::Context::default();
+            let mut height = 0.0;
+            for _ in 0..2 {
+                let _ = ctx.run_ui(egui::RawInput::default(), |ui| {
+                    let area = egui::ScrollArea::vertical()
+                        .id_salt("part list")
+                        .max_height(180.0)
+                        .show(ui, |ui| {
+                            for i in 0..n {
+                                let _ = ui.selectable_label(false, format!("Cube {i}"));
+                            }
+                        });
+                    height = area.content_size.y;
+                });
+            }
+            height
+        };
+        let (h2000, shown) = list(2000, 0.0);
+        let (h2000_scrolled, shown_scrolled) = list(2000, 20_000.0);
+        assert_eq!(h2000, full(2000));
+        assert_eq!(h2000_scrolled, h2000);
+        assert_eq!(list(5, 0.0).0, full(5));
+        assert!((1..=20).contains(&shown), "{shown} rows laid out");
+        assert!(
+            (1..=21).contains(&shown_scrolled),
+            "{shown_scrolled} rows laid out"
+        );
+    }
 
     #[test]
     fn the_names_the_program_gives_are_shown_in_the_chosen_language() {
