@@ -448,7 +448,7 @@ impl<'a> Parser<'a> {
                 let mut corners = [[0i64; 3]; 16];
                 let mut len = 0;
                 for w in words {
-                    *corners.get_mut(len)? = fast_corner(w.as_bytes())?;
+                    *corners.get_mut(len)? = fast_corner(w)?;
                     len += 1;
                 }
                 let n = self.line;
@@ -672,36 +672,18 @@ fn fast_numbers<'w, const N: usize>(
     Some((v, len))
 }
 
-/// A face corner `v`, `v/vt`, `v//vn` or `v/vt/vn` of plain indices (a sign and at most
-/// 18 digits, none of them zero), with 0 for the absent ones; `None` for anything else.
+/// A face corner `v`, `v/vt`, `v//vn` or `v/vt/vn` of indices as [`parse_index`] reads
+/// them, none of them zero, with 0 for the absent ones; `None` for anything else.
 #[inline]
-fn fast_corner(word: &[u8]) -> Option<[i64; 3]> {
+fn fast_corner(word: &str) -> Option<[i64; 3]> {
     let mut out = [0i64; 3];
-    let mut parts = word.split(|&b| b == b'/');
+    let mut parts = word.split('/');
     for (k, slot) in out.iter_mut().enumerate() {
         let Some(part) = parts.next() else { break };
         if part.is_empty() && k > 0 {
             continue;
         }
-        let (negative, digits) = match part.first()? {
-            b'-' => (true, &part[1..]),
-            b'+' => (false, &part[1..]),
-            _ => (false, part),
-        };
-        if digits.is_empty() || digits.len() > 18 {
-            return None;
-        }
-        let mut value: i64 = 0;
-        for &b in digits {
-            if !b.is_ascii_digit() {
-                return None;
-            }
-            value = value * 10 + (b - b'0') as i64;
-        }
-        if value == 0 {
-            return None;
-        }
-        *slot = if negative { -value } else { value };
+        *slot = parse_index(part).filter(|&i| i != 0)?;
     }
     parts.next().is_none().then_some(out)
 }
@@ -1004,30 +986,33 @@ impl Vertices {
         let identity = |len: usize, k: usize| {
             len == triples.len() && triples.iter().enumerate().all(|(i, t)| t[k] as usize == i)
         };
-        let pick = |list: Vec<Vec3>, k: usize| -> Vec<Vec3> {
+        fn pick<T: Copy + Default>(
+            list: Vec<T>,
+            k: usize,
+            triples: &[[u32; 3]],
+            identity: impl Fn(usize, usize) -> bool,
+        ) -> Vec<T> {
             if identity(list.len(), k) {
                 return list;
             }
             triples
                 .iter()
-                .map(|t| list.get(t[k] as usize).copied().unwrap_or(Vec3::ZERO))
+                .map(|t| list.get(t[k] as usize).copied().unwrap_or_default())
                 .collect()
-        };
-        let out_positions = pick(positions, 0);
+        }
+        let out_positions = pick(positions, 0, &triples, identity);
         let uvs = if uvs_complete {
-            triples
-                .iter()
-                .map(|t| texcoords.get(t[1] as usize).copied().unwrap_or(Vec2::ZERO))
-                .collect()
+            pick(texcoords, 1, &triples, identity)
         } else {
             Vec::new()
         };
-        drop(texcoords);
         // The lists grew by doubling while the file streamed in: give back the rest.
         let mut indices = indices;
         indices.shrink_to_fit();
         let mut out_positions = out_positions;
         out_positions.shrink_to_fit();
+        let mut uvs = uvs;
+        uvs.shrink_to_fit();
         let mut mesh = Mesh {
             positions: out_positions,
             uvs,
@@ -1035,7 +1020,7 @@ impl Vertices {
             ..Mesh::default()
         };
         if normals_complete {
-            let mut given = pick(normals, 2);
+            let mut given = pick(normals, 2, &triples, identity);
             for n in &mut given {
                 *n = unit(*n);
             }
