@@ -21,7 +21,12 @@
 //! corner is farther than every tile its screen rectangle touches (or, for a small
 //! rectangle, than every sample it may cover where a tile is not enough) would only
 //! draw fragments that fail the depth test (`LESS`) against the finished buffer, or
-//! that a nearer fragment overwrites: it is not drawn. Lines, which are tested against
+//! that a nearer fragment overwrites: it is not drawn. Where the nearest corner is not
+//! enough (a stud's box inside the brick above is behind its walls, but its nearest
+//! corner is nearer than the walls at the far side of its rectangle), each sample is
+//! tested against the depth of the box itself there: the largest of the depth planes
+//! of the box's faces that face the eye, less their slope over the distance from a
+//! sample to the point it draws (`FrontFaces`). Lines, which are tested against
 //! the faces' depth after every opaque part, fail too, and so would a translucent
 //! part's faces. The margins ([`OCCLUDER_SLACK`], [`OCCLUDED_MARGIN`]) cover the
 //! rounding of depth in `f32` and the lines' bias towards the viewer.
@@ -56,9 +61,16 @@ pub(crate) const OCCLUDER_SLACK: f32 = 2.0e-6;
 /// How much farther than a tile's depth a mesh's nearest corner must be: the lines'
 /// bias towards the viewer (`lines::LINE_DEPTH_BIAS`), plus rounding.
 pub(crate) const OCCLUDED_MARGIN: f32 = 4.0e-6;
-/// How far out of a cluster's projected box its triangles may cover a sample: the
-/// rounding of the projection and of the snapped vertices, with room to spare.
-const CLUSTER_MARGIN: f32 = 1.0;
+/// How far out of a cluster's projected box the centre of a sample its triangles
+/// cover may lie: the snapped vertices are within 1/512 of a sample of their
+/// projection on each axis (`viewport::SUB`), so every sample a snapped triangle
+/// covers is that close to a point of the exact one; 1/16 adds room for the rounding
+/// of the projection and of the box's corners (`Item::clip_corners`), thousandths of
+/// a sample at most.
+const CLUSTER_MARGIN: f32 = 1.0 / 16.0;
+/// Added to half a line's width for how far from the line a sample it draws may lie:
+/// the rounding of its ends' projection, with room to spare.
+const LINE_REACH_SLACK: f32 = 1.0 / 16.0;
 /// How far (relative to `w`) past the near or far plane a box's corner must be for
 /// the box to be outside it: far more than the rounding of `Item::clip_corners`.
 const NEAR_FAR_TOLERANCE: f32 = 1.0e-5;
@@ -223,6 +235,106 @@ struct ScreenBox {
     max: [f32; 2],
     /// The nearest corner's window depth.
     near: f32,
+    /// The projected corners (x, y in samples, window depth), in the order of
+    /// `Aabb::corners`, for [`FrontFaces::new`].
+    corners: [[f32; 3]; 8],
+    /// Which faces of the box face the eye: bit `2k` the face where axis `k` is at its
+    /// least, bit `2k + 1` where it is at its largest; 0 if the eye is not known.
+    facing: u8,
+}
+
+/// The window depth planes of the faces of a box that face the eye, at most three.
+///
+/// The box is convex, so a ray from the eye that meets it enters it where it crosses
+/// the last of the planes of those faces: at any point `p` of the box's projection, the
+/// nearest depth of the box along the ray through `p` is the largest of the planes'
+/// depths at `p`. Window depth over a plane is affine in screen space, so a plane is
+/// `z = c + a·x + b·y` (x and y in samples). Anything drawn from inside the box at a
+/// sample `s` has the depth of a point `p` of the box's projection near `s`: within
+/// `across` of it along one of the axes, and `any` on each ([`Reach`]), so its depth is
+/// at least `max(plane(s) − max(|a|, |b|)·across − (|a| + |b|)·any)` over the planes,
+/// and at least the nearest corner's depth. A face seen nearly edge-on is left out (a
+/// smaller bound, still a bound).
+#[derive(Clone, Copy, Debug, Default)]
+struct FrontFaces {
+    len: usize,
+    /// `[c, a, b]` per face.
+    planes: [[f64; 3]; 3],
+}
+
+impl FrontFaces {
+    /// Which faces of `bounds` (in the mesh's frame) face `eye` (in the mesh's frame),
+    /// as [`ScreenBox::facing`] says them (none for a NaN eye).
+    fn facing(bounds: &Aabb, eye: Vec3) -> u8 {
+        let mut bits = 0;
+        for axis in 0..3 {
+            bits |= ((eye[axis] < bounds.min[axis]) as u8) << (2 * axis);
+            bits |= ((eye[axis] > bounds.max[axis]) as u8) << (2 * axis + 1);
+        }
+        bits
+    }
+
+    /// The planes of the faces `facing` (as [`ScreenBox::facing`] says them) of a box
+    /// whose projected corners are `p` (window x, y in samples and depth, in the order
+    /// of `Aabb::corners`: bit 0 of the index is x at its largest, bit 1 y, bit 2 z).
+    fn new(facing: u8, p: &[[f32; 3]; 8]) -> Self {
+        let mut out = Self::default();
+        for axis in 0..3 {
+            let bit = 1usize << axis;
+            let base = match (facing >> (2 * axis)) & 3 {
+                1 => 0,
+                2 => bit,
+                _ => continue, // the eye is between the two faces: neither faces it
+            };
+            let (b1, b2) = (1 << ((axis + 1) % 3), 1 << ((axis + 2) % 3));
+            let q = [p[base], p[base | b1], p[base | b2]].map(|c| c.map(f64::from));
+            let (dx1, dy1, dz1) = (q[1][0] - q[0][0], q[1][1] - q[0][1], q[1][2] - q[0][2]);
+            let (dx2, dy2, dz2) = (q[2][0] - q[0][0], q[2][1] - q[0][1], q[2][2] - q[0][2]);
+            let det = dx1 * dy2 - dx2 * dy1;
+            // Less than a sample of area on screen: nearly edge-on, left out.
+            if !det.is_finite() || det.abs() < 1.0 {
+                continue;
+            }
+            let a = (dz1 * dy2 - dz2 * dy1) / det;
+            let b = (dx1 * dz2 - dx2 * dz1) / det;
+            let c = q[0][2] - a * q[0][0] - b * q[0][1];
+            if a.is_finite() && b.is_finite() && c.is_finite() {
+                out.planes[out.len] = [c, a, b];
+                out.len += 1;
+            }
+        }
+        out
+    }
+
+    /// [`Self::bound`] at one point `(x, y)` of the screen (in samples).
+    #[cfg(test)]
+    fn bound_at(&self, near: f32, x: f64, y: f64, reach: Reach) -> f64 {
+        let (across, any) = (reach.across as f64, reach.any as f64);
+        let mut z = near as f64;
+        for &[c, a, b] in &self.planes[..self.len] {
+            let pad = a.abs().max(b.abs()) * across + (a.abs() + b.abs()) * any;
+            z = z.max(c + a * x + b * y - pad);
+        }
+        z
+    }
+
+    /// A depth that anything drawn from inside the box with `reach` at a sample centre
+    /// in the columns `x0..=x1` and rows `y0..=y1` is at or behind; at least `near`.
+    #[inline]
+    fn bound(&self, near: f32, [x0, x1]: [usize; 2], [y0, y1]: [usize; 2], reach: Reach) -> f64 {
+        let (across, any) = (reach.across as f64, reach.any as f64);
+        let (x0, x1) = (x0 as f64 + 0.5, x1 as f64 + 0.5);
+        let (y0, y1) = (y0 as f64 + 0.5, y1 as f64 + 0.5);
+        let mut z = near as f64;
+        for &[c, a, b] in &self.planes[..self.len] {
+            // An affine function's least value over a rectangle is at a corner.
+            let x = if a > 0.0 { x0 } else { x1 };
+            let y = if b > 0.0 { y0 } else { y1 };
+            let pad = a.abs().max(b.abs()) * across + (a.abs() + b.abs()) * any;
+            z = z.max(c + a * x + b * y - pad);
+        }
+        z
+    }
 }
 
 /// What the frustum test found.
@@ -234,11 +346,13 @@ enum Place {
 }
 
 /// Where `bounds` of `item` lies; the side planes are moved out by `margin` samples.
+/// With `eye` (the eye in the mesh's frame), a box wholly in front of the near plane
+/// gets the depth planes of its faces that face the eye ([`FrontFaces`]).
 ///
 /// The eight corners are tested and projected four at a time, one corner per lane:
 /// the same operations as one corner at a time (`Viewport::project_unsnapped`), so the
 /// same box to the bit.
-fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
+fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32, eye: Option<Vec3>) -> Place {
     if bounds.is_empty() {
         return Place::Outside; // no vertices, no lines
     }
@@ -259,6 +373,8 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
         min: [f32::INFINITY; 2],
         max: [f32::NEG_INFINITY; 2],
         near: f32::INFINITY,
+        corners: [[0.0; 3]; 8],
+        facing: 0,
     };
     for h in 0..2 {
         let (x, y, z, w) = (
@@ -296,6 +412,9 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
                 sb.max[1].max(py.max_element()),
             ];
             sb.near = sb.near.min(pz.min_element());
+            for k in 0..4 {
+                sb.corners[4 * h + k] = [px[k], py[k], pz[k]];
+            }
         } else {
             front = false;
         }
@@ -303,6 +422,9 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32) -> Place {
     if out.contains(&0xff) {
         Place::Outside
     } else {
+        if let (true, Some(eye)) = (front, eye) {
+            sb.facing = FrontFaces::facing(bounds, eye);
+        }
         Place::Inside(front.then_some(sb))
     }
 }
@@ -431,10 +553,14 @@ impl Coarse {
         }
     }
 
-    /// Whether everything inside `sb`, grown by `margin` samples, is farther than the
-    /// coarse buffer: tile by tile, and where a tile does not hide it and the box is
-    /// small, sample by sample.
-    fn hides(&self, sb: &ScreenBox, margin: f32) -> bool {
+    /// Whether everything inside `sb` is farther than the coarse buffer at every sample
+    /// what the box holds may draw: tile by tile, and where a tile does not hide it and
+    /// the box is small, sample by sample. What is drawn from inside the box at a
+    /// sample comes from near it ([`Reach`]), so only samples whose centres are that
+    /// near the box's rectangle are tested, each against the bound of
+    /// [`FrontFaces::bound`].
+    fn hides(&self, sb: &ScreenBox, reach: Reach) -> bool {
+        let margin = reach.across + reach.any;
         if !sb.near.is_finite() {
             return false;
         }
@@ -448,21 +574,47 @@ impl Coarse {
             return false;
         }
         let fine = (sx1 - sx0 + 1) * (sy1 - sy0 + 1) <= FINE_SAMPLES;
-        let limit = sb.near - OCCLUDED_MARGIN;
+        let (xs, ys) = ([sx0, sx1], [sy0, sy1]);
+        // First against the nearest corner alone, which is cheap; then, if that is not
+        // enough, against the planes of the faces facing the eye.
+        let near = sb.near - OCCLUDED_MARGIN;
+        if self.hidden(xs, ys, fine, |_, _| near) {
+            return true;
+        }
+        let faces = FrontFaces::new(sb.facing, &sb.corners);
+        faces.len > 0
+            && self.hidden(xs, ys, fine, |xs, ys| {
+                // Less the margin for the rounding of depths.
+                (faces.bound(sb.near, xs, ys, reach) - OCCLUDED_MARGIN as f64) as f32
+            })
+    }
+
+    /// Whether the coarse buffer is nearer than `limit` over the samples of columns
+    /// `xs` and rows `ys` (first and last): tile by tile, and where a tile is not and
+    /// `fine` is set, row by row and sample by sample. `limit(columns, rows)` must be
+    /// at most the bound at every sample of those columns and rows.
+    fn hidden(
+        &self,
+        [sx0, sx1]: [usize; 2],
+        [sy0, sy1]: [usize; 2],
+        fine: bool,
+        limit: impl Fn([usize; 2], [usize; 2]) -> f32,
+    ) -> bool {
         (sy0 / TILE..=sy1 / TILE).all(|ty| {
             (sx0 / TILE..=sx1 / TILE).all(|tx| {
-                if self.depth[ty * self.cols + tx] < limit {
+                let (ry0, ry1) = ((ty * TILE).max(sy0), (ty * TILE + TILE - 1).min(sy1));
+                let (rx0, rx1) = ((tx * TILE).max(sx0), (tx * TILE + TILE - 1).min(sx1));
+                if self.depth[ty * self.cols + tx] < limit([rx0, rx1], [ry0, ry1]) {
                     return true;
                 }
                 if !fine {
                     return false;
                 }
-                let (ry0, ry1) = ((ty * TILE).max(sy0), (ty * TILE + TILE - 1).min(sy1));
-                let (rx0, rx1) = ((tx * TILE).max(sx0), (tx * TILE + TILE - 1).min(sx1));
                 (ry0..=ry1).all(|y| {
-                    self.samples[y * self.width + rx0..=y * self.width + rx1]
-                        .iter()
-                        .all(|&d| d < limit)
+                    let row = &self.samples[y * self.width + rx0..=y * self.width + rx1];
+                    let least = limit([rx0, rx1], [y, y]);
+                    row.iter().all(|&d| d < least)
+                        || (row.iter().zip(rx0..)).all(|(&d, x)| d < limit([x, x], [y, y]))
                 })
             })
         })
@@ -606,15 +758,38 @@ pub(crate) fn cull<'a>(
     if !culling.frustum && !culling.occlusion {
         return;
     }
-    // A line's samples have centres within half its width and half a sample of its
-    // projection (`lines::draw_line`); half a sample more covers the rounding of the
-    // projection, and is at least the triangles' `CLUSTER_MARGIN`.
+    // The frustum's side planes are moved out by a line's width and two samples:
+    // half its width and half a sample for the centres of the samples it draws
+    // (`lines::draw_line`), half a sample more for the rounding of the projection; at
+    // least the triangles' `CLUSTER_MARGIN`.
     let margin = settings.line_width() as f32 * 0.5 + 1.0;
     const _: () = assert!(CLUSTER_MARGIN <= 1.0);
+    // What a line draws lies within half its width of it across its major axis (and
+    // on it along), up to the rounding of its ends' projection (`lines::draw_line`).
+    let reach = Reaches {
+        tris: Reach {
+            across: 0.0,
+            any: CLUSTER_MARGIN,
+        },
+        lines: Reach {
+            across: settings.line_width() as f32 * 0.5,
+            any: LINE_REACH_SLACK,
+        },
+    };
+    // Per item, the eye in the mesh's frame (NaN where the transform cannot be
+    // inverted: no face is found facing it), for the boxes' depth planes.
+    let eyes: Vec<Option<Vec3>> = items
+        .par_iter()
+        .map(|item| {
+            (culling.occlusion && item.slot.is_some())
+                .then(|| item.model.inverse().transform_point3(eye))
+        })
+        .collect();
     let places: Vec<Place> = items
         .par_iter()
-        .map(|item| match item.slot {
-            Some(slot) => place(item, &shapes[slot].info.bounds, vp, margin),
+        .zip(&eyes)
+        .map(|(item, &eye_m)| match item.slot {
+            Some(slot) => place(item, &shapes[slot].info.bounds, vp, margin, eye_m),
             None => Place::Inside(None),
         })
         .collect();
@@ -655,8 +830,16 @@ pub(crate) fn cull<'a>(
             .zip(&places)
             .zip(&keep)
             .map(|((item, place), &kept)| {
+                // A mesh with lines draws both.
+                let far = match item.line_count {
+                    0 => reach.tris,
+                    _ => Reach {
+                        across: reach.lines.across,
+                        any: reach.tris.any.max(reach.lines.any),
+                    },
+                };
                 kept && !item.phantom
-                    && matches!(place, Place::Inside(Some(sb)) if coarse.hides(sb, margin))
+                    && matches!(place, Place::Inside(Some(sb)) if coarse.hides(sb, far))
             })
             .collect();
         for (k, h) in keep.iter_mut().zip(&hidden) {
@@ -672,7 +855,8 @@ pub(crate) fn cull<'a>(
     let plans: Vec<Option<Plan>> = items
         .par_iter()
         .zip(&keep)
-        .map(|(item, &kept)| {
+        .zip(&eyes)
+        .map(|((item, &kept), &eye_m)| {
             let shape = &shapes[item.slot?];
             if !kept || item.phantom {
                 return None;
@@ -705,7 +889,13 @@ pub(crate) fn cull<'a>(
                     cluster: &|c| !skipped(shape.cluster_inner[c]),
                     run: &|r| !skipped(shape.run_inner[r]),
                 };
-                split(item, shape, culling, coarse.as_ref(), vp, margin, &test)
+                let at = Where {
+                    vp,
+                    margin,
+                    reach,
+                    eye: eye_m,
+                };
+                split(item, shape, culling, coarse.as_ref(), &at, &test)
             });
             Some(Plan { split, low, inner })
         })
@@ -931,34 +1121,36 @@ struct Split {
 
 /// The clusters and lines of `shape` that `item` must draw. A cluster is dropped when
 /// its box is outside the view, or when it lies behind the coarse buffer: the same
-/// tests as for a whole mesh, without the lines' margin (`margin`), since a cluster
-/// holds only triangles. A run of lines is tested with the margin.
+/// tests as for a whole mesh, each with the reach of what it holds (`at.reach`): a
+/// cluster that of triangles, a run of lines that of lines.
 fn split(
     item: &Item<'_>,
     shape: &Clustered,
     culling: Culling,
     coarse: Option<&Coarse>,
-    vp: &Viewport,
-    margin: f32,
+    at: &Where<'_>,
     test: &Tested<'_>,
 ) -> Split {
-    let shows = |bounds: &Aabb, margin: f32| match place(item, bounds, vp, margin) {
-        Place::Outside => !culling.frustum,
-        Place::Inside(Some(sb)) => !coarse.is_some_and(|c| c.hides(&sb, margin)),
-        Place::Inside(None) => true,
-    };
+    let shows =
+        |bounds: &Aabb, margin: f32, reach: Reach| match place(item, bounds, at.vp, margin, at.eye)
+        {
+            Place::Outside => !culling.frustum,
+            Place::Inside(Some(sb)) => !coarse.is_some_and(|c| c.hides(&sb, reach)),
+            Place::Inside(None) => true,
+        };
+    let (margin, reach) = (at.margin, at.reach);
     // An untested cluster is marked shown here; `pieces` drops it as skipped.
     let tested = (0..shape.clusters.len())
         .filter(|&c| (test.cluster)(c))
         .count();
     let (tris, culled) = kept_mask(
         (shape.clusters.iter().enumerate())
-            .map(|(c, cl)| !(test.cluster)(c) || shows(&cl.bounds, CLUSTER_MARGIN)),
+            .map(|(c, cl)| !(test.cluster)(c) || shows(&cl.bounds, CLUSTER_MARGIN, reach.tris)),
     );
     let lines = if item.line_count > 0 {
         kept_mask(
             (shape.line_runs.iter().enumerate())
-                .map(|(r, run)| !(test.run)(r) || shows(&run.bounds, margin)),
+                .map(|(r, run)| !(test.run)(r) || shows(&run.bounds, margin, reach.lines)),
         )
         .0
     } else {
@@ -970,6 +1162,32 @@ fn split(
         tested,
         culled,
     }
+}
+
+/// How far from the point of a box's projection whose depth it takes a sample that
+/// what the box holds draws may lie ([`Coarse::hides`]): up to `across` along one of
+/// the axes (a line's half width, across its major axis), and up to `any` on each (the
+/// rounding of the projection, and a snapped triangle's vertices).
+#[derive(Clone, Copy, Debug)]
+struct Reach {
+    across: f32,
+    any: f32,
+}
+
+/// The reach of a box's triangles, and of its lines.
+#[derive(Clone, Copy)]
+struct Reaches {
+    tris: Reach,
+    lines: Reach,
+}
+
+/// What [`split`] tests boxes against: the viewport, the lines' margin, the reach of
+/// what they hold, and the eye in the mesh's frame (for the boxes' depth planes).
+struct Where<'a> {
+    vp: &'a Viewport,
+    margin: f32,
+    reach: Reaches,
+    eye: Option<Vec3>,
 }
 
 /// Which clusters and runs of lines [`split`] tests: the others are skipped anyway.
@@ -1120,6 +1338,8 @@ mod tests {
             min: [f32::INFINITY; 2],
             max: [f32::NEG_INFINITY; 2],
             near: f32::INFINITY,
+            corners: [[0.0; 3]; 8],
+            facing: 0,
         };
         for c in item.clip_corners(bounds) {
             let tol = NEAR_FAR_TOLERANCE * c.w.abs();
@@ -1179,7 +1399,7 @@ mod tests {
                 let overlay = Overlay::none();
                 let vpm = camera.view_projection(200, 150);
                 let items = crate::items::build_items(&scene, &overlay, &settings, vpm);
-                let empty = place(&items[0], &Aabb::EMPTY, &vp, 1.0);
+                let empty = place(&items[0], &Aabb::EMPTY, &vp, 1.0, None);
                 assert!(matches!(empty, Place::Outside));
                 for _ in 0..2000 {
                     let a = Vec3::new(next(), next(), next()) * 6.0;
@@ -1187,7 +1407,7 @@ mod tests {
                     let b = Aabb::from_points([a, a + d]);
                     for margin in [1.0, 1.5] {
                         let (four, one) = (
-                            place(&items[0], &b, &vp, margin),
+                            place(&items[0], &b, &vp, margin, None),
                             place_by_corner(&items[0], &b, &vp, margin),
                         );
                         assert_eq!(key(&four), key(&one), "{b:?}");
@@ -1205,6 +1425,133 @@ mod tests {
             outside > 1000 && unprojected > 50 && boxes > 1000,
             "{outside} {unprojected} {boxes}"
         );
+    }
+
+    #[test]
+    fn the_faces_bound_every_depth_drawn_from_inside_the_box() {
+        // The oracle: points inside random boxes, under plain, mirrored and turned and
+        // scaled transforms, seen from eyes around them, are projected as a vertex or
+        // a line's end is; at every sample centre within the reach of a point (across
+        // on either axis, and any on both), the bound of the faces facing the eye is
+        // at or in front of the point's depth, and it is never nearer than the nearest
+        // corner. Most boxes get some faces, and the bound is often well behind the
+        // nearest corner (or the test would prove nothing).
+        use konstrukt_math::Camera;
+        use konstrukt_math::glam::Quat;
+        use konstrukt_scene::{Material, Overlay, RenderScene};
+        let mut seed = 0x9e37_79b9_u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32
+        };
+        let turned = Transform {
+            translation: Vec3::new(0.3, -0.2, 0.4),
+            rotation: Quat::from_euler(konstrukt_math::glam::EulerRot::XYZ, 0.4, -0.9, 0.2),
+            scale: Vec3::new(1.5, 0.5, 1.0),
+            ..Transform::IDENTITY
+        };
+        let mirror = Transform {
+            scale: Vec3::new(-1.0, 1.0, 2.0),
+            ..Transform::IDENTITY
+        };
+        let sheared = Transform {
+            linear: Some(Mat3::from_cols(
+                Vec3::new(1.0, 0.3, 0.0),
+                Vec3::new(0.0, 1.0, 0.0),
+                Vec3::new(0.4, -0.2, 0.8),
+            )),
+            ..Transform::IDENTITY
+        };
+        let reaches = [
+            Reach {
+                across: 0.0,
+                any: CLUSTER_MARGIN,
+            },
+            Reach {
+                across: 0.5,
+                any: LINE_REACH_SLACK,
+            },
+            Reach {
+                across: 2.0,
+                any: LINE_REACH_SLACK,
+            },
+        ];
+        let (w, h) = (320u32, 200u32);
+        let vp = Viewport::new(w, h);
+        let (mut faced, mut behind, mut points) = (0, 0, 0);
+        for transform in [Transform::IDENTITY, mirror, turned, sheared] {
+            for eye in [
+                Vec3::new(0.5, 3.0, 5.0),
+                Vec3::new(-4.0, 2.0, -2.5),
+                Vec3::new(0.2, -3.5, 1.0),
+            ] {
+                let camera = Camera::look_at(eye, Vec3::ZERO, Vec3::Y, 50.0, 0.5, 40.0);
+                let mut scene = RenderScene::new(Vec::new(), 0.2, camera);
+                let cube = Arc::new(StandardPart::Cube.generate());
+                scene.push(1, cube, transform, Material::default(), None);
+                let settings = RenderSettings::new(w, h);
+                let vpm = camera.view_projection(w, h);
+                let overlay = Overlay::none();
+                let items = crate::items::build_items(&scene, &overlay, &settings, vpm);
+                let item = &items[0];
+                let eye_m = item.model.inverse().transform_point3(eye);
+                for _ in 0..300 {
+                    let a = Vec3::new(next(), next(), next()) * 3.0 - 1.5;
+                    let d = Vec3::new(next(), next(), next()) * 1.2 + 0.01;
+                    let b = Aabb::from_points([a, a + d]);
+                    let Place::Inside(Some(sb)) = place(item, &b, &vp, 1.5, Some(eye_m)) else {
+                        continue;
+                    };
+                    let faces = FrontFaces::new(sb.facing, &sb.corners);
+                    faced += (faces.len > 0) as usize;
+                    for _ in 0..40 {
+                        let t = Vec3::new(next(), next(), next());
+                        let p = vp.project_unsnapped(item.to_clip(b.min + t * (b.max - b.min)));
+                        points += 1;
+                        for reach in reaches {
+                            // Sample centres near the point: off by `across` on one
+                            // axis and by `any` on both, each way.
+                            let (u, v) = (reach.across * 0.999, reach.any * 0.999);
+                            for (dx, dy) in [(u, 0.0), (-u, 0.0), (0.0, u), (0.0, -u)] {
+                                for (ex, ey) in [(v, v), (-v, v), (v, -v), (-v, -v)] {
+                                    let (x, y) = (p.x + dx + ex, p.y + dy + ey);
+                                    let z = faces.bound_at(sb.near, x as f64, y as f64, reach);
+                                    assert!(
+                                        z <= p.z as f64 + 1e-6,
+                                        "{b:?} from {eye}: bound {z} behind {} at {p}",
+                                        p.z
+                                    );
+                                    assert!(z >= sb.near as f64);
+                                    behind += (z > sb.near as f64 + 1e-4) as usize;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(faced > 1000 && points > 40_000, "{faced} {points}");
+        // Over a rectangle of samples, the bound is at most its value at every centre.
+        let faces = FrontFaces {
+            len: 2,
+            planes: [[0.5, 1e-3, -2e-3], [0.45, -1e-3, 1e-3], [0.0; 3]],
+        };
+        for (xs, ys) in [([3, 9], [4, 4]), ([0, 0], [7, 12]), ([5, 5], [5, 5])] {
+            let all = faces.bound(0.2, xs, ys, reaches[1]);
+            for x in xs[0]..=xs[1] {
+                for y in ys[0]..=ys[1] {
+                    let one = faces.bound(0.2, [x, x], [y, y], reaches[1]);
+                    assert_eq!(
+                        one,
+                        faces.bound_at(0.2, x as f64 + 0.5, y as f64 + 0.5, reaches[1])
+                    );
+                    assert!(all <= one + 1e-12);
+                }
+            }
+        }
+        assert!(behind > 10_000, "{behind}");
     }
 
     #[test]

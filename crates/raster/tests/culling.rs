@@ -394,7 +394,13 @@ fn the_studs_under_a_brick_are_culled_and_the_picture_stays() {
         );
         assert_eq!(stats.meshes_drawn(), 2, "{stats:?}");
         assert!(stats.clusters > 2, "{stats:?}");
-        assert!(stats.clusters_culled > 0, "view {k}: {stats:?}");
+        // The same clusters and lines from every view: all of the lower brick's studs
+        // with their edges. The depth planes of the faces of a stud's box that face
+        // the eye lie behind the upper brick's walls wherever the box shows, though its
+        // nearest corner is in front of some of them (tested against that corner
+        // alone, 33 to 35 of the 52 clusters went, and 592 to 624 lines were drawn).
+        assert!(stats.clusters_culled >= 38, "view {k}: {stats:?}");
+        assert!(stats.lines_drawn <= 432, "view {k}: {stats:?}");
         assert!(
             stats.triangles_drawn < stats.triangles,
             "view {k}: {stats:?}"
