@@ -575,18 +575,19 @@ impl Coarse {
         }
         let fine = (sx1 - sx0 + 1) * (sy1 - sy0 + 1) <= FINE_SAMPLES;
         let (xs, ys) = ([sx0, sx1], [sy0, sy1]);
+        // The sample in the middle decides most boxes that show, at once.
+        let (cx, cy) = ((sx0 + sx1) / 2, (sy0 + sy1) / 2);
+        let middle = self.samples[cy * self.width + cx];
         // First against the nearest corner alone, which is cheap; then, if that is not
         // enough, against the planes of the faces facing the eye.
         let near = sb.near - OCCLUDED_MARGIN;
-        if self.hidden(xs, ys, fine, |_, _| near) {
+        if middle < near && self.hidden(xs, ys, fine, |_, _| near) {
             return true;
         }
         let faces = FrontFaces::new(sb.facing, &sb.corners);
-        faces.len > 0
-            && self.hidden(xs, ys, fine, |xs, ys| {
-                // Less the margin for the rounding of depths.
-                (faces.bound(sb.near, xs, ys, reach) - OCCLUDED_MARGIN as f64) as f32
-            })
+        // Less the margin for the rounding of depths.
+        let limit = |xs, ys| (faces.bound(sb.near, xs, ys, reach) - OCCLUDED_MARGIN as f64) as f32;
+        faces.len > 0 && middle < limit([cx, cx], [cy, cy]) && self.hidden(xs, ys, fine, limit)
     }
 
     /// Whether the coarse buffer is nearer than `limit` over the samples of columns
@@ -1148,10 +1149,30 @@ fn split(
             .map(|(c, cl)| !(test.cluster)(c) || shows(&cl.bounds, CLUSTER_MARGIN, reach.tris)),
     );
     let lines = if item.line_count > 0 {
-        kept_mask(
-            (shape.line_runs.iter().enumerate())
-                .map(|(r, run)| !(test.run)(r) || shows(&run.bounds, margin, reach.lines)),
-        )
+        // A stud's runs of lines (its edges, its conditional lines) are tested once, as
+        // one box around them all: they are few lines each, and a test costs about
+        // what drawing them does. Showing a run that a test of its own would have
+        // hidden changes no pixel.
+        let mut studs: Vec<Option<bool>> = vec![None; shape.studs.len()];
+        let mut stud_shows = |s: usize| {
+            *studs[s].get_or_insert_with(|| {
+                let stud = &shape.studs[s];
+                let [e0, e1] = stud.edge_runs.map(|r| r as usize);
+                let [c0, c1] = stud.cond_runs.map(|r| r as usize);
+                let runs = shape.line_runs[e0..e1]
+                    .iter()
+                    .chain(&shape.line_runs[c0..c1]);
+                let bounds = runs.fold(Aabb::EMPTY, |b, run| b.union(run.bounds));
+                shows(&bounds, margin, reach.lines)
+            })
+        };
+        kept_mask((shape.line_runs.iter().enumerate()).map(|(r, run)| {
+            !(test.run)(r)
+                || match shape.run_stud[r] {
+                    NO_STUD => shows(&run.bounds, margin, reach.lines),
+                    s => stud_shows(s as usize),
+                }
+        }))
         .0
     } else {
         None
