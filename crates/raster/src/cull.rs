@@ -587,7 +587,15 @@ impl Coarse {
         let faces = FrontFaces::new(sb.facing, &sb.corners);
         // Less the margin for the rounding of depths.
         let limit = |xs, ys| (faces.bound(sb.near, xs, ys, reach) - OCCLUDED_MARGIN as f64) as f32;
-        faces.len > 0 && middle < limit([cx, cx], [cy, cy]) && self.hidden(xs, ys, fine, limit)
+        // Where a box shows in part, it often does at its rim: nine samples across it
+        // decide those before a scan of all of them.
+        let probe = |x: usize, y: usize| self.samples[y * self.width + x] < limit([x, x], [y, y]);
+        faces.len > 0
+            && middle < limit([cx, cx], [cy, cy])
+            && [sy0, cy, sy1]
+                .iter()
+                .all(|&y| [sx0, cx, sx1].iter().all(|&x| probe(x, y)))
+            && self.hidden(xs, ys, fine, limit)
     }
 
     /// Whether the coarse buffer is nearer than `limit` over the samples of columns
