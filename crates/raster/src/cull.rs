@@ -68,6 +68,9 @@ pub(crate) const OCCLUDED_MARGIN: f32 = 4.0e-6;
 /// of the projection and of the box's corners (`Item::clip_corners`), thousandths of
 /// a sample at most.
 const CLUSTER_MARGIN: f32 = 1.0 / 16.0;
+/// How much nearer than its plane a face's bound is taken ([`FrontFaces`]): the
+/// rounding of the corners' depths, grown by extrapolating the plane over the box.
+const PLANE_MARGIN: f64 = 1.0e-5;
 /// Added to half a line's width for how far from the line a sample it draws may lie:
 /// the rounding of its ends' projection, with room to spare.
 const LINE_REACH_SLACK: f32 = 1.0 / 16.0;
@@ -276,8 +279,16 @@ impl FrontFaces {
 
     /// The planes of the faces `facing` (as [`ScreenBox::facing`] says them) of a box
     /// whose projected corners are `p` (window x, y in samples and depth, in the order
-    /// of `Aabb::corners`: bit 0 of the index is x at its largest, bit 1 y, bit 2 z).
-    fn new(facing: u8, p: &[[f32; 3]; 8]) -> Self {
+    /// of `Aabb::corners`: bit 0 of the index is x at its largest, bit 1 y, bit 2 z),
+    /// for use over a rectangle at most `extent` samples on a side.
+    ///
+    /// A plane found from three corners carries their rounding (some ten-thousandths
+    /// of a sample in x and y, a few units in the last place of depth), and away from
+    /// them that grows with the distance over the face's width on screen. A face is
+    /// used only if it is at least a sixteenth of `extent` wide: then the error is under
+    /// 1/100 of its slope in x and y (the reach pads 1/16) and under 16 times the
+    /// corners' rounding of depth ([`PLANE_MARGIN`] pads the bound for it).
+    fn new(facing: u8, p: &[[f32; 3]; 8], extent: f64) -> Self {
         let mut out = Self::default();
         for axis in 0..3 {
             let bit = 1usize << axis;
@@ -291,8 +302,15 @@ impl FrontFaces {
             let (dx1, dy1, dz1) = (q[1][0] - q[0][0], q[1][1] - q[0][1], q[1][2] - q[0][2]);
             let (dx2, dy2, dz2) = (q[2][0] - q[0][0], q[2][1] - q[0][1], q[2][2] - q[0][2]);
             let det = dx1 * dy2 - dx2 * dy1;
-            // Less than a sample of area on screen: nearly edge-on, left out.
-            if !det.is_finite() || det.abs() < 1.0 {
+            // The triangle's least height: twice its area over its longest side.
+            let longest = [(dx1, dy1), (dx2, dy2), (dx1 - dx2, dy1 - dy2)]
+                .map(|(x, y)| x * x + y * y)
+                .into_iter()
+                .fold(0.0, f64::max)
+                .sqrt();
+            let width = det.abs() / longest;
+            // Narrow on screen (nearly edge-on): left out.
+            if !width.is_finite() || width < (extent / 16.0).max(1.0 / 64.0) {
                 continue;
             }
             let a = (dz1 * dy2 - dz2 * dy1) / det;
@@ -313,7 +331,7 @@ impl FrontFaces {
         let mut z = near as f64;
         for &[c, a, b] in &self.planes[..self.len] {
             let pad = a.abs().max(b.abs()) * across + (a.abs() + b.abs()) * any;
-            z = z.max(c + a * x + b * y - pad);
+            z = z.max(c + a * x + b * y - pad - PLANE_MARGIN);
         }
         z
     }
@@ -331,7 +349,7 @@ impl FrontFaces {
             let x = if a > 0.0 { x0 } else { x1 };
             let y = if b > 0.0 { y0 } else { y1 };
             let pad = a.abs().max(b.abs()) * across + (a.abs() + b.abs()) * any;
-            z = z.max(c + a * x + b * y - pad);
+            z = z.max(c + a * x + b * y - pad - PLANE_MARGIN);
         }
         z
     }
@@ -584,7 +602,8 @@ impl Coarse {
         if middle < near && self.hidden(xs, ys, fine, |_, _| near) {
             return true;
         }
-        let faces = FrontFaces::new(sb.facing, &sb.corners);
+        let extent = (sx1 - sx0).max(sy1 - sy0) as f64 + 1.0;
+        let faces = FrontFaces::new(sb.facing, &sb.corners, extent);
         // Less the margin for the rounding of depths.
         let limit = |xs, ys| (faces.bound(sb.near, xs, ys, reach) - OCCLUDED_MARGIN as f64) as f32;
         // Where a box shows in part, it often does at its rim: nine samples across it
@@ -1533,7 +1552,8 @@ mod tests {
                     let Place::Inside(Some(sb)) = place(item, &b, &vp, 1.5, Some(eye_m)) else {
                         continue;
                     };
-                    let faces = FrontFaces::new(sb.facing, &sb.corners);
+                    let extent = (sb.max[0] - sb.min[0]).max(sb.max[1] - sb.min[1]) + 6.0;
+                    let faces = FrontFaces::new(sb.facing, &sb.corners, extent as f64);
                     faced += (faces.len > 0) as usize;
                     for _ in 0..40 {
                         let t = Vec3::new(next(), next(), next());
