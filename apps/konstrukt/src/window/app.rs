@@ -2,6 +2,7 @@
 
 use super::camera_keys::{CameraKeys, TURN_PER_PIXEL};
 use super::editor::Editor;
+use super::layout_file::LayoutFile;
 use super::panels::{self, UiState};
 use super::state::{Mode, ViewRect};
 use anyhow::{Context as _, Result};
@@ -40,8 +41,11 @@ pub struct App {
     modifiers: ModifiersState,
     fatal: Option<anyhow::Error>,
     /// `KONSTRUKT_TIMINGS`: a file that gets one JSON line per frame, for the
-    /// browser's benchmark (scripts/bench-browser.py).
+    /// browser's benchmark (scripts/bench-browser.py) and the frame's stages
+    /// (scripts/editor-fps.sh).
     timings: Option<(std::fs::File, Instant)>,
+    /// `KONSTRUKT_UI_LAYOUT`: where the widgets are, for end-to-end tests.
+    layout_file: Option<LayoutFile>,
 }
 
 impl App {
@@ -64,6 +68,8 @@ impl App {
             timings: std::env::var_os("KONSTRUKT_TIMINGS")
                 .and_then(|p| std::fs::File::create(p).ok())
                 .map(|f| (f, Instant::now())),
+            layout_file: std::env::var_os("KONSTRUKT_UI_LAYOUT")
+                .and_then(|p| LayoutFile::new(p.into())),
         })
     }
 
@@ -119,6 +125,8 @@ impl App {
                 .move_camera(|camera| keys.apply(camera, pivot, dt));
         }
 
+        let mut lap = Lap::start();
+        let mut stages = Stages::default();
         let raw_input = gui.state.take_egui_input(&gui.window);
         let editor = &mut self.editor;
         let ui_state = &mut self.ui;
@@ -136,6 +144,7 @@ impl App {
             gui.window.request_redraw();
         }
 
+        stages.ui = lap.next();
         let size = gui.window.inner_size();
         let (w, h) = (size.width.max(1), size.height.max(1));
         let (nw, nh) = (NonZeroU32::new(w), NonZeroU32::new(h));
@@ -150,28 +159,34 @@ impl App {
             .buffer_mut()
             .map_err(|e| anyhow::anyhow!("cannot draw into the window: {e}"))?;
         buffer.fill(0x0020_2228);
+        stages.surface = lap.next();
 
         let ppp = full.pixels_per_point;
         let view = ViewRect::from_points(view_rect, ppp, w, h);
         self.ui.view = view;
         if view.w > 0 && view.h > 0 {
             let pixels = self.editor.draw(view.w, view.h, self.ui.preview.as_ref());
+            stages.view = lap.next();
             blit(&mut buffer, w as usize, &view, pixels);
         }
+        stages.blit = lap.next();
 
         let prims = gui.ctx.tessellate(full.shapes, ppp);
         let data: &mut [[u8; 4]] = bytemuck::cast_slice_mut(&mut buffer);
         let mut target = BufferMutRef::new(data, w as usize, h as usize);
         gui.painter
             .render(&mut target, &prims, &full.textures_delta, ppp);
+        stages.paint = lap.next();
         buffer
             .present()
             .map_err(|e| anyhow::anyhow!("cannot show the frame: {e}"))?;
+        stages.present = lap.next();
         gui.window.set_title(&self.editor.title());
         self.editor.frame_done(now.elapsed());
-        if let Some(path) = std::env::var_os("KONSTRUKT_UI_LAYOUT") {
-            write_layout(&std::path::PathBuf::from(path), &self.editor, &self.ui, ppp);
+        if let Some(file) = &self.layout_file {
+            file.write(layout_json(&self.editor, &self.ui, ppp));
         }
+        stages.after = lap.next();
         if let Some((file, start)) = &mut self.timings {
             use std::io::Write as _;
             let b = &self.ui.browser;
@@ -182,6 +197,7 @@ impl App {
                 "index_ready": b.index_ready(),
                 "matches": b.matches().len(),
                 "pictures": b.pictures_shown,
+                "stages_ms": stages.json(),
             });
             let _ = writeln!(file, "{line}");
         }
@@ -230,9 +246,9 @@ impl App {
     }
 }
 
-/// Writes where the named widgets, the view and the phantoms are, in window pixels,
-/// so that an end-to-end test can click them with xdotool as a person would.
-fn write_layout(path: &std::path::Path, editor: &Editor, ui: &UiState, ppp: f32) {
+/// Where the named widgets, the view and the phantoms are, in window pixels, so that
+/// an end-to-end test can click them with xdotool as a person would.
+fn layout_json(editor: &Editor, ui: &UiState, ppp: f32) -> String {
     let rect = |r: &egui::Rect| {
         [r.min.x * ppp, r.min.y * ppp, r.max.x * ppp, r.max.y * ppp].map(|v| v.round() as i64)
     };
@@ -265,7 +281,58 @@ fn write_layout(path: &std::path::Path, editor: &Editor, ui: &UiState, ppp: f32)
         "frames": editor.frames,
         "frame_ms": editor.frame_time.as_secs_f64() * 1000.0,
     });
-    let _ = konstrukt_scene::write_atomic(path, json.to_string().as_bytes());
+    json.to_string()
+}
+
+/// A stopwatch read lap by lap.
+struct Lap(Instant);
+
+impl Lap {
+    fn start() -> Self {
+        Self(Instant::now())
+    }
+
+    /// Milliseconds since the start or the last lap.
+    fn next(&mut self) -> f64 {
+        let now = Instant::now();
+        let ms = now.duration_since(self.0).as_secs_f64() * 1000.0;
+        self.0 = now;
+        ms
+    }
+}
+
+/// Wall time of each stage of a frame, in milliseconds, for `KONSTRUKT_TIMINGS`
+/// (scripts/editor-fps.sh reports their medians).
+#[derive(Clone, Copy, Debug, Default)]
+struct Stages {
+    /// egui's input and layout of the panels (and the commands they ran).
+    ui: f64,
+    /// The window buffer: resized, waited for (the last present), cleared.
+    surface: f64,
+    /// The 3D view drawn (0 where the window has no room for it).
+    view: f64,
+    /// The view copied into the window buffer.
+    blit: f64,
+    /// egui's shapes tessellated and drawn over it.
+    paint: f64,
+    /// The buffer handed to the window system.
+    present: f64,
+    /// The title and the layout file.
+    after: f64,
+}
+
+impl Stages {
+    fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "ui": self.ui,
+            "surface": self.surface,
+            "view": self.view,
+            "blit": self.blit,
+            "paint": self.paint,
+            "present": self.present,
+            "after": self.after,
+        })
+    }
 }
 
 /// Copies RGBA8 view pixels into the window's 0RGB u32 buffer.

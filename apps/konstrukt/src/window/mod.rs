@@ -14,6 +14,7 @@ mod camera_keys;
 mod editor;
 mod errors;
 mod i18n;
+mod layout_file;
 mod panels;
 mod recovery;
 mod state;
