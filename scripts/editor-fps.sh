@@ -24,7 +24,8 @@ work=$(mktemp -d)
 display=":${KONSTRUKT_TEST_DISPLAY:-96}"
 Xvfb "$display" -screen 0 1280x720x24 -nolisten tcp >/dev/null 2>&1 &
 xvfb=$!
-trap 'kill $app $xvfb 2>/dev/null || true' EXIT
+# Waited for, so that a run started right after this one finds the display free.
+trap 'kill $app $xvfb 2>/dev/null || true; wait 2>/dev/null || true' EXIT
 export DISPLAY="$display" KONSTRUKT_UI_LAYOUT="$work/layout.json" KONSTRUKT_RECOVERY="$work/rec.json" \
     KONSTRUKT_TIMINGS="$work/timings.jsonl"
 for _ in $(seq 50); do xdotool getdisplaygeometry >/dev/null 2>&1 && break; sleep 0.1; done
@@ -61,8 +62,9 @@ import json, statistics, sys
 timings = sys.argv[1]
 f0, f1, t0, t1, vw, vh, parts, move = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), sys.argv[6], sys.argv[7], sys.argv[8], sys.argv[9]
 ms = [float(x) for x in sys.argv[10:]]
-# Only frames of the camera moving (the view drawn): their stages' medians.
-rows = [r for r in map(json.loads, open(timings)) if r.get('stages_ms', {}).get('view', 0) > 0]
+# The frames drawn while the key was held: their stages' medians (none from a build
+# that does not write them).
+rows = [r for r in map(json.loads, open(timings)) if 'stages_ms' in r]
 stages = {k: round(statistics.median(r['stages_ms'][k] for r in rows), 2) for k in rows[0]['stages_ms']} if rows else {}
 print(f'{{"window":"1280x720","view":"{vw}x{vh}","parts":{parts},"move":"{move}","fps":{(f1 - f0) / (t1 - t0):.1f},"median_frame_ms":{statistics.median(ms):.2f},"stages_ms":{json.dumps(stages)}}}')
 PY

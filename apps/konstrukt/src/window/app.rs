@@ -24,6 +24,8 @@ struct Gui {
     ctx: egui::Context,
     state: egui_winit::State,
     painter: EguiSoftwareRender,
+    /// The title the window was given last (set again only when it changes).
+    title: String,
 }
 
 /// The application: the editor's state plus the window around it.
@@ -84,8 +86,9 @@ impl App {
     }
 
     fn create_gui(&mut self, el: &ActiveEventLoop) -> Result<Gui> {
+        let title = self.editor.title();
         let attrs = Window::default_attributes()
-            .with_title(self.editor.title())
+            .with_title(title.clone())
             .with_inner_size(winit::dpi::LogicalSize::new(1280.0, 720.0));
         let window = Rc::new(el.create_window(attrs).context("cannot open a window")?);
         let surface = softbuffer::Surface::new(&self.context, window.clone())
@@ -106,6 +109,7 @@ impl App {
             ctx,
             state,
             painter,
+            title,
         })
     }
 
@@ -158,17 +162,18 @@ impl App {
             .surface
             .buffer_mut()
             .map_err(|e| anyhow::anyhow!("cannot draw into the window: {e}"))?;
-        buffer.fill(0x0020_2228);
         stages.surface = lap.next();
 
         let ppp = full.pixels_per_point;
         let view = ViewRect::from_points(view_rect, ppp, w, h);
         self.ui.view = view;
-        if view.w > 0 && view.h > 0 {
-            let pixels = self.editor.draw(view.w, view.h, self.ui.preview.as_ref());
-            stages.view = lap.next();
-            blit(&mut buffer, w as usize, &view, pixels);
-        }
+        let pixels: &[u8] = if view.w > 0 && view.h > 0 {
+            self.editor.draw(view.w, view.h, self.ui.preview.as_ref())
+        } else {
+            &[]
+        };
+        stages.view = lap.next();
+        compose(&mut buffer, w as usize, &view, pixels);
         stages.blit = lap.next();
 
         let prims = gui.ctx.tessellate(full.shapes, ppp);
@@ -181,7 +186,11 @@ impl App {
             .present()
             .map_err(|e| anyhow::anyhow!("cannot show the frame: {e}"))?;
         stages.present = lap.next();
-        gui.window.set_title(&self.editor.title());
+        let title = self.editor.title();
+        if title != gui.title {
+            gui.window.set_title(&title);
+            gui.title = title;
+        }
         self.editor.frame_done(now.elapsed());
         if let Some(file) = &self.layout_file {
             file.write(layout_json(&self.editor, &self.ui, ppp));
@@ -335,18 +344,37 @@ impl Stages {
     }
 }
 
-/// Copies RGBA8 view pixels into the window's 0RGB u32 buffer.
-fn blit(buffer: &mut [u32], stride: usize, view: &ViewRect, rgba: &[u8]) {
-    let w = view.w as usize;
-    for (row, src) in rgba.chunks_exact(w * 4).take(view.h as usize).enumerate() {
-        let start = (view.y as usize + row) * stride + view.x as usize;
-        let Some(dst) = buffer.get_mut(start..start + w) else {
-            return;
-        };
-        for (d, s) in dst.iter_mut().zip(src.chunks_exact(4)) {
-            *d = (s[0] as u32) << 16 | (s[1] as u32) << 8 | s[2] as u32;
-        }
-    }
+/// The window's colour where neither the view nor a panel is, 0RGB.
+const WINDOW_BACKGROUND: u32 = 0x0020_2228;
+
+/// Writes every pixel of the window's 0RGB buffer (rows of `stride` pixels) once: the
+/// view's RGBA8 pixels `rgba` in its rectangle, [`WINDOW_BACKGROUND`] around it and
+/// where `rgba` has no row. (On the pool, row by row, it was no faster: its workers
+/// have gone to sleep after the view's frame.)
+fn compose(buffer: &mut [u32], stride: usize, view: &ViewRect, rgba: &[u8]) {
+    let (x0, w) = (view.x as usize, view.w as usize);
+    let src_rows = if w == 0 { 0 } else { rgba.len() / (w * 4) };
+    buffer
+        .chunks_mut(stride.max(1))
+        .enumerate()
+        .for_each(|(y, row)| {
+            let in_view = (y as u32).checked_sub(view.y).filter(|&r| r < view.h);
+            let src = in_view
+                .map(|r| r as usize)
+                .filter(|&r| r < src_rows && x0 + w <= row.len())
+                .map(|r| &rgba[r * w * 4..(r + 1) * w * 4]);
+            let Some(src) = src else {
+                row.fill(WINDOW_BACKGROUND);
+                return;
+            };
+            let (left, rest) = row.split_at_mut(x0);
+            let (mid, right) = rest.split_at_mut(w);
+            left.fill(WINDOW_BACKGROUND);
+            right.fill(WINDOW_BACKGROUND);
+            for (d, s) in mid.iter_mut().zip(src.chunks_exact(4)) {
+                *d = (s[0] as u32) << 16 | (s[1] as u32) << 8 | s[2] as u32;
+            }
+        });
 }
 
 impl ApplicationHandler for App {
@@ -499,6 +527,72 @@ impl ApplicationHandler for App {
         }
         if self.ui.quit_now {
             el.exit();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The window before: cleared to the background, then the view's rows copied in.
+    fn fill_then_blit(buffer: &mut [u32], stride: usize, view: &ViewRect, rgba: &[u8]) {
+        buffer.fill(WINDOW_BACKGROUND);
+        let w = view.w as usize;
+        if w == 0 {
+            return;
+        }
+        for (row, src) in rgba.chunks_exact(w * 4).take(view.h as usize).enumerate() {
+            let start = (view.y as usize + row) * stride + view.x as usize;
+            for (d, s) in buffer[start..start + w].iter_mut().zip(src.chunks_exact(4)) {
+                *d = (s[0] as u32) << 16 | (s[1] as u32) << 8 | s[2] as u32;
+            }
+        }
+    }
+
+    #[test]
+    fn composing_the_window_writes_what_clearing_and_copying_wrote() {
+        let (ww, wh) = (37usize, 23usize);
+        let views = [
+            ViewRect {
+                x: 5,
+                y: 3,
+                w: 20,
+                h: 11,
+            },
+            ViewRect {
+                x: 0,
+                y: 0,
+                w: 37,
+                h: 23,
+            },
+            ViewRect {
+                x: 36,
+                y: 22,
+                w: 1,
+                h: 1,
+            },
+            ViewRect {
+                x: 10,
+                y: 20,
+                w: 27,
+                h: 3,
+            },
+            ViewRect::default(),
+        ];
+        for view in views {
+            let n = (view.w * view.h) as usize * 4;
+            let rgba: Vec<u8> = (0..n).map(|i| (i * 37 % 251) as u8).collect();
+            // The whole view, and a picture with fewer rows than the view.
+            for len in [n, n / 2] {
+                let rgba = &rgba[..len];
+                let mut expected = vec![1u32; ww * wh];
+                fill_then_blit(&mut expected, ww, &view, rgba);
+                // Whatever the buffer held before (the last frame) is overwritten.
+                let mut got: Vec<u32> = (0..ww * wh).map(|i| i as u32 * 7919).collect();
+                compose(&mut got, ww, &view, rgba);
+                assert_eq!(got, expected, "{view:?} with {len} bytes");
+            }
         }
     }
 }

@@ -30,6 +30,7 @@ use konstrukt_scene::{
     Phantom, Pick, RenderScene, Scene, Snapper,
 };
 use konstrukt_trace::{BvhCache, GeometrySettings, Image, RenderJob, RenderOptions};
+use std::borrow::Cow;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -102,8 +103,12 @@ pub struct Editor {
     /// The orbit's pivot at a revision (see [`Self::orbit_pivot`]).
     pivot_cache: Option<(u64, Vec3)>,
     raster: Rasterizer,
-    /// What the view showed last, RGBA8 (for the PNG export).
+    /// What the view showed last, RGBA8 (for the PNG export), unless
+    /// `shown_in_frame`.
     pixels: Vec<u8>,
+    /// The view shows the rasterizer's last frame as it is (no step outline, no
+    /// trace, no error): its pixels are not copied into `pixels`.
+    shown_in_frame: bool,
     /// The key of the design view in `pixels`, if they hold one that can be shown
     /// again as it is (see [`DesignKey`]).
     design_key: Option<DesignKey>,
@@ -218,6 +223,7 @@ impl Editor {
             pivot_cache: None,
             raster: Rasterizer::new(),
             pixels: Vec::new(),
+            shown_in_frame: false,
             design_key: None,
             design_draws: 0,
             placing: None,
@@ -932,7 +938,7 @@ impl Editor {
         let result = if w == 0 || h == 0 {
             Err(anyhow::anyhow!("{}", self.lang.tr("error-view-empty")))
         } else {
-            crate::output::write_png(path, w, h, &self.pixels)
+            crate::output::write_png(path, w, h, self.shown())
         };
         match result {
             Ok(()) => {
@@ -959,11 +965,21 @@ impl Editor {
         if let Err(e) = self.draw_inner(w, h, preview) {
             // A broken file under the scene (deleted texture, say): show the message.
             self.design_key = None;
+            self.shown_in_frame = false;
             self.pixels.clear();
             self.pixels.resize(w as usize * h as usize * 4, 40);
             self.status.set_error(describe(self.lang, &e));
         }
-        &self.pixels
+        self.shown()
+    }
+
+    /// The RGBA8 pixels the view shows now.
+    fn shown(&self) -> &[u8] {
+        if self.shown_in_frame {
+            self.raster.frame().rgba()
+        } else {
+            &self.pixels
+        }
     }
 
     fn draw_inner(&mut self, w: u32, h: u32, preview: Option<&Edit>) -> Result<()> {
@@ -980,6 +996,7 @@ impl Editor {
             if let Some(t) = self.trace.as_mut().filter(|t| t.key == key) {
                 drain(t);
                 self.pixels.clone_from(&t.image.rgba);
+                self.shown_in_frame = false;
                 return Ok(());
             }
             if self.last_change.elapsed() >= STILL_BEFORE_TRACE {
@@ -1044,24 +1061,37 @@ impl Editor {
         while ssaa > 1 && w.max(h) * ssaa > MAX_SAMPLES_PER_SIDE {
             ssaa /= 2;
         }
-        let (mut scene, new) = self.view_scene()?;
-        if let Some(edit) = preview {
-            preview_edit(&mut scene, edit);
-        }
-        // Small studs drawn with fewer sides (the bound on the picture is in
-        // PERFORMANCE.md, "Stud level of detail"); books and thumbnails draw them whole.
-        let settings = RenderSettings {
-            background: scene.background,
-            ..RenderSettings::new(w, h)
-                .with_ssaa(ssaa)
-                .with_shading(self.shading)
-                .with_stud_lod(STUD_LOD_PIXELS)
-                .with_stud_cap(STUD_CAP_PIXELS)
-        };
-        let frame = self.raster.render(&scene, &overlay, &settings);
-        self.pixels.clear();
-        self.pixels.extend_from_slice(frame.rgba());
+        let shading = self.shading;
+        // The rasterizer is taken out while the scene, borrowed from the cache, is drawn.
+        let mut raster = std::mem::take(&mut self.raster);
+        let drawn = self.view_scene().map(|(mut scene, new)| {
+            if let Some(edit) = preview {
+                preview_edit(scene.to_mut(), edit);
+            }
+            // Small studs drawn with fewer sides (the bound on the picture is in
+            // PERFORMANCE.md, "Stud level of detail"); books and thumbnails draw them
+            // whole.
+            let settings = RenderSettings {
+                background: scene.background,
+                ..RenderSettings::new(w, h)
+                    .with_ssaa(ssaa)
+                    .with_shading(shading)
+                    .with_stud_lod(STUD_LOD_PIXELS)
+                    .with_stud_cap(STUD_CAP_PIXELS)
+            };
+            // The whole frame runs on a worker of the pool, as `bench raster` runs it,
+            // so that its parallel stages start from a worker, not each from this
+            // thread.
+            raster.render(&scene, &overlay, &settings);
+            new
+        });
+        self.raster = raster;
+        let new = drawn?;
+        let frame = self.raster.frame();
+        self.shown_in_frame = new.is_empty();
         if !new.is_empty() {
+            self.pixels.clear();
+            self.pixels.extend_from_slice(frame.rgba());
             // The current step's parts, outlined as the book outlines a step's new parts.
             let mask = crate::instructions::IdSet::new(new.iter().copied()).mask(frame.ids());
             let size = (frame.width() as usize, frame.height() as usize);
@@ -1081,9 +1111,10 @@ impl Editor {
     /// What the view shows, and the ids of the parts it outlines: the whole scene at
     /// "all steps"; at a step, the model up to it (later parts left out, earlier ones
     /// faded as in the book) with the step's own parts outlined.
-    fn view_scene(&mut self) -> Result<(RenderScene, HashSet<PartId>)> {
+    /// The whole scene is borrowed from the cache, not copied.
+    fn view_scene(&mut self) -> Result<(Cow<'_, RenderScene>, HashSet<PartId>)> {
         if self.step.is_none() && self.level.is_none() {
-            return Ok((self.render_scene()?.clone(), HashSet::new()));
+            return Ok((Cow::Borrowed(self.render_scene()?), HashSet::new()));
         }
         // A sub-assembly at all its steps is shown on its own, as it is.
         let k = self.step.unwrap_or(u32::MAX);
@@ -1102,11 +1133,14 @@ impl Editor {
             .filter_map(|&i| rs.instances.get(i))
             .map(|inst| inst.part)
             .collect();
-        Ok((crate::instructions::step_scene(rs, &shown, &new, fade), ids))
+        Ok((
+            Cow::Owned(crate::instructions::step_scene(rs, &shown, &new, fade)),
+            ids,
+        ))
     }
 
     fn start_trace(&mut self, key: TraceKey, w: u32, h: u32) -> Result<()> {
-        let scene = self.view_scene()?.0;
+        let scene = self.view_scene()?.0.into_owned();
         let accel = Arc::new(self.bvh_cache.build(&scene, &GeometrySettings::default()));
         let mut options = RenderOptions::new(w, h);
         options.ssaa = self.ssaa;
@@ -1117,7 +1151,7 @@ impl Editor {
         let image = Image {
             width: w,
             height: h,
-            rgba: self.pixels.clone(),
+            rgba: self.shown().to_vec(),
         };
         self.trace = Some(Trace {
             job: Some(RenderJob::spawn(accel, options)),
