@@ -28,7 +28,7 @@ xvfb=$!
 trap 'kill $app $xvfb 2>/dev/null || true; wait 2>/dev/null || true' EXIT
 export DISPLAY="$display" KONSTRUKT_UI_LAYOUT="$work/layout.json" KONSTRUKT_RECOVERY="$work/rec.json" \
     KONSTRUKT_TIMINGS="$work/timings.jsonl"
-for _ in $(seq 50); do xdotool getdisplaygeometry >/dev/null 2>&1 && break; sleep 0.1; done
+for _ in $(seq 200); do xdotool getdisplaygeometry >/dev/null 2>&1 && break; sleep 0.1; done
 "$bin" "$@" >/dev/null 2>&1 &
 app=$!
 wid=$(xdotool search --sync --name "konstrukt" | head -1)
