@@ -109,7 +109,7 @@ pub struct Editor {
     /// The view shows the rasterizer's last frame as it is (no step outline, no
     /// trace, no error): its pixels are not copied into `pixels`.
     shown_in_frame: bool,
-    /// The key of the design view in `pixels`, if they hold one that can be shown
+    /// The key of the design view shown (see [`Self::shown`]), if it can be shown
     /// again as it is (see [`DesignKey`]).
     design_key: Option<DesignKey>,
     /// Design-view frames rasterized (the others were shown again as they were).
@@ -1079,9 +1079,6 @@ impl Editor {
                     .with_stud_lod(STUD_LOD_PIXELS)
                     .with_stud_cap(STUD_CAP_PIXELS)
             };
-            // The whole frame runs on a worker of the pool, as `bench raster` runs it,
-            // so that its parallel stages start from a worker, not each from this
-            // thread.
             raster.render(&scene, &overlay, &settings);
             new
         });
@@ -1110,8 +1107,8 @@ impl Editor {
 
     /// What the view shows, and the ids of the parts it outlines: the whole scene at
     /// "all steps"; at a step, the model up to it (later parts left out, earlier ones
-    /// faded as in the book) with the step's own parts outlined.
-    /// The whole scene is borrowed from the cache, not copied.
+    /// faded as in the book) with the step's own parts outlined. The whole scene is
+    /// borrowed from the cache, not copied.
     fn view_scene(&mut self) -> Result<(Cow<'_, RenderScene>, HashSet<PartId>)> {
         if self.step.is_none() && self.level.is_none() {
             return Ok((Cow::Borrowed(self.render_scene()?), HashSet::new()));
