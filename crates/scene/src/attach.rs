@@ -9,10 +9,12 @@
 //! bounding box instead, as virtual faces.
 
 use crate::geometry::{convex_hull, weld};
-use konstrukt_math::Transform;
 use konstrukt_math::glam::{Vec2, Vec3};
+use konstrukt_math::{Aabb, Transform};
 use konstrukt_mesh::Mesh;
 use rayon::slice::ParallelSliceMut;
+use std::borrow::Cow;
+use std::cell::OnceCell;
 use std::collections::HashMap;
 
 /// A region smaller than this fraction of the part's smallest bounding-box extent, in
@@ -184,9 +186,11 @@ fn any_perpendicular(n: Vec3) -> Vec3 {
 /// hull, or the six faces of its bounding box when it has none. Faces come in a fixed
 /// order for a given mesh, so their numbers can be stored in scene files.
 pub fn attach_faces(mesh: &Mesh) -> Vec<AttachFace> {
-    let eps = PLANE_EPS * mesh.bounds().diagonal();
-    let points = hull_candidates(&mesh.positions, eps);
-    attach_faces_with_hull(mesh, &points)
+    let bounds = mesh.bounds();
+    let eps = PLANE_EPS * bounds.diagonal();
+    faces_with_hull(mesh, bounds, &|| {
+        Cow::Owned(hull_candidates(&mesh.positions, eps))
+    })
 }
 
 /// Directions whose extreme points span the inner polytope of [`hull_candidates`]:
@@ -268,12 +272,22 @@ fn hull_candidates(points: &[Vec3], eps: f32) -> Vec<Vec3> {
 /// [`attach_faces`] with the convex hull's vertices already computed (any superset of
 /// them, such as all the mesh's positions, gives the same faces, only slower).
 pub(crate) fn attach_faces_with_hull(mesh: &Mesh, hull_points: &[Vec3]) -> Vec<AttachFace> {
-    let bounds = mesh.bounds();
+    faces_with_hull(mesh, mesh.bounds(), &|| Cow::Borrowed(hull_points))
+}
+
+/// [`attach_faces`] of `mesh` with its `bounds`, asking `hull` for (a superset of) its
+/// hull's vertices only when a region is large enough to be tested against them (a
+/// curved mesh of a million triangles has none).
+fn faces_with_hull<'h>(
+    mesh: &Mesh,
+    bounds: Aabb,
+    hull: &dyn Fn() -> Cow<'h, [Vec3]>,
+) -> Vec<AttachFace> {
     let diag = bounds.diagonal();
     if mesh.indices.is_empty() || !diag.is_finite() || diag <= 0.0 {
         return Vec::new();
     }
-    let mut faces = flat_regions(mesh, hull_points, diag);
+    let mut faces = flat_regions(mesh, bounds, hull);
     if faces.is_empty() {
         faces = bounds_faces(bounds.min, bounds.max);
     }
@@ -360,76 +374,180 @@ impl Regions {
     }
 }
 
-/// Calls `join(a, b)` for the pairs `(a, b)` (`a < b`) of live triangles that share an
-/// edge between welded corners and for which `joins(a, b)` holds, each such edge once,
-/// in a fixed order: the triangles
-/// around each corner are listed (a range of corners at a time, on all cores, so the
-/// lists stay small) and two of them around corner `c` share the edge to corner
-/// `d > c` when both have `d`.
-fn pairs_across_edges(
+/// A triangle's distinct welded corners, ascending, the highest repeated to fill three
+/// places: `[a, b, c]` (three corners), `[a, b, b]` (two), `[a, a, a]` (one).
+#[inline]
+fn distinct_corners(mesh: &Mesh, corner: &[u32], t: usize) -> [u32; 3] {
+    let [a, b, c] = mesh.indices[t].map(|i| corner[i as usize]);
+    let (a, b) = (a.min(b), a.max(b));
+    let (b, c) = (b.min(c), b.max(c));
+    let (a, b) = (a.min(b), a.max(b));
+    if a == b { [a, c, c] } else { [a, b, c] }
+}
+
+/// The corners of `distinct` (from [`distinct_corners`]) above `c`, one of its lower
+/// two: two of them, or one twice.
+#[inline]
+fn corners_above(distinct: [u32; 3], c: u32) -> [u32; 2] {
+    if distinct[0] == c {
+        [distinct[1], distinct[2]]
+    } else {
+        [distinct[2], distinct[2]]
+    }
+}
+
+/// A triangle's corners at which [`Fans`] list it: the lower two of its distinct ones
+/// (none when it has one, one when it has two).
+#[inline]
+fn fan_corners(distinct: [u32; 3]) -> [Option<u32>; 2] {
+    [
+        (distinct[0] != distinct[1]).then_some(distinct[0]),
+        (distinct[1] != distinct[2]).then_some(distinct[1]),
+    ]
+}
+
+/// Where each welded corner's triangles start in [`Fans`] over all the corners (one
+/// more entry, the total): the live triangles counted at each corner, the two halves
+/// of the triangles on two cores.
+fn fan_starts(
     mesh: &Mesh,
     corner: &[u32],
-    live: &[bool],
-    joins: impl Fn(usize, usize) -> bool + Sync,
+    live: &(impl Fn(usize) -> bool + Sync),
+    corners: usize,
+) -> Vec<u32> {
+    // Counted at `c + 1`, so that the sums before each give where its list starts.
+    let count = |triangles: std::ops::Range<usize>| {
+        let mut count = vec![0u32; corners + 1];
+        for t in triangles.filter(|&t| live(t)) {
+            for c in fan_corners(distinct_corners(mesh, corner, t))
+                .into_iter()
+                .flatten()
+            {
+                count[c as usize + 1] += 1;
+            }
+        }
+        count
+    };
+    let (n, half) = (mesh.indices.len(), mesh.indices.len() / 2);
+    let (mut start, more) = rayon::join(|| count(0..half), || count(half..n));
+    for (s, m) in start.iter_mut().zip(more) {
+        *s += m;
+    }
+    for k in 1..start.len() {
+        start[k] += start[k - 1];
+    }
+    start
+}
+
+/// The live triangles at each welded corner of a range that is the lower end of one of
+/// their edges (each triangle at its [`fan_corners`]), in triangle order: two triangles
+/// that share the edge `c–d`, `c < d`, are both listed at `c`.
+struct Fans<'s> {
+    /// Where each corner's triangles start, over all corners ([`fan_starts`]).
+    start: &'s [u32],
+    /// Where the first corner of the range starts.
+    base: u32,
+    /// The range's triangles, corner after corner.
+    list: Vec<u32>,
+}
+
+impl<'s> Fans<'s> {
+    /// The fans of the corners `range`, one pass over the triangles. Filling moves each
+    /// corner's start to its end, which is the next one's start: shifted one place,
+    /// they are the starts again.
+    fn fill(
+        mesh: &Mesh,
+        corner: &[u32],
+        live: &impl Fn(usize) -> bool,
+        start: &'s mut [u32],
+        range: std::ops::Range<usize>,
+    ) -> Self {
+        let base = start[range.start];
+        let mut list = vec![0u32; (start[range.end] - base) as usize];
+        let in_range = |c: &u32| range.contains(&(*c as usize));
+        for t in (0..mesh.indices.len()).filter(|&t| live(t)) {
+            let at = fan_corners(distinct_corners(mesh, corner, t));
+            for c in at.into_iter().flatten().filter(in_range) {
+                let slot = &mut start[c as usize];
+                list[(*slot - base) as usize] = t as u32;
+                *slot += 1;
+            }
+        }
+        start.copy_within(range.start..range.end - 1, range.start + 1);
+        start[range.start] = base;
+        Self { start, base, list }
+    }
+
+    /// The triangles listed at corner `c` (in the range), ascending.
+    fn around(&self, c: usize) -> &[u32] {
+        let at = |c: usize| (self.start[c] - self.base) as usize;
+        &self.list[at(c)..at(c + 1)]
+    }
+}
+
+/// Calls `join(a, b)` for the pairs `(a, b)` (`a < b`) of live triangles that share an
+/// edge between welded corners and for which `joins((a, pa), (b, pb))` holds, where
+/// `pa` is what `prepare(a)` gave (a pair may be found once for each edge it shares):
+/// at each corner `c`, two of the triangles listed there ([`Fans`]) share an edge to a
+/// corner above `c` when they have one in common. Corners are taken in ranges of at
+/// most `range` listed triangles or half of them (see [`FAN_RANGE`]), each scanned on
+/// all cores; `join` sees the pairs in a fixed order.
+fn pairs_across_edges<P: Send>(
+    mesh: &Mesh,
+    corner: &[u32],
+    range: u32,
+    live: impl Fn(usize) -> bool + Sync,
+    prepare: impl Fn(usize) -> P + Sync,
+    joins: impl Fn((usize, &P), (usize, &P)) -> bool + Sync,
     mut join: impl FnMut(u32, u32),
 ) {
-    use rayon::prelude::*;
     let corners = corner.iter().max().map_or(0, |&c| c as usize + 1);
-    let welded = |t: usize| mesh.indices[t].map(|i| corner[i as usize]);
-    // Each distinct corner of a triangle once.
-    let distinct = |c: [u32; 3]| {
-        [
-            Some(c[0]),
-            (c[1] != c[0]).then_some(c[1]),
-            (c[2] != c[0] && c[2] != c[1]).then_some(c[2]),
-        ]
-    };
-    let span = corners.div_ceil(8).max(1 << 16);
-    let ranges: Vec<usize> = (0..corners).step_by(span).collect();
-    // As many ranges at a time as there are cores, their pairs handed on before the
-    // next ones start (a sphere of quads has a pair for every quad).
-    for batch in ranges.chunks(rayon::current_num_threads().max(1)) {
+    let mut start = fan_starts(mesh, corner, &live, corners);
+    let limit = (start[corners] / 2).max(range);
+    let mut lo = 0;
+    while lo < corners {
+        // The last corner whose start is within `limit` of this one's, past it.
+        let hi = start.partition_point(|&s| s <= start[lo].saturating_add(limit)) - 1;
+        let hi = hi.clamp(lo + 1, corners);
+        let fans = Fans::fill(mesh, corner, &live, &mut start, lo..hi);
+        scan_fans(mesh, corner, &fans, lo..hi, &prepare, &joins, &mut join);
+        lo = hi;
+    }
+}
+
+/// [`pairs_across_edges`] over the corners `range` of `fans`, in pieces on all cores,
+/// as many at a time as there are cores, their pairs joined before the next ones start
+/// (a sphere of quads has a pair for every quad).
+fn scan_fans<P: Send>(
+    mesh: &Mesh,
+    corner: &[u32],
+    fans: &Fans<'_>,
+    range: std::ops::Range<usize>,
+    prepare: &(impl Fn(usize) -> P + Sync),
+    joins: &(impl Fn((usize, &P), (usize, &P)) -> bool + Sync),
+    join: &mut impl FnMut(u32, u32),
+) {
+    use rayon::prelude::*;
+    let threads = rayon::current_num_threads().max(1);
+    let span = range.len().div_ceil(8 * threads).max(1 << 12);
+    let pieces: Vec<usize> = range.clone().step_by(span).collect();
+    for batch in pieces.chunks(threads) {
         let found: Vec<Vec<(u32, u32)>> = batch
             .par_iter()
             .map(|&lo| {
-                let hi = (lo + span).min(corners);
-                let in_range = |c: &u32| (lo..hi).contains(&(*c as usize));
-                let mut start = vec![0u32; hi - lo + 1];
-                for t in (0..mesh.indices.len()).filter(|&t| live[t]) {
-                    for c in distinct(welded(t)).into_iter().flatten().filter(in_range) {
-                        start[c as usize - lo + 1] += 1;
-                    }
-                }
-                for k in 1..start.len() {
-                    start[k] += start[k - 1];
-                }
-                let mut list = vec![0u32; start[hi - lo] as usize];
-                let mut fill = start.clone();
-                for t in (0..mesh.indices.len()).filter(|&t| live[t]) {
-                    for c in distinct(welded(t)).into_iter().flatten().filter(in_range) {
-                        let slot = &mut fill[c as usize - lo];
-                        list[*slot as usize] = t as u32;
-                        *slot += 1;
-                    }
-                }
-                drop(fill);
                 let mut pairs = Vec::new();
-                for c in lo..hi {
-                    let around = &list[start[c - lo] as usize..start[c - lo + 1] as usize];
-                    for (x, &a) in around.iter().enumerate() {
-                        let wa = welded(a as usize);
-                        for &b in &around[x + 1..] {
-                            let wb = welded(b as usize);
-                            for d in distinct(wa).into_iter().flatten() {
-                                if d as usize > c
-                                    && wb.contains(&d)
-                                    && joins(a as usize, b as usize)
-                                {
-                                    pairs.push((a, b));
-                                }
-                            }
-                        }
-                    }
+                let mut around = Vec::new();
+                for c in lo..(lo + span).min(range.end) {
+                    pairs_at(
+                        mesh,
+                        corner,
+                        c as u32,
+                        fans.around(c),
+                        prepare,
+                        joins,
+                        &mut around,
+                        &mut pairs,
+                    );
                 }
                 pairs
             })
@@ -440,7 +558,145 @@ fn pairs_across_edges(
     }
 }
 
-fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace> {
+/// Adds to `pairs` the pairs of triangles of `fan` (those listed at corner `c`) that
+/// share an edge to a corner above `c` and that `joins`. A small fan tries every pair;
+/// a large one (a cone's tip) sorts its triangles by the corner above, so that only
+/// those on one edge meet. `around` is room to work in.
+#[allow(clippy::too_many_arguments)]
+fn pairs_at<P>(
+    mesh: &Mesh,
+    corner: &[u32],
+    c: u32,
+    fan: &[u32],
+    prepare: &impl Fn(usize) -> P,
+    joins: &impl Fn((usize, &P), (usize, &P)) -> bool,
+    around: &mut Vec<(u32, [u32; 2], P)>,
+    pairs: &mut Vec<(u32, u32)>,
+) {
+    // Each triangle of the fan, its corners above `c`, what `prepare` gave.
+    around.clear();
+    around.extend(fan.iter().map(|&t| {
+        let d = distinct_corners(mesh, corner, t as usize);
+        (t, corners_above(d, c), prepare(t as usize))
+    }));
+    if around.len() <= 32 {
+        for (x, (a, ua, pa)) in around.iter().enumerate() {
+            for (b, ub, pb) in &around[x + 1..] {
+                let shared = ua.iter().any(|d| ub.contains(d));
+                if shared && joins((*a as usize, pa), (*b as usize, pb)) {
+                    pairs.push((*a, *b));
+                }
+            }
+        }
+        return;
+    }
+    // (corner above, place in `around`), each corner above once per triangle.
+    let mut by_edge: Vec<(u32, u32)> = Vec::with_capacity(around.len() * 2);
+    for (x, (_, up, _)) in around.iter().enumerate() {
+        by_edge.push((up[0], x as u32));
+        if up[1] != up[0] {
+            by_edge.push((up[1], x as u32));
+        }
+    }
+    by_edge.sort_unstable();
+    for edge in by_edge.chunk_by(|p, q| p.0 == q.0) {
+        for (i, &(_, x)) in edge.iter().enumerate() {
+            for &(_, y) in &edge[i + 1..] {
+                let ((a, _, pa), (b, _, pb)) = (&around[x as usize], &around[y as usize]);
+                if joins((*a as usize, pa), (*b as usize, pb)) {
+                    pairs.push((*a, *b));
+                }
+            }
+        }
+    }
+}
+
+/// [`pairs_across_edges`] lists at most this many triangles at once, or half of them:
+/// the lists of a million-triangle mesh (4 bytes a listing, two listings a triangle)
+/// then take less memory than the loader did, so the search does not raise the peak.
+const FAN_RANGE: u32 = 1 << 20;
+
+/// Whether a region of area `total` is large enough to be a face whose outline is at
+/// least `min_width` wide, said before its outline is built (a curved mesh is a million
+/// regions of one triangle each).
+fn large_enough(total: f32, min_width: f32) -> bool {
+    !(total.is_nan() || total <= 0.0 || total < 0.5 * min_width * min_width)
+}
+
+/// Whether triangle `b` lies in the plane of triangle `a`: their unit normals `na`
+/// and `nb` within [`NORMAL_EPS`], `b`'s corners within `eps` of `a`'s plane.
+fn coplanar(mesh: &Mesh, eps: f32, (a, na): (usize, &Vec3), (b, nb): (usize, &Vec3)) -> bool {
+    if na.dot(*nb) < 1.0 - NORMAL_EPS {
+        return false;
+    }
+    let pa = mesh.triangle(a)[0];
+    mesh.triangle(b)
+        .iter()
+        .all(|&p| na.dot(p - pa).abs() <= eps)
+}
+
+/// The coplanar regions of `mesh`'s triangles over its welded `corner`s: each
+/// triangle's region root (its first triangle) and, for a root, the region's area, for
+/// any other live triangle its own; a degenerate triangle is its own root with area
+/// `-1`. Also the mesh's surface area. Areas are summed in triangle order.
+fn coplanar_regions(
+    mesh: &Mesh,
+    corner: &[u32],
+    plane: &(dyn Fn(usize) -> Option<(Vec3, f32)> + Sync),
+    eps: f32,
+    range: u32,
+) -> (Vec<u32>, Vec<f32>, f32) {
+    use rayon::prelude::*;
+    let tri_count = mesh.indices.len();
+    let live: Vec<bool> = (0..tri_count)
+        .into_par_iter()
+        .map(|t| plane(t).is_some())
+        .collect();
+
+    // Join triangles across shared edges when they are coplanar.
+    let mut regions = Regions::new(tri_count);
+    let normal = |t: usize| plane(t).map_or(Vec3::ZERO, |p| p.0);
+    let coplanar = |a: (usize, &Vec3), b: (usize, &Vec3)| coplanar(mesh, eps, a, b);
+    // A region's root is its first triangle whatever order the unions come in.
+    pairs_across_edges(
+        mesh,
+        corner,
+        range,
+        |t| live[t],
+        normal,
+        coplanar,
+        |a, b| regions.union(a, b),
+    );
+    drop(live);
+    let root = regions.into_roots();
+    // Made after the search, whose lists take more memory than they do.
+    let mut areas: Vec<f32> = (0..tri_count)
+        .into_par_iter()
+        .map(|t| plane(t).map_or(-1.0, |p| p.1))
+        .collect();
+
+    // A triangle's own area is read before any is added to it: only later triangles
+    // add to their root, which comes before them.
+    let mut surface = 0.0f32;
+    for t in 0..tri_count {
+        let own = areas[t];
+        surface += own.max(0.0);
+        let r = root[t] as usize;
+        if r != t {
+            areas[r] += own;
+        }
+    }
+    (root, areas, surface)
+}
+
+/// The large flat regions of `mesh` on its hull (see [`faces_with_hull`]), or none
+/// when they are too small a part of its surface.
+fn flat_regions<'h>(
+    mesh: &Mesh,
+    bounds: Aabb,
+    hull: &dyn Fn() -> Cow<'h, [Vec3]>,
+) -> Vec<AttachFace> {
+    let diag = bounds.diagonal();
     let eps = PLANE_EPS * diag;
     // Vertices split for UV or normal seams are one corner here.
     let corner = weld(&mesh.positions, diag);
@@ -448,44 +704,30 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
     // Unit normals and areas, computed where they are needed rather than kept for every
     // triangle (a million-triangle OBJ would keep 16 MB); degenerate triangles take part
     // in nothing.
-    let tri_count = mesh.indices.len();
     let min_cross = diag * diag * 1e-12;
     let plane = |t: usize| -> Option<(Vec3, f32)> {
         let c = mesh.face_cross(t);
         let len = c.length();
         (len.is_finite() && len > min_cross).then(|| (c / len, 0.5 * len))
     };
-    let normal = |t: usize| plane(t).map_or(Vec3::ZERO, |p| p.0);
-    let area = |t: usize| plane(t).map_or(0.0, |p| p.1);
-    let live: Vec<bool> = (0..tri_count).map(|t| plane(t).is_some()).collect();
+    let (root, totals, surface) = coplanar_regions(mesh, &corner, &plane, eps, FAN_RANGE);
 
-    // Join triangles across shared edges when they are coplanar.
-    let mut regions = Regions::new(tri_count);
-    let coplanar = |a: usize, b: usize| {
-        let na = normal(a);
-        if na.dot(normal(b)) < 1.0 - NORMAL_EPS {
-            return false;
-        }
-        let pa = mesh.triangle(a)[0];
-        mesh.triangle(b)
-            .iter()
-            .all(|&p| na.dot(p - pa).abs() <= eps)
-    };
-    // A region's root is its first triangle whatever order the unions come in.
-    pairs_across_edges(mesh, &corner, &live, coplanar, |a, b| regions.union(a, b));
-
-    // Gather each region's triangles in order of their first triangle.
-    let root = regions.into_roots();
-    let mut members: Vec<u32> = (0..tri_count as u32)
-        .filter(|&t| live[t as usize])
+    let smallest = bounds.size().min_element().max(diag * 1e-3);
+    let min_width = MIN_FACE_FRACTION * smallest;
+    // The triangles of the regions large enough to be faces (`region_face` refuses the
+    // rest at once), by region in order of their first triangle.
+    let mut members: Vec<u32> = (0..root.len() as u32)
+        .filter(|&t| {
+            totals[t as usize] >= 0.0 && large_enough(totals[root[t as usize] as usize], min_width)
+        })
         .collect();
-    drop(live);
+    drop(totals);
     // (root, triangle) pairs are all different: any sort gives the same order.
     members.par_sort_unstable_by_key(|&t| (root[t as usize], t));
 
-    let bounds = mesh.bounds();
-    let smallest = bounds.size().min_element().max(diag * 1e-3);
-    let min_width = MIN_FACE_FRACTION * smallest;
+    let hull_points = OnceCell::new();
+    let is_on_hull =
+        |face: &AttachFace| on_hull(face, &hull_points.get_or_init(hull)[..], eps * 10.0);
     let mut faces = Vec::new();
     let mut start = 0;
     while start < members.len() {
@@ -500,16 +742,15 @@ fn flat_regions(mesh: &Mesh, hull_points: &[Vec3], diag: f32) -> Vec<AttachFace>
             continue;
         };
         // Winding may be inside out: the hull decides which side is outside.
-        if on_hull(&face, hull_points, eps * 10.0) {
+        if is_on_hull(&face) {
             faces.push(face);
         } else {
             let back = face.flipped();
-            if on_hull(&back, hull_points, eps * 10.0) {
+            if is_on_hull(&back) {
                 faces.push(back);
             }
         }
     }
-    let surface: f32 = (0..tri_count).map(area).sum();
     let flat: f32 = faces.iter().map(|f| f.area).sum();
     if flat < MIN_FLAT_FRACTION * surface {
         faces.clear();
@@ -530,9 +771,8 @@ fn region_face(
     let normal = |t: usize| plane(t).map_or(Vec3::ZERO, |p| p.0);
     let area = |t: usize| plane(t).map_or(0.0, |p| p.1);
     let total: f32 = tris.iter().map(|&t| area(t)).sum();
-    // Too small a region is no face, whatever its shape: said before the work (a
-    // curved mesh is a million regions of one triangle each).
-    if total.is_nan() || total <= 0.0 || total < 0.5 * min_width * min_width {
+    // Too small a region is no face, whatever its shape.
+    if !large_enough(total, min_width) {
         return None;
     }
     let mut n = Vec3::ZERO;
@@ -743,6 +983,139 @@ mod tests {
 
     use konstrukt_math::glam::Quat;
     use konstrukt_mesh::StandardPart;
+
+    /// A small random mesh made to stress the edge search: corners on a 3×3×3 grid (so
+    /// many triangles are coplanar), each position also present as a copy a weld
+    /// apart, edges with one, two or many triangles, triangles with two or three
+    /// corners welded together, and flat ones.
+    fn tangled_mesh(seed: u64, triangles: usize) -> Mesh {
+        let mut x = seed | 1;
+        let mut next = |n: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % n) as u32
+        };
+        let mut positions: Vec<Vec3> = (0..30)
+            .map(|_| Vec3::new(next(3) as f32, next(3) as f32, next(3) as f32))
+            .collect();
+        let copies: Vec<Vec3> = positions
+            .iter()
+            .map(|p| *p + Vec3::new(1e-9, 0.0, 0.0))
+            .collect();
+        positions.extend(copies);
+        let n = positions.len() as u64;
+        let indices = (0..triangles)
+            .map(|_| [next(n), next(n), next(n)])
+            .collect();
+        Mesh {
+            positions,
+            indices,
+            ..Mesh::default()
+        }
+    }
+
+    /// Region roots by brute force: every pair of live triangles with two welded
+    /// corners in common, joined where [`coplanar`] holds.
+    fn brute_force_roots(
+        mesh: &Mesh,
+        corner: &[u32],
+        plane: &dyn Fn(usize) -> Option<(Vec3, f32)>,
+        eps: f32,
+    ) -> Vec<u32> {
+        let n = mesh.indices.len();
+        let set = |t: usize| {
+            let mut c: Vec<u32> = mesh.indices[t]
+                .iter()
+                .map(|&i| corner[i as usize])
+                .collect();
+            c.sort_unstable();
+            c.dedup();
+            c
+        };
+        let mut regions = Regions::new(n);
+        for a in 0..n {
+            for b in a + 1..n {
+                let live = plane(a).is_some() && plane(b).is_some();
+                let common = set(a).iter().filter(|c| set(b).contains(c)).count();
+                let normal = |t: usize| plane(t).map_or(Vec3::ZERO, |p| p.0);
+                if live && common >= 2 && coplanar(mesh, eps, (a, &normal(a)), (b, &normal(b))) {
+                    regions.union(a as u32, b as u32);
+                }
+            }
+        }
+        regions.into_roots()
+    }
+
+    #[test]
+    fn regions_are_those_a_brute_force_search_finds() {
+        let (mut joined, mut largest_fan) = (0, 0);
+        for seed in 1..40u64 {
+            let mesh = tangled_mesh(seed * 7919, 20 + (seed as usize * 37) % 600);
+            let diag = mesh.bounds().diagonal();
+            let eps = PLANE_EPS * diag;
+            let corner = weld(&mesh.positions, diag);
+            let plane = |t: usize| {
+                let c = mesh.face_cross(t);
+                let len = c.length();
+                (len.is_finite() && len > 1e-6).then(|| (c / len, 0.5 * len))
+            };
+            let (root, totals, surface) = coplanar_regions(&mesh, &corner, &plane, eps, FAN_RANGE);
+            let brute = brute_force_roots(&mesh, &corner, &plane, eps);
+            assert_eq!(root, brute, "seed {seed}");
+            // The corners in many ranges of a few listings each: the same regions.
+            let (in_ranges, ..) = coplanar_regions(&mesh, &corner, &plane, eps, 7);
+            assert_eq!(in_ranges, brute, "seed {seed}, in ranges");
+            let live = |t: usize| plane(t).is_some();
+            let corners = corner.iter().max().map_or(0, |&c| c as usize + 1);
+            let start = fan_starts(&mesh, &corner, &live, corners);
+            let fan = start.windows(2).map(|w| w[1] - w[0]).max();
+            largest_fan = largest_fan.max(fan.unwrap_or(0));
+            joined += (0..root.len()).filter(|&t| root[t] as usize != t).count();
+            // A root holds its region's area summed in triangle order, every other
+            // live triangle its own, a degenerate one -1.
+            let area = |t: usize| plane(t).map_or(0.0, |p| p.1);
+            for r in 0..root.len() {
+                let own = plane(r).map_or(-1.0, |p| p.1);
+                let want = if root[r] as usize == r {
+                    let members = (r..root.len()).filter(|&t| root[t] as usize == r);
+                    if own < 0.0 {
+                        own
+                    } else {
+                        members.map(area).sum()
+                    }
+                } else {
+                    own
+                };
+                assert_eq!(
+                    totals[r].to_bits(),
+                    want.to_bits(),
+                    "seed {seed}, triangle {r}"
+                );
+            }
+            let whole: f32 = (0..root.len()).map(area).sum();
+            assert_eq!(surface.to_bits(), whole.to_bits());
+        }
+        assert!(joined > 500, "the meshes have regions to find: {joined}");
+        assert!(largest_fan > 32, "large fans are sorted: {largest_fan}");
+    }
+
+    #[test]
+    fn distinct_corners_are_sorted_and_padded_with_the_highest() {
+        let mesh = Mesh {
+            positions: vec![Vec3::ZERO; 3],
+            indices: vec![[2, 0, 1], [1, 1, 0], [0, 2, 2], [1, 1, 1], [2, 1, 2]],
+            ..Mesh::default()
+        };
+        let corner = [5, 3, 9];
+        let got: Vec<[u32; 3]> = (0..5)
+            .map(|t| distinct_corners(&mesh, &corner, t))
+            .collect();
+        assert_eq!(got, [[3, 5, 9], [3, 5, 5], [5, 9, 9], [3, 3, 3], [3, 9, 9]]);
+        assert_eq!(corners_above([3, 5, 9], 3), [5, 9]);
+        assert_eq!(corners_above([3, 5, 9], 5), [9, 9]);
+        assert_eq!(corners_above([3, 5, 5], 3), [5, 5]);
+    }
 
     fn count(part: StandardPart) -> (usize, bool) {
         let faces = attach_faces(&part.generate());

@@ -73,33 +73,73 @@ pub(crate) fn convex_hull(points: &[Vec3]) -> Option<Hull> {
 /// corner number, numbered in order of first appearance.
 pub(crate) fn weld(positions: &[Vec3], size: f32) -> Vec<u32> {
     let quantum = size * WELD_FRACTION;
-    let key = |p: Vec3| (p / quantum).round();
-    // Sorted keys where they fit in 32 bits (16 bytes a position, against some 60 for
-    // a hash map of a million positions); a hash map for the rest.
-    let fits = |k: Vec3| k.is_finite() && k.abs().max_element() < 2.0e9;
-    if positions.len() > u32::MAX as usize || !positions.iter().all(|&p| fits(key(p))) {
-        return weld_hashed(positions, quantum);
+    weld_table(positions, quantum).unwrap_or_else(|| weld_hashed(positions, quantum))
+}
+
+/// [`weld`] by parts of the key space: each position's quantised key goes, with its
+/// index, to one of some thousand parts by its hash (in order, so a part lists its
+/// positions ascending), and each part is welded through a small open-addressing
+/// table that stays in cache; a position takes the number of the first one with its
+/// key, or the next number. Two streaming passes and cache-sized lookups instead of a
+/// sort or a hash map as large as the mesh (16 bytes a position while it runs, against
+/// some 60 for a hash map). `None` when a key does not fit in 32 bits (a position far
+/// from the origin for the part's size, or not finite).
+fn weld_table(positions: &[Vec3], quantum: f32) -> Option<Vec<u32>> {
+    if positions.len() >= u32::MAX as usize {
+        return None;
     }
-    use rayon::prelude::*;
-    let mut keys: Vec<([i32; 3], u32)> = positions
-        .par_iter()
-        .enumerate()
-        .map(|(i, &p)| {
-            let k = key(p);
-            ([k.x as i32, k.y as i32, k.z as i32], i as u32)
-        })
-        .collect();
-    // Keys with their index are all different: any sort gives the same order.
-    keys.par_sort_unstable();
+    let key = |p: Vec3| {
+        let k = (p / quantum).round();
+        let fits = k.is_finite() && k.abs().max_element() < 2.0e9;
+        fits.then_some([k.x as i32, k.y as i32, k.z as i32])
+    };
+    // About 256 positions a part.
+    let part_bits = (positions.len() / 256).max(1).ilog2().min(12);
+    let part = |h: u64| (h >> (64 - PART_SHIFT)) as usize & ((1 << part_bits) - 1);
+    let mut start = vec![0u32; (1 << part_bits) + 1];
+    for &p in positions {
+        start[part(key_hash(key(p)?)) + 1] += 1;
+    }
+    for k in 1..start.len() {
+        start[k] += start[k - 1];
+    }
+    let mut parted = vec![([0i32; 3], 0u32); positions.len()];
+    let mut next = start.clone();
+    for (i, &p) in positions.iter().enumerate() {
+        let k = key(p)?;
+        let slot = &mut next[part(key_hash(k))];
+        parted[*slot as usize] = (k, i as u32);
+        *slot += 1;
+    }
+    drop(next);
     // Each position first points at the first position with its key...
     let mut corner = vec![0u32; positions.len()];
-    for group in keys.chunk_by(|a, b| a.0 == b.0) {
-        let first = group[0].1;
-        for &(_, i) in group {
-            corner[i as usize] = first;
+    let mut table: Vec<u32> = Vec::new();
+    for w in start.windows(2) {
+        let group = &parted[w[0] as usize..w[1] as usize];
+        let bits = (group.len() * 2)
+            .next_power_of_two()
+            .max(4)
+            .trailing_zeros();
+        let mask = (1u64 << bits) - 1;
+        table.clear();
+        table.resize(1 << bits, 0);
+        for (x, &(k, i)) in group.iter().enumerate() {
+            let mut slot = key_hash(k) & mask;
+            corner[i as usize] = loop {
+                match table[slot as usize] as usize {
+                    // A place in the group plus one; zero is an empty slot.
+                    0 => {
+                        table[slot as usize] = x as u32 + 1;
+                        break i;
+                    }
+                    y if group[y - 1].0 == k => break group[y - 1].1,
+                    _ => slot = (slot + 1) & mask,
+                }
+            };
         }
     }
-    drop(keys);
+    drop(parted);
     // ...then, in order, a first position takes the next number and every other one
     // the number its first position took (which comes before it).
     let mut next = 0;
@@ -112,7 +152,19 @@ pub(crate) fn weld(positions: &[Vec3], size: f32) -> Vec<u32> {
             corner[first]
         };
     }
-    corner
+    Some(corner)
+}
+
+/// The highest bits of [`key_hash`] pick a key's part in [`weld_table`]; the lowest
+/// its slot in the part's table.
+const PART_SHIFT: u32 = 12;
+
+/// A hash of a quantised position whose top bits are well mixed.
+fn key_hash(k: [i32; 3]) -> u64 {
+    const MIX: u64 = 0x9e37_79b9_7f4a_7c15;
+    let xy = (k[0] as u32 as u64) | ((k[1] as u32 as u64) << 32);
+    let h = (xy.wrapping_mul(MIX) ^ (k[2] as u32 as u64)).wrapping_mul(MIX);
+    h ^ (h >> 29).wrapping_mul(MIX)
 }
 
 /// [`weld`] by a hash map of the quantised positions.
@@ -359,7 +411,7 @@ mod tests {
     }
 
     #[test]
-    fn sorted_and_hashed_welds_agree() {
+    fn table_and_hashed_welds_agree() {
         // Random points on a coarse grid (many repeats), some nudged within a quantum.
         let mut x = 0x2545_f491_4f6c_dd1du64;
         let mut next = || {
@@ -382,6 +434,16 @@ mod tests {
         far.push(Vec3::new(f32::NAN, 0.0, 0.0));
         assert_eq!(weld(&far, 10.0), weld_hashed(&far, quantum));
         assert_eq!(weld(&[], 1.0), Vec::<u32>::new());
+        // Enough points on a fine grid that the table probes past taken slots.
+        let fine: Vec<Vec3> = (0..200_000)
+            .map(|_| {
+                let c = |r: u64| (r % 300) as f32 * 1e-3;
+                Vec3::new(c(next()), c(next()), c(next() % 2))
+            })
+            .collect();
+        let welded = weld(&fine, 1.0);
+        assert_eq!(welded, weld_hashed(&fine, WELD_FRACTION));
+        assert!(welded.iter().max() < Some(&150_000), "repeats were welded");
     }
 
     #[test]
