@@ -89,7 +89,7 @@ fn weld_table(positions: &[Vec3], quantum: f32) -> Option<Vec<u32>> {
         return None;
     }
     let key = |p: Vec3| {
-        let k = (p / quantum).round();
+        let k = (p / quantum).map(round);
         let fits = k.is_finite() && k.abs().max_element() < 2.0e9;
         fits.then_some([k.x as i32, k.y as i32, k.z as i32])
     };
@@ -153,6 +153,27 @@ fn weld_table(positions: &[Vec3], quantum: f32) -> Option<Vec<u32>> {
         };
     }
     Some(corner)
+}
+
+/// `x.round()` (half away from zero) up to the sign of a zero, without the call into
+/// libm that `f32::round` is on x86-64's baseline (the weld rounds three coordinates of
+/// every position, twice). Below 2^23 a float may have a fraction: the truncation is
+/// exact, and so is `x` minus it (Sterbenz); above, every float is a whole number.
+#[inline]
+fn round(x: f32) -> f32 {
+    if x.abs() < 8_388_608.0 {
+        let t = x as i32 as f32;
+        let d = x - t;
+        if d >= 0.5 {
+            t + 1.0
+        } else if d <= -0.5 {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        x
+    }
 }
 
 /// The highest bits of [`key_hash`] pick a key's part in [`weld_table`]; the lowest
@@ -444,6 +465,47 @@ mod tests {
         let welded = weld(&fine, 1.0);
         assert_eq!(welded, weld_hashed(&fine, WELD_FRACTION));
         assert!(welded.iter().max() < Some(&150_000), "repeats were welded");
+    }
+
+    #[test]
+    fn round_is_f32_round() {
+        let mut x = 0x9e37_79b9u32;
+        let mut cases: Vec<f32> = (0..200_000)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                f32::from_bits(x)
+            })
+            .collect();
+        for k in -40..40 {
+            let h = k as f32 + 0.5;
+            cases.extend([h, h.next_up(), h.next_down(), k as f32 * 1e5 + 0.5]);
+        }
+        cases.extend([
+            8_388_607.5,
+            8_388_608.0,
+            8_388_609.0,
+            -8_388_607.5,
+            0.49999997,
+        ]);
+        cases.extend([
+            0.0,
+            -0.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            1e30,
+            -1e30,
+        ]);
+        for c in cases {
+            let (ours, std) = (round(c), c.round());
+            // Equal, or both NaN; a zero may differ in sign (a key of 0 either way).
+            assert!(
+                ours == std || (ours.is_nan() && std.is_nan()),
+                "{c}: {ours} {std}"
+            );
+        }
     }
 
     #[test]
