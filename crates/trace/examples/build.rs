@@ -1,6 +1,7 @@
 //! Times the BVH build alone on one mesh, many times over, for profiling the build
 //! (`perf record`) apart from the frames. `cargo run --release -p konstrukt-trace
-//! --example build -- FILE.obj [BUILDS]`; `RAYON_NUM_THREADS` sets the threads.
+//! --example build -- FILE.obj [BUILDS]`; `RAYON_NUM_THREADS` sets the threads. It also
+//! prints [`MeshBvh::layout_digest`], to check that a change to the build keeps the tree.
 
 #[allow(dead_code, reason = "this example reads no camera file")]
 mod common;
@@ -18,14 +19,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mesh = std::sync::Arc::new(konstrukt_mesh::load_obj(obj.as_ref())?);
     let mut times = Vec::with_capacity(builds);
     let mut tris = 0;
+    let mut digest = 0;
     for _ in 0..builds.max(1) {
         let t = Instant::now();
         let bvh = MeshBvh::build(mesh.clone());
         times.push(t.elapsed().as_secs_f64() * 1e3);
         tris = bvh.triangle_count();
+        digest = bvh.layout_digest();
     }
     println!(
-        "tris {tris} build {:.2} ms (median of {})",
+        "tris {tris} build {:.2} ms (median of {}) digest {digest:016x}",
         median(times.clone()),
         times.len()
     );

@@ -277,6 +277,26 @@ impl MeshBvh {
         }
     }
 
+    /// A hash of the BVH's nodes (their floats as bits), its primitive order and its
+    /// box: equal for two builds that made the same tree, so a change to the build can
+    /// be checked to keep it (the `build` example prints it).
+    pub fn layout_digest(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::hash::DefaultHasher::new();
+        for n in &self.bvh.nodes {
+            n.p.to_array().map(f32::to_bits).hash(&mut h);
+            (n.e, n.imask, n.child_base_idx, n.primitive_base_idx).hash(&mut h);
+            (n.child_meta, n.child_min_x, n.child_max_x).hash(&mut h);
+            (n.child_min_y, n.child_max_y, n.child_min_z, n.child_max_z).hash(&mut h);
+        }
+        self.bvh.primitive_indices.hash(&mut h);
+        let b = self.bounds();
+        [b.min, b.max]
+            .map(|v| v.to_array().map(f32::to_bits))
+            .hash(&mut h);
+        h.finish()
+    }
+
     /// The BVH's nodes (for tests of the node kernels).
     #[cfg(test)]
     pub(crate) fn nodes(&self) -> &[obvhs::cwbvh::node::CwBvhNode] {
