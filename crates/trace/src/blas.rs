@@ -5,9 +5,9 @@ use crate::triangle::RtTri;
 use konstrukt_math::glam::{UVec2, Vec2, Vec3, Vec3A};
 use konstrukt_mesh::{Mesh, Paint};
 use obvhs::BvhBuildParams;
-use obvhs::aabb::Aabb;
 use obvhs::cwbvh::CwBvh;
 use obvhs::ray::Ray;
+use rayon::prelude::*;
 use std::sync::Arc;
 
 /// What shading needs to know about a point on a mesh, in object space.
@@ -44,6 +44,9 @@ pub struct MeshBvh {
 /// Embree's time (docs/PERFORMANCE.md has the measurements).
 pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::very_fast_build();
 
+/// The fewest triangles a rayon task of the build's per-triangle passes takes.
+const PAR_MIN: usize = 4096;
+
 impl MeshBvh {
     /// Builds the BVH of `mesh` (in parallel on the current rayon pool).
     pub fn build(mesh: Arc<Mesh>) -> Self {
@@ -56,19 +59,11 @@ impl MeshBvh {
             mesh.is_consistent(),
             "mesh indices and attributes must agree"
         );
-        let input: Vec<RtTri> = mesh
-            .indices
-            .iter()
-            .map(|&[a, b, c]| {
-                let p = |i: u32| mesh.positions[i as usize];
-                RtTri::new(p(a), p(b), p(c))
-            })
-            .collect();
         let translucent_faces = mesh
             .face_colors
             .iter()
             .any(|p| matches!(p, Paint::Fixed(c) if c.alpha < 1.0));
-        if input.is_empty() {
+        if mesh.indices.is_empty() {
             return Self {
                 bvh: CwBvh::default(),
                 tris: Vec::new(),
@@ -82,15 +77,28 @@ impl MeshBvh {
         // glass count every crossing, so each triangle must appear once.
         params.pre_split = false;
         let leaf = params.max_prims_per_leaf.clamp(1, 3);
+        let tri = |&[a, b, c]: &[u32; 3]| {
+            let p = |i: u32| mesh.positions[i as usize];
+            RtTri::new(p(a), p(b), p(c))
+        };
         let bvh = if kernel::orders_children_per_ray() {
             // The AVX2 kernel orders children by distance per ray, so the conversion's
             // ordering pass for octant traversal (a third of its time) is skipped, and
-            // large meshes are built in parts in parallel (see `build.rs`).
-            let boxes: Vec<Aabb> = input.iter().map(RtTri::aabb).collect();
-            crate::convert::tree_to_cwbvh(&crate::build::build(&boxes, &params), leaf)
+            // large meshes are built in parts in parallel (see `build.rs`), in buffers
+            // kept from the last build.
+            let mut scratch = crate::build::Scratch::take();
+            mesh.indices
+                .par_iter()
+                .with_min_len(PAR_MIN)
+                .map(|t| tri(t).aabb())
+                .collect_into_vec(&mut scratch.boxes);
+            let bvh = scratch.build_cwbvh(&params, leaf);
+            scratch.give_back();
+            bvh
         } else {
             // obvhs's `build_cwbvh`, children ordered for the baseline kernel's octant
             // traversal.
+            let input: Vec<RtTri> = mesh.indices.iter().map(tri).collect();
             let mut bvh2 = obvhs::ploc::PlocBuilder::with_capacity(input.len()).build(
                 params.ploc_search_distance,
                 &input,
@@ -105,20 +113,18 @@ impl MeshBvh {
             );
             obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, true, false)
         };
+        // The triangles in BVH order, computed again from the corners (the same bits
+        // as the boxes' triangles), and their vertex indices.
+        let order = || bvh.primitive_indices.par_iter().with_min_len(PAR_MIN);
+        let tris: Vec<RtTri> = order().map(|&i| tri(&mesh.indices[i as usize])).collect();
+        let indices = order().map(|&i| mesh.indices[i as usize]).collect();
         // obvhs's own checks (bounds, every node and primitive reached, depth < 32),
         // as its builder runs them in debug builds.
         #[cfg(debug_assertions)]
-        bvh.validate(&input, false);
-        let tris = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| input[i as usize])
-            .collect();
-        let indices = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| mesh.indices[i as usize])
-            .collect();
+        {
+            let input: Vec<RtTri> = mesh.indices.iter().map(tri).collect();
+            bvh.validate(&input, false);
+        }
         Self {
             bvh,
             tris,

@@ -8,25 +8,36 @@
 //! parts are fixed by the mesh alone (the same split on any number of threads), so the
 //! BVH, and with it every picture, is the same on one core or many.
 
+use crate::convert::FlatBuffers;
+use konstrukt_math::glam::Vec3A;
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
+use obvhs::ploc::PlocBuilder;
+use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// Parts are at least this many triangles; smaller meshes are built in one piece, as
 /// obvhs builds them.
 pub(crate) const MIN_PART: usize = 16_384;
 /// At most `2^MAX_SPLITS` parts: four keep two cores busy while one part finishes.
 const MAX_SPLITS: u32 = 2;
+/// From this many triangles the split's keys and centres are computed in parallel.
+const PAR_SPLIT: usize = 1 << 18;
+/// At most this many sets of buffers are kept for later builds (one for each build
+/// running at the same time, as the scene's parts are built).
+const MAX_KEPT: usize = 16;
 
-/// A binary BVH made of parts.
-pub(crate) enum Tree {
+/// A binary BVH made of parts, borrowing the parts' trees from a [`Scratch`].
+pub(crate) enum Tree<'a> {
     /// One part, built by PLOC; its primitive indices are the mesh's triangle indices.
-    Part(Bvh2),
+    Part(&'a Bvh2),
     /// Two trees under one node with their joint box.
-    Split(Aabb, Box<Tree>, Box<Tree>),
+    Split(Aabb, Box<Tree<'a>>, Box<Tree<'a>>),
 }
 
-impl Tree {
+impl Tree<'_> {
     /// The box around everything in the tree.
     pub(crate) fn aabb(&self) -> Aabb {
         match self {
@@ -36,41 +47,139 @@ impl Tree {
     }
 }
 
-/// The binary BVH over the triangles with boxes `boxes` (at least one).
-pub(crate) fn build(boxes: &[Aabb], params: &BvhBuildParams) -> Tree {
-    assert!(!boxes.is_empty(), "a BVH needs a primitive");
-    assert!(boxes.len() < u32::MAX as usize, "too many triangles");
-    let mut ids: Vec<u32> = (0..boxes.len() as u32).collect();
-    split(boxes, &mut ids, MAX_SPLITS, params)
+/// The working buffers of a build: the triangles' boxes, the split's, each part's
+/// PLOC builder, binary tree and reinsertion state, and the conversion's layout.
+///
+/// A build takes a set from a pool and puts it back when done, so the next build
+/// (the benchmark's five in a row, the scene's parts one after another) writes into
+/// memory it already has instead of fresh pages: on the 2-core benchmark machine a
+/// first touch of a page cost as much as the work done on it, about a fifth of a
+/// build. Every buffer is overwritten before it is read (obvhs's builders are made
+/// for such reuse), so a kept set gives the same tree as a fresh one; what it costs
+/// is memory kept after the last build, at most [`MAX_KEPT`] sets of about 400 bytes
+/// a triangle of the largest mesh each set has built.
+#[derive(Default)]
+pub(crate) struct Scratch {
+    /// The box of every triangle, in the mesh's order (filled by the caller).
+    pub(crate) boxes: Vec<Aabb>,
+    ids: Vec<u32>,
+    keys: Vec<u64>,
+    parts: Vec<PartScratch>,
+    flat: FlatBuffers,
 }
 
-fn split(boxes: &[Aabb], ids: &mut [u32], depth: u32, params: &BvhBuildParams) -> Tree {
+/// One part's buffers.
+#[derive(Default)]
+struct PartScratch {
+    boxes: Vec<Aabb>,
+    ploc: PlocBuilder,
+    reinsertion: ReinsertionOptimizer,
+    bvh: Bvh2,
+}
+
+/// The kept sets of buffers.
+static KEPT: Mutex<Vec<Scratch>> = Mutex::new(Vec::new());
+
+impl Scratch {
+    /// A kept set of buffers, or a new one.
+    pub(crate) fn take() -> Self {
+        let mut kept = KEPT.lock().unwrap_or_else(|e| e.into_inner());
+        kept.pop().unwrap_or_default()
+    }
+
+    /// Keeps these buffers for a later build.
+    pub(crate) fn give_back(self) {
+        let mut kept = KEPT.lock().unwrap_or_else(|e| e.into_inner());
+        if kept.len() < MAX_KEPT {
+            kept.push(self);
+        }
+    }
+
+    /// The CWBVH over [`Self::boxes`] (at least one) with at most `max_prims_per_leaf`
+    /// (1..=3) primitives a leaf: the binary tree built in parts, then converted.
+    pub(crate) fn build_cwbvh(
+        &mut self,
+        params: &BvhBuildParams,
+        max_prims_per_leaf: u32,
+    ) -> obvhs::cwbvh::CwBvh {
+        let Scratch {
+            boxes,
+            ids,
+            keys,
+            parts,
+            flat,
+        } = self;
+        let tree = build(boxes, ids, keys, parts, params);
+        crate::convert::tree_to_cwbvh(&tree, max_prims_per_leaf, flat)
+    }
+}
+
+/// The binary BVH over the triangles with boxes `boxes` (at least one), in `parts`.
+fn build<'a>(
+    boxes: &[Aabb],
+    ids: &mut Vec<u32>,
+    keys: &mut Vec<u64>,
+    parts: &'a mut Vec<PartScratch>,
+    params: &BvhBuildParams,
+) -> Tree<'a> {
+    assert!(!boxes.is_empty(), "a BVH needs a primitive");
+    assert!(boxes.len() < u32::MAX as usize, "too many triangles");
+    ids.clear();
+    ids.extend(0..boxes.len() as u32);
+    keys.resize(boxes.len(), 0);
+    parts.resize_with(1 << MAX_SPLITS, PartScratch::default);
+    split(boxes, ids, keys, parts, MAX_SPLITS, params)
+}
+
+/// Splits `ids` (with `keys` as room for their sort keys) at the median of their
+/// centres along the longest axis of the centres, `depth` times at most, and builds
+/// the pieces in `parts` (`2^depth` of them).
+fn split<'a>(
+    boxes: &[Aabb],
+    ids: &mut [u32],
+    keys: &mut [u64],
+    parts: &'a mut [PartScratch],
+    depth: u32,
+    params: &BvhBuildParams,
+) -> Tree<'a> {
     if depth == 0 || ids.len() < 2 * MIN_PART {
-        return part(boxes, ids, params);
+        return part(boxes, ids, &mut parts[0], params);
     }
-    let mut centres = Aabb::empty();
-    for &i in ids.iter() {
-        centres.extend(boxes[i as usize].center());
-    }
+    let centre = |i: &u32| boxes[*i as usize].center();
+    let centres = if ids.len() >= PAR_SPLIT {
+        ids.par_iter()
+            .fold(Aabb::empty, |mut a, i| *a.extend(centre(i)))
+            .reduce(Aabb::empty, |a, b| a.union(&b))
+    } else {
+        let mut a = Aabb::empty();
+        ids.iter().for_each(|i| {
+            a.extend(centre(i));
+        });
+        a
+    };
     let axis = centres.largest_axis();
     // The centres' coordinates as ordered integers with the index below them: a total
     // order (ties by index), and one 8-byte word a comparison.
-    let mut keys: Vec<u64> = ids
-        .iter()
-        .map(|&i| {
-            let b = &boxes[i as usize];
-            (u64::from(ordered_bits(b.min[axis] + b.max[axis])) << 32) | u64::from(i)
-        })
-        .collect();
+    let key = |(k, &i): (&mut u64, &u32)| {
+        let b = &boxes[i as usize];
+        *k = (u64::from(ordered_bits(b.min[axis] + b.max[axis])) << 32) | u64::from(i);
+    };
+    if ids.len() >= PAR_SPLIT {
+        keys.par_iter_mut().zip(&*ids).for_each(key);
+    } else {
+        keys.iter_mut().zip(&*ids).for_each(key);
+    }
     let mid = ids.len() / 2;
     keys.select_nth_unstable(mid);
-    for (id, key) in ids.iter_mut().zip(&keys) {
+    for (id, key) in ids.iter_mut().zip(&*keys) {
         *id = *key as u32;
     }
     let (left, right) = ids.split_at_mut(mid);
+    let (left_keys, right_keys) = keys.split_at_mut(mid);
+    let (left_parts, right_parts) = parts.split_at_mut(parts.len() / 2);
     let (a, b) = rayon::join(
-        || split(boxes, left, depth - 1, params),
-        || split(boxes, right, depth - 1, params),
+        || split(boxes, left, left_keys, left_parts, depth - 1, params),
+        || split(boxes, right, right_keys, right_parts, depth - 1, params),
     );
     Tree::Split(a.aabb().union(&b.aabb()), Box::new(a), Box::new(b))
 }
@@ -81,25 +190,40 @@ fn ordered_bits(x: f32) -> u32 {
     if b >> 31 == 1 { !b } else { b | 1 << 31 }
 }
 
-/// obvhs's PLOC build with reinsertion over the triangles `ids`.
-fn part(boxes: &[Aabb], ids: &[u32], params: &BvhBuildParams) -> Tree {
-    let own: Vec<Aabb> = ids.iter().map(|&i| boxes[i as usize]).collect();
-    let mut bvh2 = obvhs::ploc::PlocBuilder::with_capacity(own.len()).build(
+/// obvhs's PLOC build with reinsertion over the triangles `ids`, in `ps`'s buffers:
+/// the same tree as `PlocBuilder::with_capacity(n).build(..)` and a fresh optimiser.
+fn part<'a>(
+    boxes: &[Aabb],
+    ids: &[u32],
+    ps: &'a mut PartScratch,
+    params: &BvhBuildParams,
+) -> Tree<'a> {
+    ps.boxes.clear();
+    ps.boxes.extend(ids.iter().map(|&i| boxes[i as usize]));
+    let mut indices = std::mem::take(&mut ps.bvh.primitive_indices);
+    indices.clear();
+    indices.extend(0..ids.len() as u32);
+    // A new builder holds 128 zeroed boxes here, which its parallel start (from
+    // 500,000 primitives) folds into the total box: the same for a kept one.
+    ps.ploc.local_aabbs.clear();
+    ps.ploc
+        .local_aabbs
+        .resize(128, Aabb::new(Vec3A::ZERO, Vec3A::ZERO));
+    ps.ploc.build_with_bvh(
+        &mut ps.bvh,
         params.ploc_search_distance,
-        &own,
-        (0..own.len() as u32).collect(),
+        &ps.boxes,
+        indices,
         params.sort_precision,
         params.search_depth_threshold,
     );
-    // PLOC's leaves index `primitive_indices` by their position in `own`; make those
-    // entries the mesh's triangle indices.
-    bvh2.primitive_indices = ids.to_vec();
-    obvhs::bvh2::reinsertion::ReinsertionOptimizer::default().run(
-        &mut bvh2,
-        params.reinsertion_batch_ratio,
-        None,
-    );
-    Tree::Part(bvh2)
+    // PLOC's leaves index `primitive_indices` by their position in `ps.boxes`; make
+    // those entries the mesh's triangle indices.
+    ps.bvh.primitive_indices.clear();
+    ps.bvh.primitive_indices.extend_from_slice(ids);
+    ps.reinsertion
+        .run(&mut ps.bvh, params.reinsertion_batch_ratio, None);
+    Tree::Part(&ps.bvh)
 }
 
 #[cfg(test)]

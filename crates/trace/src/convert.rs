@@ -18,6 +18,7 @@ use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::node::CwBvhNode;
+use rayon::prelude::*;
 
 /// obvhs's cost of a primitive relative to a node in the CWBVH paper's cost model.
 const PRIM_COST: f32 = 0.3;
@@ -45,15 +46,23 @@ enum Kind {
     Distribute,
 }
 
+/// The buffers of a [`Flat`], kept between builds (see [`crate::build::Scratch`]).
+#[derive(Default)]
+pub(crate) struct FlatBuffers {
+    aabbs: Vec<Aabb>,
+    links: Vec<u32>,
+    choices: Vec<[Choice; 7]>,
+}
+
 /// The binary tree in depth-first order: node `p`'s left child is `p + 1`, and a
 /// subtree is a run of positions. `choices` runs backwards: position `p`'s are at
 /// `len - 1 - p`, so a subtree's are a run too.
-struct Flat {
-    aabbs: Vec<Aabb>,
+struct Flat<'a> {
+    aabbs: &'a [Aabb],
     /// For an inner node the position of its right child; for a leaf `LEAF` with its
     /// primitive index.
-    links: Vec<u32>,
-    choices: Vec<[Choice; 7]>,
+    links: &'a [u32],
+    choices: &'a [[Choice; 7]],
 }
 
 /// One subtree's share of a [`Flat`]: its runs of positions and of choices, and the
@@ -68,30 +77,42 @@ struct Span<'a> {
 /// A finished subtree's costs for each budget and its number of primitives.
 type Costs = ([f32; 7], u32);
 
-impl Flat {
-    /// Lays out `tree` (of `nodes` binary nodes) and fills in the cost model's choices;
-    /// the parts of a split tree in parallel.
-    fn new(tree: &Tree, nodes: usize, max_prims_per_leaf: u32) -> Self {
-        let mut aabbs = vec![Aabb::empty(); nodes];
-        let mut links = vec![0u32; nodes];
-        let mut choices = vec![[Choice::default(); 7]; nodes];
+impl<'a> Flat<'a> {
+    /// Lays out `tree` (of `nodes` binary nodes) in `bufs` and fills in the cost
+    /// model's choices; the parts of a split tree in parallel.
+    fn new(tree: &Tree, nodes: usize, max_prims_per_leaf: u32, bufs: &'a mut FlatBuffers) -> Self {
+        // `fill` writes every position (`lay_out` checks that it reaches each node
+        // once), so what an earlier build left in kept buffers is never read.
+        bufs.aabbs.resize(nodes, Aabb::empty());
+        bufs.links.resize(nodes, 0);
+        bufs.choices.resize(nodes, [Choice::default(); 7]);
         let span = Span {
-            aabbs: &mut aabbs,
-            links: &mut links,
-            choices: &mut choices,
+            aabbs: &mut bufs.aabbs,
+            links: &mut bufs.links,
+            choices: &mut bufs.choices,
             base: 0,
         };
         fill(tree, span, max_prims_per_leaf);
         Self {
-            aabbs,
-            links,
-            choices,
+            aabbs: &bufs.aabbs,
+            links: &bufs.links,
+            choices: &bufs.choices,
         }
     }
 
     #[inline(always)]
     fn is_leaf(&self, p: u32) -> bool {
         self.links[p as usize] & LEAF != 0
+    }
+
+    /// The number of primitives under position `p`: its subtree runs from `p` to its
+    /// rightmost leaf.
+    fn prims_under(&self, p: u32) -> u32 {
+        let mut q = p;
+        while !self.is_leaf(q) {
+            q = self.links[q as usize];
+        }
+        (q - p) / 2 + 1
     }
 }
 
@@ -179,22 +200,17 @@ fn lay_out(bvh2: &Bvh2, aabbs: &mut [Aabb], links: &mut [u32], base: u32) {
 }
 
 /// The CWBVH of `tree` (leaves of one primitive, as PLOC builds them) with at most
-/// `max_prims_per_leaf` (1..=3) primitives a wide leaf. On a single part this is
-/// obvhs's `bvh2_to_cwbvh(bvh2, max_prims_per_leaf, false, false)`, node for node.
-pub(crate) fn tree_to_cwbvh(tree: &Tree, max_prims_per_leaf: u32) -> CwBvh {
+/// `max_prims_per_leaf` (1..=3) primitives a wide leaf, laid out in `bufs`. On a
+/// single part this is obvhs's `bvh2_to_cwbvh(bvh2, max_prims_per_leaf, false, false)`,
+/// node for node.
+pub(crate) fn tree_to_cwbvh(tree: &Tree, max_prims_per_leaf: u32, bufs: &mut FlatBuffers) -> CwBvh {
     assert!((1..=3).contains(&max_prims_per_leaf));
-    let (nodes, prims) = tree_size(tree);
-    let flat = Flat::new(tree, nodes, max_prims_per_leaf);
-    let mut out = Emitter {
-        flat: &flat,
-        nodes: Vec::with_capacity(prims / 2 + 1),
-        primitive_indices: Vec::with_capacity(prims),
-    };
-    out.nodes.push(CwBvhNode::default());
-    out.emit(0, 0);
+    let (nodes, _) = tree_size(tree);
+    let flat = Flat::new(tree, nodes, max_prims_per_leaf, bufs);
+    let out = emit_tree(&flat, 0);
     CwBvh {
         nodes: out.nodes,
-        primitive_indices: out.primitive_indices,
+        primitive_indices: out.prims,
         total_aabb: tree.aabb(),
         exact_node_aabbs: None,
         uses_spatial_splits: false,
@@ -317,10 +333,71 @@ fn decide(
     ((cost, num), choice)
 }
 
+/// Below this many primitives a subtree's wide nodes are emitted on one thread.
+const PAR_EMIT: u32 = 16_384;
+
+/// The wide nodes and primitives of a subtree in obvhs's order (see [`Emitter`]), its
+/// root first, with child and primitive indices counted from the start of each list.
+struct Emitted {
+    nodes: Vec<CwBvhNode>,
+    prims: Vec<u32>,
+}
+
+/// The wide subtree over position `p`: as [`Emitter::emit`] writes it, with the
+/// subtrees of a large one's internal children emitted in parallel and joined in
+/// order (each subtree's nodes but its root, and its primitives, are a run of
+/// obvhs's lists, so joining only shifts their indices).
+fn emit_tree(flat: &Flat, p: u32) -> Emitted {
+    let prims = flat.prims_under(p) as usize;
+    let mut top = Emitter {
+        flat,
+        nodes: Vec::with_capacity(if prims < PAR_EMIT as usize {
+            prims / 2 + 1
+        } else {
+            9
+        }),
+        primitive_indices: Vec::with_capacity(prims),
+    };
+    top.nodes.push(CwBvhNode::default());
+    if prims < PAR_EMIT as usize {
+        top.emit(0, p);
+        return Emitted {
+            nodes: top.nodes,
+            prims: top.primitive_indices,
+        };
+    }
+    let (internal, count) = top.node(0, p);
+    let subs: Vec<Emitted> = internal[..count]
+        .par_iter()
+        .map(|&child| emit_tree(flat, child))
+        .collect();
+    let Emitter {
+        mut nodes,
+        primitive_indices: mut prims,
+        ..
+    } = top;
+    debug_assert_eq!(nodes.len(), 1 + count);
+    nodes.reserve(subs.iter().map(|s| s.nodes.len() - 1).sum());
+    for (i, sub) in subs.iter().enumerate() {
+        // Index `r >= 1` of the subtree's nodes lands at `nodes.len() + r - 1`.
+        let node_shift = nodes.len() as u32 - 1;
+        let prim_shift = prims.len() as u32;
+        let shift = |&n: &CwBvhNode| CwBvhNode {
+            child_base_idx: n.child_base_idx + node_shift,
+            primitive_base_idx: n.primitive_base_idx + prim_shift,
+            ..n
+        };
+        nodes[1 + i] = shift(&sub.nodes[0]);
+        nodes.extend(sub.nodes[1..].iter().map(shift));
+        prims.extend_from_slice(&sub.prims);
+    }
+    Emitted { nodes, prims }
+}
+
 /// The wide nodes, written in obvhs's order: a node's internal children next to each
 /// other, each subtree depth-first in child order.
 struct Emitter<'a> {
-    flat: &'a Flat,
+    flat: &'a Flat<'a>,
     nodes: Vec<CwBvhNode>,
     primitive_indices: Vec<u32>,
 }
@@ -328,6 +405,16 @@ struct Emitter<'a> {
 impl Emitter<'_> {
     /// obvhs's `convert_to_cwbvh_impl` for the wide node `wide` over position `p`.
     fn emit(&mut self, wide: usize, p: u32) {
+        let (internal, count) = self.node(wide, p);
+        let base = self.nodes[wide].child_base_idx as usize;
+        for (offset, &child) in internal[..count].iter().enumerate() {
+            self.emit(base + offset, child);
+        }
+    }
+
+    /// Writes the wide node `wide` over position `p`, appends its leaves' primitives
+    /// and room for its internal children, and returns their positions in order.
+    fn node(&mut self, wide: usize, p: u32) -> ([u32; 8], usize) {
         let aabb = self.flat.aabbs[p as usize];
         let mut node = self.nodes[wide];
         let node_p = aabb.min;
@@ -348,7 +435,8 @@ impl Emitter<'_> {
         node.imask = 0;
         node.primitive_base_idx = self.primitive_indices.len() as u32;
         node.child_base_idx = self.nodes.len() as u32;
-        let mut internal = 0;
+        let mut internal = [0u32; 8];
+        let mut n_internal = 0;
         let mut prims = 0u32;
         for (i, &child) in children.iter().enumerate() {
             if child == u32::MAX {
@@ -370,7 +458,8 @@ impl Emitter<'_> {
             if self.choice(child, 0).kind == Kind::Internal {
                 node.imask |= 1 << i;
                 node.child_meta[i] = (24 + i as u8) | 0b0010_0000;
-                internal += 1;
+                internal[n_internal] = child;
+                n_internal += 1;
             } else {
                 let n = self.leaf_primitives(child);
                 debug_assert!((1..=3).contains(&n));
@@ -383,17 +472,10 @@ impl Emitter<'_> {
                 prims += n;
             }
         }
-        let base = node.child_base_idx;
         self.nodes
-            .resize(self.nodes.len() + internal, CwBvhNode::default());
+            .resize(self.nodes.len() + n_internal, CwBvhNode::default());
         self.nodes[wide] = node;
-        let mut offset = 0;
-        for (i, &child) in children.iter().enumerate() {
-            if child != u32::MAX && node.imask & (1 << i) != 0 {
-                self.emit((base + offset) as usize, child);
-                offset += 1;
-            }
-        }
+        (internal, n_internal)
     }
 
     /// The choice at position `p` for `budget + 1` slots.
@@ -520,14 +602,16 @@ mod tests {
             tris.push(tris[0]);
             meshes.push(tris);
         }
+        // One set of buffers for all, as kept between builds.
+        let mut bufs = FlatBuffers::default();
         for tris in &meshes {
             for reinsert in [false, true] {
                 let bvh2 = bvh2_of(tris, reinsert);
                 for leaf in 1..=3 {
                     let want =
                         obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, false, false);
-                    let tree = Tree::Part(bvh2.clone());
-                    same(&tree_to_cwbvh(&tree, leaf), &want);
+                    let tree = Tree::Part(&bvh2);
+                    same(&tree_to_cwbvh(&tree, leaf, &mut bufs), &want);
                 }
             }
         }
