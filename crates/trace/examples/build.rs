@@ -28,9 +28,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         digest = bvh.layout_digest();
     }
     println!(
-        "tris {tris} build {:.2} ms (median of {}) digest {digest:016x}",
+        "tris {tris} build {:.2} ms (median of {}) min {:.2} digest {digest:016x}",
         median(times.clone()),
-        times.len()
+        times.len(),
+        times.iter().copied().fold(f64::INFINITY, f64::min)
     );
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! The bottom level: one compressed wide BVH per distinct mesh, in object space.
 
+use crate::build::Scratch;
 use crate::kernel::{self, Kernel, KernelJob};
 use crate::triangle::RtTri;
 use konstrukt_math::glam::{UVec2, Vec2, Vec3, Vec3A};
@@ -47,6 +48,24 @@ pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::very_fast_build();
 /// The fewest triangles a rayon task of the build's per-triangle passes takes.
 const PAR_MIN: usize = 4096;
 
+/// The precomputed triangle with the corners of `indices` in `mesh`.
+#[inline(always)]
+fn triangle_of(mesh: &Mesh, &[a, b, c]: &[u32; 3]) -> RtTri {
+    let p = |i: u32| mesh.positions[i as usize];
+    RtTri::new(p(a), p(b), p(c))
+}
+
+/// The CWBVH of a mesh with triangles (at least one) built in `scratch`'s buffers:
+/// in parts (`build.rs`), without the octant ordering of children.
+fn cwbvh_in(mesh: &Mesh, params: &BvhBuildParams, leaf: u32, scratch: &mut Scratch) -> CwBvh {
+    mesh.indices
+        .par_iter()
+        .with_min_len(PAR_MIN)
+        .map(|t| triangle_of(mesh, t).aabb())
+        .collect_into_vec(&mut scratch.boxes);
+    scratch.build_cwbvh(params, leaf)
+}
+
 impl MeshBvh {
     /// Builds the BVH of `mesh` (in parallel on the current rayon pool).
     pub fn build(mesh: Arc<Mesh>) -> Self {
@@ -77,22 +96,14 @@ impl MeshBvh {
         // glass count every crossing, so each triangle must appear once.
         params.pre_split = false;
         let leaf = params.max_prims_per_leaf.clamp(1, 3);
-        let tri = |&[a, b, c]: &[u32; 3]| {
-            let p = |i: u32| mesh.positions[i as usize];
-            RtTri::new(p(a), p(b), p(c))
-        };
+        let tri = |t: &[u32; 3]| triangle_of(&mesh, t);
         let bvh = if kernel::orders_children_per_ray() {
             // The AVX2 kernel orders children by distance per ray, so the conversion's
             // ordering pass for octant traversal (a third of its time) is skipped, and
             // large meshes are built in parts in parallel (see `build.rs`), in buffers
             // kept from the last build.
-            let mut scratch = crate::build::Scratch::take();
-            mesh.indices
-                .par_iter()
-                .with_min_len(PAR_MIN)
-                .map(|t| tri(t).aabb())
-                .collect_into_vec(&mut scratch.boxes);
-            let bvh = scratch.build_cwbvh(&params, leaf);
+            let mut scratch = Scratch::take();
+            let bvh = cwbvh_in(&mesh, &params, leaf, &mut scratch);
             scratch.give_back();
             bvh
         } else {
@@ -436,6 +447,56 @@ mod tests {
         let (a, b) = (on(1), on(3));
         assert!(a.nodes() == b.nodes(), "the nodes differ");
         assert_eq!(a.bvh.primitive_indices, b.bvh.primitive_indices);
+    }
+
+    /// Buffers kept from builds of other meshes, larger and smaller, give the tree
+    /// that fresh ones give.
+    #[test]
+    fn kept_buffers_give_the_tree_of_fresh_ones() {
+        let params = BUILD_PARAMS;
+        let mut grid = Mesh::default();
+        let one = konstrukt_mesh::uv_sphere(1.0, 60, 60);
+        for i in 0..6 {
+            let offset = Vec3::new(i as f32 * 2.5, 0.0, 0.0);
+            let base = grid.positions.len() as u32;
+            grid.positions
+                .extend(one.positions.iter().map(|p| *p + offset));
+            grid.normals.extend_from_slice(&one.normals);
+            grid.indices
+                .extend(one.indices.iter().map(|t| t.map(|k| k + base)));
+        }
+        assert!(
+            grid.triangle_count() > 2 * crate::build::MIN_PART,
+            "two parts at least"
+        );
+        let meshes = [grid, StandardPart::Cone.generate(), one];
+        let digest = |b: &CwBvh| {
+            let bvh = MeshBvh {
+                bvh: b.clone(),
+                // One triangle, so that the digest takes in the box.
+                tris: vec![RtTri::default()],
+                indices: Vec::new(),
+                mesh: Arc::new(Mesh::default()),
+                translucent_faces: false,
+            };
+            bvh.layout_digest()
+        };
+        let fresh: Vec<u64> = meshes
+            .iter()
+            .map(|m| digest(&cwbvh_in(m, &params, 3, &mut Scratch::default())))
+            .collect();
+        let mut kept = Scratch::default();
+        for round in 0..2 {
+            for (m, want) in meshes.iter().zip(&fresh).rev() {
+                let got = digest(&cwbvh_in(m, &params, 3, &mut kept));
+                assert_eq!(
+                    got,
+                    *want,
+                    "round {round}, {} triangles",
+                    m.triangle_count()
+                );
+            }
+        }
     }
 
     #[test]

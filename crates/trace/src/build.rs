@@ -9,12 +9,13 @@
 //! BVH, and with it every picture, is the same on one core or many.
 
 use crate::convert::FlatBuffers;
-use konstrukt_math::glam::Vec3A;
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
-use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
-use obvhs::ploc::PlocBuilder;
+use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
+use obvhs::ploc::morton::morton_encode_u64_unorm;
+use obvhs::ploc::{PlocBuilder, PlocSearchDistance, SortPrecision};
 use rayon::prelude::*;
 use std::sync::Mutex;
 
@@ -71,8 +72,21 @@ pub(crate) struct Scratch {
 /// One part's buffers.
 #[derive(Default)]
 struct PartScratch {
+    /// The part's boxes, in the order of its `ids`.
     boxes: Vec<Aabb>,
-    ploc: PlocBuilder,
+    /// The sorted codes, room for the radix sort, and a copy of the codes in their
+    /// first order (for a large part, in case two are equal).
+    sorted: Vec<Morton>,
+    room: Vec<Morton>,
+    first: Vec<Morton>,
+    /// The set of codes seen, to find equal ones.
+    seen: Vec<u64>,
+    /// PLOC's clusters of this pass and of the next: boxes and [`Cluster`] ids.
+    boxes_now: Vec<Aabb>,
+    ids_now: Vec<u32>,
+    boxes_next: Vec<Aabb>,
+    ids_next: Vec<u32>,
+    merge: Vec<i8>,
     reinsertion: ReinsertionOptimizer,
     bvh: Bvh2,
 }
@@ -191,7 +205,8 @@ fn ordered_bits(x: f32) -> u32 {
 }
 
 /// obvhs's PLOC build with reinsertion over the triangles `ids`, in `ps`'s buffers:
-/// the same tree as `PlocBuilder::with_capacity(n).build(..)` and a fresh optimiser.
+/// the same tree as obvhs's `PlocBuilder` and `ReinsertionOptimizer` with `params`
+/// (`ploc` below).
 fn part<'a>(
     boxes: &[Aabb],
     ids: &[u32],
@@ -200,23 +215,7 @@ fn part<'a>(
 ) -> Tree<'a> {
     ps.boxes.clear();
     ps.boxes.extend(ids.iter().map(|&i| boxes[i as usize]));
-    let mut indices = std::mem::take(&mut ps.bvh.primitive_indices);
-    indices.clear();
-    indices.extend(0..ids.len() as u32);
-    // A new builder holds 128 zeroed boxes here, which its parallel start (from
-    // 500,000 primitives) folds into the total box: the same for a kept one.
-    ps.ploc.local_aabbs.clear();
-    ps.ploc
-        .local_aabbs
-        .resize(128, Aabb::new(Vec3A::ZERO, Vec3A::ZERO));
-    ps.ploc.build_with_bvh(
-        &mut ps.bvh,
-        params.ploc_search_distance,
-        &ps.boxes,
-        indices,
-        params.sort_precision,
-        params.search_depth_threshold,
-    );
+    ploc(ps, params);
     // PLOC's leaves index `primitive_indices` by their position in `ps.boxes`; make
     // those entries the mesh's triangle indices.
     ps.bvh.primitive_indices.clear();
@@ -226,9 +225,388 @@ fn part<'a>(
     Tree::Part(&ps.bvh)
 }
 
+/// A primitive's Morton code and its position, laid out as obvhs's `Morton64`.
+#[derive(Clone, Copy, Default)]
+#[repr(C)]
+struct Morton {
+    code: u64,
+    index: u64,
+}
+
+/// Marks a [`Cluster`] id as a primitive (a leaf); without it the id is the position
+/// of the cluster's first child in the binary tree's nodes.
+const PRIM: u32 = 1 << 31;
+
+/// obvhs's PLOC with search radius 1 and 64-bit Morton codes (its
+/// `build_ploc::<1>` with `SortPrecision::U64`, as `very_fast_build` sets it; other
+/// settings go to obvhs's builder) over `ps.boxes`, into `ps.bvh`: the same nodes in
+/// the same places, with the primitives' positions as their indices.
+///
+/// It differs in how, not in what: the clusters are a box and a 4-byte id each
+/// instead of 48-byte nodes, and the Morton codes are put in order by a radix sort,
+/// which gives obvhs's order wherever the codes differ; where two are equal obvhs's
+/// sort is run instead, so that ties fall as they fall there.
+fn ploc(ps: &mut PartScratch, params: &BvhBuildParams) {
+    let n = ps.boxes.len();
+    assert!(
+        n >= 1 && n < PRIM as usize / 2,
+        "a part has 1 to 2^30 primitives"
+    );
+    if !matches!(params.ploc_search_distance, PlocSearchDistance::Minimum)
+        || !matches!(params.sort_precision, SortPrecision::U64)
+    {
+        ploc_obvhs(ps, params);
+        return;
+    }
+    morton_order(ps);
+    ps.boxes_now.clear();
+    ps.ids_now.clear();
+    for m in &ps.sorted {
+        ps.boxes_now.push(ps.boxes[m.index as usize]);
+        ps.ids_now.push(PRIM | m.index as u32);
+    }
+    ps.boxes_next.resize(n, Aabb::empty());
+    ps.ids_next.resize(n, 0);
+    ps.merge.resize(n, 0);
+    let bvh = &mut ps.bvh;
+    bvh.nodes.resize(2 * n - 1, Bvh2Node::default());
+    let mut insert = bvh.nodes.len();
+    let mut count = n;
+    let mut depth = 0;
+    while count > 1 {
+        let (now, ids) = (&ps.boxes_now[..count], &ps.ids_now[..count]);
+        let merge = &mut ps.merge[..count];
+        // Each cluster's choice of neighbour: -1 the one before, 1 the one after,
+        // whichever makes the smaller box (obvhs's `calculate_costs`).
+        let mut last_cost = f32::INFINITY;
+        for (i, m) in merge[..count - 1].iter_mut().enumerate() {
+            let cost = now[i].union(&now[i + 1]).half_area();
+            *m = if last_cost < cost { -1 } else { 1 };
+            last_cost = cost;
+        }
+        merge[count - 1] = -1;
+        // Two clusters that chose each other are merged; the rest go on as they are.
+        let mut next = 0;
+        for index in 0..count {
+            let best = index.wrapping_add_signed(isize::from(merge[index]));
+            if best.wrapping_add_signed(isize::from(merge[best])) != index {
+                ps.boxes_next[next] = now[index];
+                ps.ids_next[next] = ids[index];
+                next += 1;
+            } else if best < index {
+                insert -= 2;
+                bvh.nodes[insert] = cluster_node(&now[index], ids[index]);
+                bvh.nodes[insert + 1] = cluster_node(&now[best], ids[best]);
+                ps.boxes_next[next] = now[index].union(&now[best]);
+                ps.ids_next[next] = insert as u32;
+                next += 1;
+            }
+        }
+        std::mem::swap(&mut ps.boxes_now, &mut ps.boxes_next);
+        std::mem::swap(&mut ps.ids_now, &mut ps.ids_next);
+        count = next;
+        depth += 1;
+    }
+    debug_assert_eq!(insert, 1);
+    bvh.nodes[0] = cluster_node(&ps.boxes_now[0], ps.ids_now[0]);
+    finish_bvh2(bvh, n, depth);
+}
+
+/// The binary tree's node for a cluster.
+#[inline(always)]
+fn cluster_node(aabb: &Aabb, id: u32) -> Bvh2Node {
+    if id & PRIM != 0 {
+        Bvh2Node::new(*aabb, 1, id & !PRIM)
+    } else {
+        Bvh2Node::new(*aabb, 0, id)
+    }
+}
+
+/// The rest of the binary tree's fields as obvhs's builder leaves them after `depth`
+/// merge passes over `n` primitives (whose indices are their positions).
+fn finish_bvh2(bvh: &mut Bvh2, n: usize, depth: usize) {
+    bvh.primitive_indices.clear();
+    bvh.primitive_indices.extend(0..n as u32);
+    bvh.primitive_indices_freelist.clear();
+    bvh.primitives_to_nodes.clear();
+    bvh.parents.clear();
+    bvh.children_are_ordered_after_parents = true;
+    bvh.max_depth = DEFAULT_MAX_STACK_DEPTH.max(depth + 1);
+    bvh.uses_spatial_splits = false;
+}
+
+/// The Morton codes of `ps.boxes`' centres (scaled to the boxes' joint box, as obvhs
+/// scales them) in `ps.sorted`, in increasing order: where the codes all differ by a
+/// radix sort (any sort gives their one order), else by obvhs's own sort, which puts
+/// equal codes in an order of its own.
+fn morton_order(ps: &mut PartScratch) {
+    let mut total = Aabb::empty();
+    for b in &ps.boxes {
+        total.extend(b.min);
+        total.extend(b.max);
+    }
+    let scale = 1.0 / total.diagonal().as_dvec3();
+    let offset = -total.min.as_dvec3() * scale;
+    ps.sorted.clear();
+    ps.sorted
+        .extend(ps.boxes.iter().enumerate().map(|(i, b)| Morton {
+            code: morton_encode_u64_unorm(b.center().as_dvec3() * scale + offset),
+            index: i as u64,
+        }));
+    // Up to `HASHED` codes the test for equal ones is cheaper than a radix sort done
+    // for nothing (models have equal codes); beyond, its table no longer fits in the
+    // cache, and the sorted codes are looked at instead.
+    if ps.sorted.len() <= HASHED {
+        if has_equal_codes(&ps.sorted, &mut ps.seen) {
+            ps.sorted.par_sort_unstable_by_key(|m| m.code);
+        } else {
+            radix_sort(&mut ps.sorted, &mut ps.room);
+        }
+        return;
+    }
+    ps.first.clear();
+    ps.first.extend_from_slice(&ps.sorted);
+    radix_sort(&mut ps.sorted, &mut ps.room);
+    if ps.sorted.windows(2).any(|w| w[0].code == w[1].code) {
+        std::mem::swap(&mut ps.sorted, &mut ps.first);
+        ps.sorted.par_sort_unstable_by_key(|m| m.code);
+    }
+}
+
+/// The most codes whose equal ones [`morton_order`] looks for in a table.
+const HASHED: usize = 1 << 16;
+
+/// An empty slot of [`has_equal_codes`]'s table (Morton codes have 63 bits).
+const NO_CODE: u64 = u64::MAX;
+
+/// Whether two of `codes` are equal: a set of the codes with open addressing in
+/// `table`, at most half full.
+fn has_equal_codes(codes: &[Morton], table: &mut Vec<u64>) -> bool {
+    let bits = (2 * codes.len())
+        .next_power_of_two()
+        .trailing_zeros()
+        .max(4);
+    table.clear();
+    table.resize(1 << bits, NO_CODE);
+    let mask = (1usize << bits) - 1;
+    for m in codes {
+        debug_assert_ne!(m.code, NO_CODE);
+        let mut slot = (m.code.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize;
+        loop {
+            match table[slot] {
+                NO_CODE => {
+                    table[slot] = m.code;
+                    break;
+                }
+                c if c == m.code => return true,
+                _ => slot = (slot + 1) & mask,
+            }
+        }
+    }
+    false
+}
+
+/// Bits of a radix sort digit: six passes cover the 63 bits of a code.
+const DIGIT: u32 = 11;
+
+/// Sorts `keys` by code with `tmp` as room: least significant digit first, skipping
+/// the digits that all codes share.
+fn radix_sort(keys: &mut Vec<Morton>, tmp: &mut Vec<Morton>) {
+    const BUCKETS: usize = 1 << DIGIT;
+    const PASSES: usize = 64usize.div_ceil(DIGIT as usize);
+    let n = keys.len();
+    let digit = |code: u64, d: usize| (code >> (DIGIT as usize * d)) as usize & (BUCKETS - 1);
+    let mut counts = vec![[0u32; BUCKETS]; PASSES];
+    for m in keys.iter() {
+        for (d, c) in counts.iter_mut().enumerate() {
+            c[digit(m.code, d)] += 1;
+        }
+    }
+    tmp.resize(n, Morton::default());
+    for (d, c) in counts.iter_mut().enumerate() {
+        if c.iter().any(|&k| k as usize == n) {
+            continue;
+        }
+        let mut sum = 0;
+        for k in c.iter_mut() {
+            (*k, sum) = (sum, sum + *k);
+        }
+        for m in keys.iter() {
+            let b = digit(m.code, d);
+            tmp[c[b] as usize] = *m;
+            c[b] += 1;
+        }
+        std::mem::swap(keys, tmp);
+    }
+}
+
+/// obvhs's own builder, for settings that [`ploc`] does not reproduce.
+fn ploc_obvhs(ps: &mut PartScratch, params: &BvhBuildParams) {
+    let n = ps.boxes.len();
+    let mut indices = std::mem::take(&mut ps.bvh.primitive_indices);
+    indices.clear();
+    indices.extend(0..n as u32);
+    PlocBuilder::with_capacity(n).build_with_bvh(
+        &mut ps.bvh,
+        params.ploc_search_distance,
+        &ps.boxes,
+        indices,
+        params.sort_precision,
+        params.search_depth_threshold,
+    );
+}
+
 #[cfg(test)]
 mod tests {
-    use super::ordered_bits;
+    use super::*;
+    use crate::triangle::RtTri;
+    use konstrukt_math::glam::Vec3;
+
+    /// Random triangles (a few of them copies, whose Morton codes tie) and the
+    /// standard parts' triangles (whose codes tie where faces share a centre).
+    fn meshes() -> Vec<Vec<Aabb>> {
+        let mut s = 777u32;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s as f32 / u32::MAX as f32
+        };
+        let mut out = Vec::new();
+        for (n, copies) in [
+            (1, false),
+            (2, false),
+            (3, true),
+            (40, false),
+            (900, true),
+            (5000, false),
+            // Past the table of `has_equal_codes`.
+            (HASHED + 10, false),
+            (HASHED + 10, true),
+        ] {
+            let mut boxes: Vec<Aabb> = (0..n)
+                .map(|_| {
+                    let c = Vec3::new(rnd(), rnd(), rnd()) * 10.0;
+                    let d = |r: &mut dyn FnMut() -> f32| Vec3::new(r(), r(), r()) * 0.5;
+                    RtTri::new(c, c + d(&mut rnd), c + d(&mut rnd)).aabb()
+                })
+                .collect();
+            if copies {
+                boxes.push(boxes[0]);
+                boxes.push(boxes[n / 2]);
+            }
+            out.push(boxes);
+        }
+        for part in [
+            konstrukt_mesh::StandardPart::Cube,
+            konstrukt_mesh::StandardPart::Sphere,
+            konstrukt_mesh::StandardPart::Cone,
+        ] {
+            let m = part.generate();
+            out.push(
+                (0..m.triangle_count())
+                    .map(|k| {
+                        let [a, b, c] = m.triangle(k);
+                        RtTri::new(a, b, c).aabb()
+                    })
+                    .collect(),
+            );
+        }
+        out
+    }
+
+    /// Oracle: obvhs's PLOC builder, node for node (every field, floats as bits),
+    /// on inputs with and without equal Morton codes, with one set of buffers kept
+    /// across all of them (larger and smaller inputs in turn) and with fresh ones.
+    #[test]
+    fn ploc_equals_obvhs() {
+        let params = BvhBuildParams::very_fast_build();
+        let mut kept = PartScratch::default();
+        let mut ties = 0;
+        for boxes in meshes().iter().chain(meshes().iter().rev()) {
+            let want = PlocBuilder::with_capacity(boxes.len()).build(
+                params.ploc_search_distance,
+                boxes,
+                (0..boxes.len() as u32).collect(),
+                params.sort_precision,
+                params.search_depth_threshold,
+            );
+            let mut fresh = PartScratch::default();
+            for ps in [&mut kept, &mut fresh] {
+                ps.boxes.clear();
+                ps.boxes.extend_from_slice(boxes);
+                ploc(ps, &params);
+                let got = &ps.bvh;
+                assert_eq!(got.nodes.len(), want.nodes.len());
+                for (i, (a, b)) in got.nodes.iter().zip(&want.nodes).enumerate() {
+                    let bits = |n: &Bvh2Node| {
+                        let (lo, hi) = (n.aabb.min.to_array(), n.aabb.max.to_array());
+                        (
+                            lo.map(f32::to_bits),
+                            hi.map(f32::to_bits),
+                            n.prim_count,
+                            n.first_index,
+                        )
+                    };
+                    assert_eq!(bits(a), bits(b), "node {i} of {}", boxes.len());
+                    assert_eq!((a.meta1, a.meta2), (b.meta1, b.meta2));
+                }
+                assert_eq!(got.primitive_indices, want.primitive_indices);
+                assert_eq!(got.max_depth, want.max_depth);
+                assert_eq!(
+                    got.children_are_ordered_after_parents,
+                    want.children_are_ordered_after_parents
+                );
+                assert!(got.parents.is_empty() && got.primitives_to_nodes.is_empty());
+            }
+            let mut seen = Vec::new();
+            let codes: Vec<Morton> = kept.sorted.clone();
+            ties += usize::from(has_equal_codes(&codes, &mut seen));
+        }
+        assert!(ties > 0, "some inputs take obvhs's sort");
+    }
+
+    /// The radix sort against the standard library's stable sort, and the test for
+    /// equal codes against a sorted copy.
+    #[test]
+    fn radix_sort_and_equal_codes() {
+        let mut s = 4242u64;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        let mut tmp = Vec::new();
+        let mut seen = Vec::new();
+        for (n, mask) in [
+            (0usize, u64::MAX >> 1),
+            (1, 7),
+            (50, 7),
+            (3000, u64::MAX >> 1),
+            (3000, 0xffff),
+            (20_000, (1 << 40) - 1),
+        ] {
+            let keys: Vec<Morton> = (0..n)
+                .map(|i| Morton {
+                    code: rnd() & mask,
+                    index: i as u64,
+                })
+                .collect();
+            let mut want = keys.clone();
+            want.sort_by_key(|m| m.code);
+            let mut got = keys.clone();
+            radix_sort(&mut got, &mut tmp);
+            let pairs = |v: &[Morton]| v.iter().map(|m| (m.code, m.index)).collect::<Vec<_>>();
+            assert_eq!(pairs(&got), pairs(&want), "{n} codes under {mask:x}");
+            let equal = want.windows(2).any(|w| w[0].code == w[1].code);
+            assert_eq!(
+                has_equal_codes(&keys, &mut seen),
+                equal,
+                "{n} codes under {mask:x}"
+            );
+        }
+    }
 
     #[test]
     fn ordered_bits_keep_the_order_of_floats() {

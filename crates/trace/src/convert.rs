@@ -121,7 +121,13 @@ fn fill(tree: &Tree, span: Span<'_>, max_prims_per_leaf: u32) -> Costs {
     match tree {
         Tree::Part(bvh2) => {
             lay_out(bvh2, span.aabbs, span.links, span.base);
-            choose(span.aabbs, span.links, span.choices, max_prims_per_leaf)
+            choose_split(
+                span.aabbs,
+                span.links,
+                span.choices,
+                span.base,
+                max_prims_per_leaf,
+            )
         }
         Tree::Split(aabb, left, right) => {
             let Span {
@@ -205,9 +211,9 @@ fn lay_out(bvh2: &Bvh2, aabbs: &mut [Aabb], links: &mut [u32], base: u32) {
 /// node for node.
 pub(crate) fn tree_to_cwbvh(tree: &Tree, max_prims_per_leaf: u32, bufs: &mut FlatBuffers) -> CwBvh {
     assert!((1..=3).contains(&max_prims_per_leaf));
-    let (nodes, _) = tree_size(tree);
+    let (nodes, prims) = tree_size(tree);
     let flat = Flat::new(tree, nodes, max_prims_per_leaf, bufs);
-    let out = emit_tree(&flat, 0);
+    let out = emit_tree(&flat, 0, (prims / PAR_EMIT_TASKS).max(PAR_EMIT));
     CwBvh {
         nodes: out.nodes,
         primitive_indices: out.prims,
@@ -230,6 +236,52 @@ fn tree_size(tree: &Tree) -> (usize, usize) {
             (a.0 + b.0 + 1, a.1 + b.1)
         }
     }
+}
+
+/// Below this many positions a subtree's cost table is filled on one thread.
+const PAR_CHOOSE: usize = 4096;
+
+/// [`choose`] over the laid-out subtree whose first position is `base`, with the
+/// two subtrees of a large one's root done in parallel (each is a run of positions,
+/// the right one's choices before the left one's): the same table.
+fn choose_split(
+    aabbs: &[Aabb],
+    links: &[u32],
+    choices: &mut [[Choice; 7]],
+    base: u32,
+    max_prims_per_leaf: u32,
+) -> Costs {
+    let n = aabbs.len();
+    if n < PAR_CHOOSE || links[0] & LEAF != 0 {
+        return choose(aabbs, links, choices, max_prims_per_leaf);
+    }
+    let r = (links[0] - base) as usize;
+    assert!(r > 1 && r < n, "the right child follows the left subtree");
+    let (choices, root_choice) = choices.split_at_mut(n - 1);
+    let (r_choices, l_choices) = choices.split_at_mut(n - r);
+    let (left, right) = rayon::join(
+        || {
+            choose_split(
+                &aabbs[1..r],
+                &links[1..r],
+                l_choices,
+                base + 1,
+                max_prims_per_leaf,
+            )
+        },
+        || {
+            choose_split(
+                &aabbs[r..],
+                &links[r..],
+                r_choices,
+                links[0],
+                max_prims_per_leaf,
+            )
+        },
+    );
+    let (costs, choice) = decide(aabbs[0].half_area(), left, right, max_prims_per_leaf);
+    root_choice[0] = choice;
+    costs
 }
 
 /// The cost table of the CWBVH paper over one laid-out part, swept from its last
@@ -267,6 +319,82 @@ fn choose(
     stack[0]
 }
 
+/// The best split of each budget `i + 1` between two children with costs `left` and
+/// `right`: its cost and the left child's share `k` (the first of equal minima,
+/// `INVALID` where no split is below infinity).
+///
+/// obvhs's loop runs each search from the previous budget's cost, a chain of 28
+/// dependent additions and comparisons a node; this finds each budget's split on its
+/// own (the earlier budget's cost is taken only afterwards, in [`decide`]), with the
+/// same outcome: a split is taken where it is strictly cheaper, the first of equal
+/// ones. Where one child's costs are all equal (a leaf's always are) and the other's
+/// never rise with the budget (the cost model makes them so; NaN aside), the best
+/// splits follow without the search: float addition keeps the order of its operands.
+#[inline(always)]
+fn best_splits(left: &[f32; 7], right: &[f32; 7]) -> ([f32; 7], [u8; 7]) {
+    let flat = |c: &[f32; 7]| c.iter().all(|&x| x == c[0]);
+    let falling = |c: &[f32; 7]| c.windows(2).all(|w| w[0] >= w[1]);
+    // Budget `i + 1` splits as `(k, i - 1 - k)` for `k < i`, budget 1 as `(k, 6 - k)`;
+    // a cost that is not below infinity is no split.
+    let split = |c: f32, k: u8| {
+        if c < f32::INFINITY {
+            (c, k)
+        } else {
+            (f32::INFINITY, INVALID)
+        }
+    };
+    let mut m = [f32::INFINITY; 7];
+    let mut best = [INVALID; 7];
+    if flat(left) && falling(right) {
+        // Every share costs at least the one that gives the right child the most.
+        (m[0], best[0]) = split(left[0] + right[6], 0);
+        for i in 1..7 {
+            (m[i], best[i]) = split(left[0] + right[i - 1], 0);
+        }
+        return (m, best);
+    }
+    if flat(right) && falling(left) {
+        // The costs fall with the left child's share: the cheapest is the largest
+        // share allowed, first reached at the start of its run of equal costs.
+        let c: [f32; 7] = std::array::from_fn(|k| left[k] + right[0]);
+        let mut first = [0u8; 7];
+        for k in 1..7 {
+            first[k] = if c[k] < c[k - 1] {
+                k as u8
+            } else {
+                first[k - 1]
+            };
+        }
+        (m[0], best[0]) = split(c[6], first[6]);
+        for i in 1..7 {
+            (m[i], best[i]) = split(c[i - 1], first[i - 1]);
+        }
+        return (m, best);
+    }
+    search_splits(left, right)
+}
+
+/// [`best_splits`] by trying every share, each budget's in increasing order.
+fn search_splits(left: &[f32; 7], right: &[f32; 7]) -> ([f32; 7], [u8; 7]) {
+    let mut m = [f32::INFINITY; 7];
+    let mut best = [INVALID; 7];
+    for k in 0..7 {
+        let c = left[k] + right[6 - k];
+        let better = c < m[0];
+        m[0] = if better { c } else { m[0] };
+        best[0] = if better { k as u8 } else { best[0] };
+    }
+    for i in 1..7 {
+        for k in 0..i {
+            let c = left[k] + right[i - k - 1];
+            let better = c < m[i];
+            m[i] = if better { c } else { m[i] };
+            best[i] = if better { k as u8 } else { best[i] };
+        }
+    }
+    (m, best)
+}
+
 /// The choices of an inner node from its children's costs: obvhs's
 /// `calculate_cost_impl`, the same arithmetic in the same order.
 #[inline(always)]
@@ -284,28 +412,7 @@ fn decide(
     } else {
         f32::INFINITY
     };
-    // The best split of each budget `i + 1` between the children, as the left
-    // child's share `k` (the first of equal minima), found for every budget on
-    // its own: obvhs's loop runs each search from the previous budget's cost, a
-    // chain of 28 dependent additions and comparisons a node; this takes the
-    // earlier budget's cost only afterwards, with the same outcome (a split is
-    // taken where it is strictly cheaper, the first of equal ones).
-    let mut m = [f32::INFINITY; 7];
-    let mut best = [INVALID; 7];
-    for k in 0..7 {
-        let c = left[k] + right[6 - k];
-        let better = c < m[0];
-        m[0] = if better { c } else { m[0] };
-        best[0] = if better { k as u8 } else { best[0] };
-    }
-    for i in 1..7 {
-        for k in 0..i {
-            let c = left[k] + right[i - k - 1];
-            let better = c < m[i];
-            m[i] = if better { c } else { m[i] };
-            best[i] = if better { k as u8 } else { best[i] };
-        }
-    }
+    let (m, best) = best_splits(&left, &right);
     let cost_internal = m[0] + half_area;
     (choice[0].kind, cost[0]) = if cost_leaf < cost_internal {
         (Kind::Leaf, cost_leaf)
@@ -334,7 +441,10 @@ fn decide(
 }
 
 /// Below this many primitives a subtree's wide nodes are emitted on one thread.
-const PAR_EMIT: u32 = 16_384;
+const PAR_EMIT: usize = 4096;
+/// Also below this fraction (one in so many) of the tree's primitives: enough tasks
+/// for the threads, few levels of joining (each copies the nodes below it).
+const PAR_EMIT_TASKS: usize = 16;
 
 /// The wide nodes and primitives of a subtree in obvhs's order (see [`Emitter`]), its
 /// root first, with child and primitive indices counted from the start of each list.
@@ -344,22 +454,19 @@ struct Emitted {
 }
 
 /// The wide subtree over position `p`: as [`Emitter::emit`] writes it, with the
-/// subtrees of a large one's internal children emitted in parallel and joined in
+/// subtrees of one of `serial_below` primitives or more emitted in parallel and joined in
 /// order (each subtree's nodes but its root, and its primitives, are a run of
 /// obvhs's lists, so joining only shifts their indices).
-fn emit_tree(flat: &Flat, p: u32) -> Emitted {
+fn emit_tree(flat: &Flat, p: u32, serial_below: usize) -> Emitted {
     let prims = flat.prims_under(p) as usize;
+    let serial = prims < serial_below;
     let mut top = Emitter {
         flat,
-        nodes: Vec::with_capacity(if prims < PAR_EMIT as usize {
-            prims / 2 + 1
-        } else {
-            9
-        }),
+        nodes: Vec::with_capacity(if serial { prims / 2 + 1 } else { 9 }),
         primitive_indices: Vec::with_capacity(prims),
     };
     top.nodes.push(CwBvhNode::default());
-    if prims < PAR_EMIT as usize {
+    if serial {
         top.emit(0, p);
         return Emitted {
             nodes: top.nodes,
@@ -369,7 +476,7 @@ fn emit_tree(flat: &Flat, p: u32) -> Emitted {
     let (internal, count) = top.node(0, p);
     let subs: Vec<Emitted> = internal[..count]
         .par_iter()
-        .map(|&child| emit_tree(flat, child))
+        .map(|&child| emit_tree(flat, child, serial_below))
         .collect();
     let Emitter {
         mut nodes,
@@ -564,6 +671,48 @@ mod tests {
             && x.child_max_z == y.child_max_z
     }
 
+    /// Oracle: the search over every share, on cost arrays as the cost model makes
+    /// them (never rising with the budget, some flat, some infinite) and others.
+    #[test]
+    fn best_splits_equal_the_search() {
+        let mut s = 99u32;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s
+        };
+        let mut arrays: Vec<[f32; 7]> = vec![[1.5; 7], [f32::INFINITY; 7], [0.0; 7]];
+        for _ in 0..400 {
+            // Falling, with runs of equal values and values that tie when added.
+            let mut c = [0f32; 7];
+            let mut x = (rnd() % 64) as f32 * 0.25 + 1e-3 * (rnd() % 7) as f32;
+            for v in c.iter_mut() {
+                *v = x;
+                if rnd() % 3 != 0 {
+                    x -= (rnd() % 4) as f32 * 0.125;
+                    x = x.max(0.0);
+                }
+            }
+            if rnd() % 5 == 0 {
+                c[0] = f32::INFINITY;
+            }
+            arrays.push(c);
+            // And not falling: the search must be taken.
+            arrays.push(std::array::from_fn(|_| (rnd() % 16) as f32 * 0.5));
+        }
+        for l in &arrays {
+            for r in arrays.iter().step_by(7) {
+                let (a, b) = (best_splits(l, r), search_splits(l, r));
+                assert_eq!(a.1, b.1, "{l:?} {r:?}");
+                assert_eq!(a.0.map(f32::to_bits), b.0.map(f32::to_bits), "{l:?} {r:?}");
+                let (a, b) = (best_splits(r, l), search_splits(r, l));
+                assert_eq!(a.1, b.1, "{r:?} {l:?}");
+                assert_eq!(a.0.map(f32::to_bits), b.0.map(f32::to_bits), "{r:?} {l:?}");
+            }
+        }
+    }
+
     /// Oracle: obvhs's converter, on meshes of every size from one triangle up, with
     /// and without reinsertion (which scatters the binary nodes), at every leaf size.
     #[test]
@@ -592,7 +741,8 @@ mod tests {
             s ^= s << 5;
             s as f32 / u32::MAX as f32
         };
-        for n in [1usize, 2, 3, 5, 17, 1000] {
+        // 6000 triangles: cost tables and wide nodes of large subtrees in parallel.
+        for n in [1usize, 2, 3, 5, 17, 1000, 6000] {
             let mut tris = Vec::new();
             for _ in 0..n {
                 let c = Vec3::new(rnd(), rnd(), rnd()) * 10.0;
