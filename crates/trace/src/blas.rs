@@ -46,7 +46,7 @@ pub struct MeshBvh {
 pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::very_fast_build();
 
 /// The fewest triangles a rayon task of the build's per-triangle passes takes.
-const PAR_MIN: usize = 4096;
+const PAR_MIN: usize = 16_384;
 
 /// The precomputed triangle with the corners of `indices` in `mesh`.
 #[inline(always)]

@@ -239,7 +239,7 @@ fn tree_size(tree: &Tree) -> (usize, usize) {
 }
 
 /// Below this many positions a subtree's cost table is filled on one thread.
-const PAR_CHOOSE: usize = 4096;
+const PAR_CHOOSE: usize = 1 << 16;
 
 /// [`choose`] over the laid-out subtree whose first position is `base`, with the
 /// two subtrees of a large one's root done in parallel (each is a run of positions,
@@ -441,10 +441,10 @@ fn decide(
 }
 
 /// Below this many primitives a subtree's wide nodes are emitted on one thread.
-const PAR_EMIT: usize = 4096;
+const PAR_EMIT: usize = 32_768;
 /// Also below this fraction (one in so many) of the tree's primitives: enough tasks
 /// for the threads, few levels of joining (each copies the nodes below it).
-const PAR_EMIT_TASKS: usize = 16;
+const PAR_EMIT_TASKS: usize = 8;
 
 /// The wide nodes and primitives of a subtree in obvhs's order (see [`Emitter`]), its
 /// root first, with child and primitive indices counted from the start of each list.
