@@ -41,8 +41,8 @@ pub struct MeshBvh {
 /// shortest search radius, 1% reinsertion, leaves of up to 3 triangles). With the
 /// "fast" and "medium" presets obvhs built in 2–3× Embree's MEDIUM time and traced within
 /// the run-to-run noise of this one with the AVX2 kernel's nearest-first traversal;
-/// with our conversion and the parts of `build.rs` this one builds in about 0.7–0.95×
-/// Embree's time (docs/PERFORMANCE.md has the measurements).
+/// with our PLOC, our conversion and the parts of `build.rs` this one builds in less
+/// than Embree's time (docs/PERFORMANCE.md has the measurements).
 pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::very_fast_build();
 
 /// The fewest triangles a rayon task of the build's per-triangle passes takes.

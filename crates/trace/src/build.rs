@@ -1,5 +1,5 @@
 //! The bottom level's build: a large mesh's triangles split into a few parts at the
-//! median of their centres, each part built by obvhs's PLOC (with reinsertion) as its
+//! median of their centres, each part built by PLOC (with obvhs's reinsertion) as its
 //! own rayon task, the parts joined under binary nodes and the whole made into one
 //! CWBVH by [`crate::convert`].
 //!
@@ -7,6 +7,11 @@
 //! conversion is serial at any size, so on two cores one mesh kept one core busy. The
 //! parts are fixed by the mesh alone (the same split on any number of threads), so the
 //! BVH, and with it every picture, is the same on one core or many.
+//!
+//! The PLOC of the settings in use ([`crate::BUILD_PARAMS`]) is done here, node for
+//! node as obvhs does it (tested against its builder) but over smaller records and
+//! with a radix sort; other settings go to obvhs's builder. The working buffers of a
+//! build are kept for the next ([`Scratch`]).
 
 use crate::convert::FlatBuffers;
 use obvhs::BvhBuildParams;
@@ -81,7 +86,7 @@ struct PartScratch {
     first: Vec<Morton>,
     /// The set of codes seen, to find equal ones.
     seen: Vec<u64>,
-    /// PLOC's clusters of this pass and of the next: boxes and [`Cluster`] ids.
+    /// PLOC's clusters of this pass and of the next: boxes and ids (see [`PRIM`]).
     boxes_now: Vec<Aabb>,
     ids_now: Vec<u32>,
     boxes_next: Vec<Aabb>,
@@ -233,7 +238,7 @@ struct Morton {
     index: u64,
 }
 
-/// Marks a [`Cluster`] id as a primitive (a leaf); without it the id is the position
+/// Marks a PLOC cluster's id as a primitive (a leaf); without it the id is the position
 /// of the cluster's first child in the binary tree's nodes.
 const PRIM: u32 = 1 << 31;
 

@@ -1,7 +1,8 @@
 //! The binary BVH made into obvhs's compressed 8-wide BVH: on a single PLOC part the
 //! same nodes, bit for bit, as obvhs's `bvh2_to_cwbvh` without child ordering, in
 //! fewer and more local passes; on a tree built in parts (`build.rs`) the parts' cost
-//! tables are filled in parallel.
+//! tables are filled in parallel, as are those of a large part's subtrees and the wide
+//! nodes of large subtrees.
 //!
 //! obvhs's converter recurses over the binary tree three times (the cost table, the
 //! children of each wide node, the primitives of each leaf) and keeps a 56-byte cost
@@ -489,16 +490,22 @@ fn emit_tree(flat: &Flat, p: u32, serial_below: usize) -> Emitted {
         // Index `r >= 1` of the subtree's nodes lands at `nodes.len() + r - 1`.
         let node_shift = nodes.len() as u32 - 1;
         let prim_shift = prims.len() as u32;
-        let shift = |&n: &CwBvhNode| CwBvhNode {
-            child_base_idx: n.child_base_idx + node_shift,
-            primitive_base_idx: n.primitive_base_idx + prim_shift,
-            ..n
-        };
-        nodes[1 + i] = shift(&sub.nodes[0]);
-        nodes.extend(sub.nodes[1..].iter().map(shift));
+        let (root, below) = sub.nodes.split_first().expect("a subtree has a root");
+        nodes[1 + i] = shifted(root, node_shift, prim_shift);
+        nodes.extend(below.iter().map(|n| shifted(n, node_shift, prim_shift)));
         prims.extend_from_slice(&sub.prims);
     }
     Emitted { nodes, prims }
+}
+
+/// `node` with its child and primitive indices moved on by `nodes` and `prims`.
+#[inline(always)]
+fn shifted(node: &CwBvhNode, nodes: u32, prims: u32) -> CwBvhNode {
+    CwBvhNode {
+        child_base_idx: node.child_base_idx + nodes,
+        primitive_base_idx: node.primitive_base_idx + prims,
+        ..*node
+    }
 }
 
 /// The wide nodes, written in obvhs's order: a node's internal children next to each
