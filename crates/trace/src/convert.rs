@@ -748,8 +748,8 @@ mod tests {
             s ^= s << 5;
             s as f32 / u32::MAX as f32
         };
-        // 6000 triangles: cost tables and wide nodes of large subtrees in parallel.
-        for n in [1usize, 2, 3, 5, 17, 1000, 6000] {
+        // 40,000 triangles: cost tables and wide nodes of large subtrees in parallel.
+        for n in [1usize, 2, 3, 5, 17, 1000, 40_000] {
             let mut tris = Vec::new();
             for _ in 0..n {
                 let c = Vec3::new(rnd(), rnd(), rnd()) * 10.0;
