@@ -14,6 +14,7 @@
 //! build are kept for the next ([`Scratch`]).
 
 use crate::convert::FlatBuffers;
+use konstrukt_math::glam::Vec3A;
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
@@ -350,6 +351,11 @@ fn morton_order(ps: &mut PartScratch) {
         total.extend(b.min);
         total.extend(b.max);
     }
+    if ps.boxes.len() >= OBVHS_PARALLEL_START {
+        // obvhs's parallel start folds its chunks' boxes, which begin as the origin,
+        // into the total box: the same scale for the same codes.
+        total.extend(Vec3A::ZERO);
+    }
     let scale = 1.0 / total.diagonal().as_dvec3();
     let offset = -total.min.as_dvec3() * scale;
     ps.sorted.clear();
@@ -377,6 +383,9 @@ fn morton_order(ps: &mut PartScratch) {
         ps.sorted.par_sort_unstable_by_key(|m| m.code);
     }
 }
+
+/// From this many primitives obvhs's PLOC starts in parallel (`min_parallel`).
+const OBVHS_PARALLEL_START: usize = 500_000;
 
 /// The most codes whose equal ones [`morton_order`] looks for in a table.
 const HASHED: usize = 1 << 16;
@@ -485,9 +494,10 @@ mod tests {
             (40, false),
             (900, true),
             (5000, false),
-            // Past the table of `has_equal_codes`.
+            // Past the table of `has_equal_codes`, and past obvhs's parallel start.
             (HASHED + 10, false),
             (HASHED + 10, true),
+            (OBVHS_PARALLEL_START, false),
         ] {
             let mut boxes: Vec<Aabb> = (0..n)
                 .map(|_| {
