@@ -1,13 +1,14 @@
 //! The bottom level: one compressed wide BVH per distinct mesh, in object space.
 
+use crate::build::Scratch;
 use crate::kernel::{self, Kernel, KernelJob};
 use crate::triangle::RtTri;
 use konstrukt_math::glam::{UVec2, Vec2, Vec3, Vec3A};
 use konstrukt_mesh::{Mesh, Paint};
 use obvhs::BvhBuildParams;
-use obvhs::aabb::Aabb;
 use obvhs::cwbvh::CwBvh;
 use obvhs::ray::Ray;
+use rayon::prelude::*;
 use std::sync::Arc;
 
 /// What shading needs to know about a point on a mesh, in object space.
@@ -40,9 +41,30 @@ pub struct MeshBvh {
 /// shortest search radius, 1% reinsertion, leaves of up to 3 triangles). With the
 /// "fast" and "medium" presets obvhs built in 2–3× Embree's MEDIUM time and traced within
 /// the run-to-run noise of this one with the AVX2 kernel's nearest-first traversal;
-/// with our conversion and the parts of `build.rs` this one builds in about 0.7–0.95×
-/// Embree's time (docs/PERFORMANCE.md has the measurements).
+/// with our PLOC, our conversion and the parts of `build.rs` this one builds in less
+/// than Embree's time (docs/PERFORMANCE.md has the measurements).
 pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::very_fast_build();
+
+/// The fewest triangles a rayon task of the build's per-triangle passes takes.
+const PAR_MIN: usize = 16_384;
+
+/// The precomputed triangle with the corners of `indices` in `mesh`.
+#[inline(always)]
+fn triangle_of(mesh: &Mesh, &[a, b, c]: &[u32; 3]) -> RtTri {
+    let p = |i: u32| mesh.positions[i as usize];
+    RtTri::new(p(a), p(b), p(c))
+}
+
+/// The CWBVH of a mesh with triangles (at least one) built in `scratch`'s buffers:
+/// in parts (`build.rs`), without the octant ordering of children.
+fn cwbvh_in(mesh: &Mesh, params: &BvhBuildParams, leaf: u32, scratch: &mut Scratch) -> CwBvh {
+    mesh.indices
+        .par_iter()
+        .with_min_len(PAR_MIN)
+        .map(|t| triangle_of(mesh, t).aabb())
+        .collect_into_vec(&mut scratch.boxes);
+    scratch.build_cwbvh(params, leaf)
+}
 
 impl MeshBvh {
     /// Builds the BVH of `mesh` (in parallel on the current rayon pool).
@@ -56,19 +78,11 @@ impl MeshBvh {
             mesh.is_consistent(),
             "mesh indices and attributes must agree"
         );
-        let input: Vec<RtTri> = mesh
-            .indices
-            .iter()
-            .map(|&[a, b, c]| {
-                let p = |i: u32| mesh.positions[i as usize];
-                RtTri::new(p(a), p(b), p(c))
-            })
-            .collect();
         let translucent_faces = mesh
             .face_colors
             .iter()
             .any(|p| matches!(p, Paint::Fixed(c) if c.alpha < 1.0));
-        if input.is_empty() {
+        if mesh.indices.is_empty() {
             return Self {
                 bvh: CwBvh::default(),
                 tris: Vec::new(),
@@ -82,15 +96,20 @@ impl MeshBvh {
         // glass count every crossing, so each triangle must appear once.
         params.pre_split = false;
         let leaf = params.max_prims_per_leaf.clamp(1, 3);
+        let tri = |t: &[u32; 3]| triangle_of(&mesh, t);
         let bvh = if kernel::orders_children_per_ray() {
             // The AVX2 kernel orders children by distance per ray, so the conversion's
             // ordering pass for octant traversal (a third of its time) is skipped, and
-            // large meshes are built in parts in parallel (see `build.rs`).
-            let boxes: Vec<Aabb> = input.iter().map(RtTri::aabb).collect();
-            crate::convert::tree_to_cwbvh(&crate::build::build(&boxes, &params), leaf)
+            // large meshes are built in parts in parallel (see `build.rs`), in buffers
+            // kept from the last build.
+            let mut scratch = Scratch::take();
+            let bvh = cwbvh_in(&mesh, &params, leaf, &mut scratch);
+            scratch.give_back();
+            bvh
         } else {
             // obvhs's `build_cwbvh`, children ordered for the baseline kernel's octant
             // traversal.
+            let input: Vec<RtTri> = mesh.indices.iter().map(tri).collect();
             let mut bvh2 = obvhs::ploc::PlocBuilder::with_capacity(input.len()).build(
                 params.ploc_search_distance,
                 &input,
@@ -105,20 +124,18 @@ impl MeshBvh {
             );
             obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, true, false)
         };
+        // The triangles in BVH order, computed again from the corners (the same bits
+        // as the boxes' triangles), and their vertex indices.
+        let order = || bvh.primitive_indices.par_iter().with_min_len(PAR_MIN);
+        let tris: Vec<RtTri> = order().map(|&i| tri(&mesh.indices[i as usize])).collect();
+        let indices = order().map(|&i| mesh.indices[i as usize]).collect();
         // obvhs's own checks (bounds, every node and primitive reached, depth < 32),
         // as its builder runs them in debug builds.
         #[cfg(debug_assertions)]
-        bvh.validate(&input, false);
-        let tris = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| input[i as usize])
-            .collect();
-        let indices = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| mesh.indices[i as usize])
-            .collect();
+        {
+            let input: Vec<RtTri> = mesh.indices.iter().map(tri).collect();
+            bvh.validate(&input, false);
+        }
         Self {
             bvh,
             tris,
@@ -277,6 +294,26 @@ impl MeshBvh {
         }
     }
 
+    /// A hash of the BVH's nodes (their floats as bits), its primitive order and its
+    /// box: equal for two builds that made the same tree, so a change to the build can
+    /// be checked to keep it (the `build` example prints it).
+    pub fn layout_digest(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::hash::DefaultHasher::new();
+        for n in &self.bvh.nodes {
+            n.p.to_array().map(f32::to_bits).hash(&mut h);
+            (n.e, n.imask, n.child_base_idx, n.primitive_base_idx).hash(&mut h);
+            (n.child_meta, n.child_min_x, n.child_max_x).hash(&mut h);
+            (n.child_min_y, n.child_max_y, n.child_min_z, n.child_max_z).hash(&mut h);
+        }
+        self.bvh.primitive_indices.hash(&mut h);
+        let b = self.bounds();
+        [b.min, b.max]
+            .map(|v| v.to_array().map(f32::to_bits))
+            .hash(&mut h);
+        h.finish()
+    }
+
     /// The BVH's nodes (for tests of the node kernels).
     #[cfg(test)]
     pub(crate) fn nodes(&self) -> &[obvhs::cwbvh::node::CwBvhNode] {
@@ -410,6 +447,56 @@ mod tests {
         let (a, b) = (on(1), on(3));
         assert!(a.nodes() == b.nodes(), "the nodes differ");
         assert_eq!(a.bvh.primitive_indices, b.bvh.primitive_indices);
+    }
+
+    /// Buffers kept from builds of other meshes, larger and smaller, give the tree
+    /// that fresh ones give.
+    #[test]
+    fn kept_buffers_give_the_tree_of_fresh_ones() {
+        let params = BUILD_PARAMS;
+        let mut grid = Mesh::default();
+        let one = konstrukt_mesh::uv_sphere(1.0, 60, 60);
+        for i in 0..6 {
+            let offset = Vec3::new(i as f32 * 2.5, 0.0, 0.0);
+            let base = grid.positions.len() as u32;
+            grid.positions
+                .extend(one.positions.iter().map(|p| *p + offset));
+            grid.normals.extend_from_slice(&one.normals);
+            grid.indices
+                .extend(one.indices.iter().map(|t| t.map(|k| k + base)));
+        }
+        assert!(
+            grid.triangle_count() > 2 * crate::build::MIN_PART,
+            "two parts at least"
+        );
+        let meshes = [grid, StandardPart::Cone.generate(), one];
+        let digest = |b: &CwBvh| {
+            let bvh = MeshBvh {
+                bvh: b.clone(),
+                // One triangle, so that the digest takes in the box.
+                tris: vec![RtTri::default()],
+                indices: Vec::new(),
+                mesh: Arc::new(Mesh::default()),
+                translucent_faces: false,
+            };
+            bvh.layout_digest()
+        };
+        let fresh: Vec<u64> = meshes
+            .iter()
+            .map(|m| digest(&cwbvh_in(m, &params, 3, &mut Scratch::default())))
+            .collect();
+        let mut kept = Scratch::default();
+        for round in 0..2 {
+            for (m, want) in meshes.iter().zip(&fresh).rev() {
+                let got = digest(&cwbvh_in(m, &params, 3, &mut kept));
+                assert_eq!(
+                    got,
+                    *want,
+                    "round {round}, {} triangles",
+                    m.triangle_count()
+                );
+            }
+        }
     }
 
     #[test]

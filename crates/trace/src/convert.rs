@@ -1,7 +1,8 @@
 //! The binary BVH made into obvhs's compressed 8-wide BVH: on a single PLOC part the
 //! same nodes, bit for bit, as obvhs's `bvh2_to_cwbvh` without child ordering, in
 //! fewer and more local passes; on a tree built in parts (`build.rs`) the parts' cost
-//! tables are filled in parallel.
+//! tables are filled in parallel, as are those of a large part's subtrees and the wide
+//! nodes of large subtrees.
 //!
 //! obvhs's converter recurses over the binary tree three times (the cost table, the
 //! children of each wide node, the primitives of each leaf) and keeps a 56-byte cost
@@ -18,6 +19,7 @@ use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::node::CwBvhNode;
+use rayon::prelude::*;
 
 /// obvhs's cost of a primitive relative to a node in the CWBVH paper's cost model.
 const PRIM_COST: f32 = 0.3;
@@ -45,15 +47,23 @@ enum Kind {
     Distribute,
 }
 
+/// The buffers of a [`Flat`], kept between builds (see [`crate::build::Scratch`]).
+#[derive(Default)]
+pub(crate) struct FlatBuffers {
+    aabbs: Vec<Aabb>,
+    links: Vec<u32>,
+    choices: Vec<[Choice; 7]>,
+}
+
 /// The binary tree in depth-first order: node `p`'s left child is `p + 1`, and a
 /// subtree is a run of positions. `choices` runs backwards: position `p`'s are at
 /// `len - 1 - p`, so a subtree's are a run too.
-struct Flat {
-    aabbs: Vec<Aabb>,
+struct Flat<'a> {
+    aabbs: &'a [Aabb],
     /// For an inner node the position of its right child; for a leaf `LEAF` with its
     /// primitive index.
-    links: Vec<u32>,
-    choices: Vec<[Choice; 7]>,
+    links: &'a [u32],
+    choices: &'a [[Choice; 7]],
 }
 
 /// One subtree's share of a [`Flat`]: its runs of positions and of choices, and the
@@ -68,30 +78,42 @@ struct Span<'a> {
 /// A finished subtree's costs for each budget and its number of primitives.
 type Costs = ([f32; 7], u32);
 
-impl Flat {
-    /// Lays out `tree` (of `nodes` binary nodes) and fills in the cost model's choices;
-    /// the parts of a split tree in parallel.
-    fn new(tree: &Tree, nodes: usize, max_prims_per_leaf: u32) -> Self {
-        let mut aabbs = vec![Aabb::empty(); nodes];
-        let mut links = vec![0u32; nodes];
-        let mut choices = vec![[Choice::default(); 7]; nodes];
+impl<'a> Flat<'a> {
+    /// Lays out `tree` (of `nodes` binary nodes) in `bufs` and fills in the cost
+    /// model's choices; the parts of a split tree in parallel.
+    fn new(tree: &Tree, nodes: usize, max_prims_per_leaf: u32, bufs: &'a mut FlatBuffers) -> Self {
+        // `fill` writes every position (`lay_out` checks that it reaches each node
+        // once), so what an earlier build left in kept buffers is never read.
+        bufs.aabbs.resize(nodes, Aabb::empty());
+        bufs.links.resize(nodes, 0);
+        bufs.choices.resize(nodes, [Choice::default(); 7]);
         let span = Span {
-            aabbs: &mut aabbs,
-            links: &mut links,
-            choices: &mut choices,
+            aabbs: &mut bufs.aabbs,
+            links: &mut bufs.links,
+            choices: &mut bufs.choices,
             base: 0,
         };
         fill(tree, span, max_prims_per_leaf);
         Self {
-            aabbs,
-            links,
-            choices,
+            aabbs: &bufs.aabbs,
+            links: &bufs.links,
+            choices: &bufs.choices,
         }
     }
 
     #[inline(always)]
     fn is_leaf(&self, p: u32) -> bool {
         self.links[p as usize] & LEAF != 0
+    }
+
+    /// The number of primitives under position `p`: its subtree runs from `p` to its
+    /// rightmost leaf.
+    fn prims_under(&self, p: u32) -> u32 {
+        let mut q = p;
+        while !self.is_leaf(q) {
+            q = self.links[q as usize];
+        }
+        (q - p) / 2 + 1
     }
 }
 
@@ -100,7 +122,13 @@ fn fill(tree: &Tree, span: Span<'_>, max_prims_per_leaf: u32) -> Costs {
     match tree {
         Tree::Part(bvh2) => {
             lay_out(bvh2, span.aabbs, span.links, span.base);
-            choose(span.aabbs, span.links, span.choices, max_prims_per_leaf)
+            choose_split(
+                span.aabbs,
+                span.links,
+                span.choices,
+                span.base,
+                max_prims_per_leaf,
+            )
         }
         Tree::Split(aabb, left, right) => {
             let Span {
@@ -179,22 +207,17 @@ fn lay_out(bvh2: &Bvh2, aabbs: &mut [Aabb], links: &mut [u32], base: u32) {
 }
 
 /// The CWBVH of `tree` (leaves of one primitive, as PLOC builds them) with at most
-/// `max_prims_per_leaf` (1..=3) primitives a wide leaf. On a single part this is
-/// obvhs's `bvh2_to_cwbvh(bvh2, max_prims_per_leaf, false, false)`, node for node.
-pub(crate) fn tree_to_cwbvh(tree: &Tree, max_prims_per_leaf: u32) -> CwBvh {
+/// `max_prims_per_leaf` (1..=3) primitives a wide leaf, laid out in `bufs`. On a
+/// single part this is obvhs's `bvh2_to_cwbvh(bvh2, max_prims_per_leaf, false, false)`,
+/// node for node.
+pub(crate) fn tree_to_cwbvh(tree: &Tree, max_prims_per_leaf: u32, bufs: &mut FlatBuffers) -> CwBvh {
     assert!((1..=3).contains(&max_prims_per_leaf));
     let (nodes, prims) = tree_size(tree);
-    let flat = Flat::new(tree, nodes, max_prims_per_leaf);
-    let mut out = Emitter {
-        flat: &flat,
-        nodes: Vec::with_capacity(prims / 2 + 1),
-        primitive_indices: Vec::with_capacity(prims),
-    };
-    out.nodes.push(CwBvhNode::default());
-    out.emit(0, 0);
+    let flat = Flat::new(tree, nodes, max_prims_per_leaf, bufs);
+    let out = emit_tree(&flat, 0, (prims / PAR_EMIT_TASKS).max(PAR_EMIT));
     CwBvh {
         nodes: out.nodes,
-        primitive_indices: out.primitive_indices,
+        primitive_indices: out.prims,
         total_aabb: tree.aabb(),
         exact_node_aabbs: None,
         uses_spatial_splits: false,
@@ -214,6 +237,52 @@ fn tree_size(tree: &Tree) -> (usize, usize) {
             (a.0 + b.0 + 1, a.1 + b.1)
         }
     }
+}
+
+/// Below this many positions a subtree's cost table is filled on one thread.
+const PAR_CHOOSE: usize = 1 << 16;
+
+/// [`choose`] over the laid-out subtree whose first position is `base`, with the
+/// two subtrees of a large one's root done in parallel (each is a run of positions,
+/// the right one's choices before the left one's): the same table.
+fn choose_split(
+    aabbs: &[Aabb],
+    links: &[u32],
+    choices: &mut [[Choice; 7]],
+    base: u32,
+    max_prims_per_leaf: u32,
+) -> Costs {
+    let n = aabbs.len();
+    if n < PAR_CHOOSE || links[0] & LEAF != 0 {
+        return choose(aabbs, links, choices, max_prims_per_leaf);
+    }
+    let r = (links[0] - base) as usize;
+    assert!(r > 1 && r < n, "the right child follows the left subtree");
+    let (choices, root_choice) = choices.split_at_mut(n - 1);
+    let (r_choices, l_choices) = choices.split_at_mut(n - r);
+    let (left, right) = rayon::join(
+        || {
+            choose_split(
+                &aabbs[1..r],
+                &links[1..r],
+                l_choices,
+                base + 1,
+                max_prims_per_leaf,
+            )
+        },
+        || {
+            choose_split(
+                &aabbs[r..],
+                &links[r..],
+                r_choices,
+                links[0],
+                max_prims_per_leaf,
+            )
+        },
+    );
+    let (costs, choice) = decide(aabbs[0].half_area(), left, right, max_prims_per_leaf);
+    root_choice[0] = choice;
+    costs
 }
 
 /// The cost table of the CWBVH paper over one laid-out part, swept from its last
@@ -251,6 +320,82 @@ fn choose(
     stack[0]
 }
 
+/// The best split of each budget `i + 1` between two children with costs `left` and
+/// `right`: its cost and the left child's share `k` (the first of equal minima,
+/// `INVALID` where no split is below infinity).
+///
+/// obvhs's loop runs each search from the previous budget's cost, a chain of 28
+/// dependent additions and comparisons a node; this finds each budget's split on its
+/// own (the earlier budget's cost is taken only afterwards, in [`decide`]), with the
+/// same outcome: a split is taken where it is strictly cheaper, the first of equal
+/// ones. Where one child's costs are all equal (a leaf's always are) and the other's
+/// never rise with the budget (the cost model makes them so; NaN aside), the best
+/// splits follow without the search: float addition keeps the order of its operands.
+#[inline(always)]
+fn best_splits(left: &[f32; 7], right: &[f32; 7]) -> ([f32; 7], [u8; 7]) {
+    let flat = |c: &[f32; 7]| c.iter().all(|&x| x == c[0]);
+    let falling = |c: &[f32; 7]| c.windows(2).all(|w| w[0] >= w[1]);
+    // Budget `i + 1` splits as `(k, i - 1 - k)` for `k < i`, budget 1 as `(k, 6 - k)`;
+    // a cost that is not below infinity is no split.
+    let split = |c: f32, k: u8| {
+        if c < f32::INFINITY {
+            (c, k)
+        } else {
+            (f32::INFINITY, INVALID)
+        }
+    };
+    let mut m = [f32::INFINITY; 7];
+    let mut best = [INVALID; 7];
+    if flat(left) && falling(right) {
+        // Every share costs at least the one that gives the right child the most.
+        (m[0], best[0]) = split(left[0] + right[6], 0);
+        for i in 1..7 {
+            (m[i], best[i]) = split(left[0] + right[i - 1], 0);
+        }
+        return (m, best);
+    }
+    if flat(right) && falling(left) {
+        // The costs fall with the left child's share: the cheapest is the largest
+        // share allowed, first reached at the start of its run of equal costs.
+        let c: [f32; 7] = std::array::from_fn(|k| left[k] + right[0]);
+        let mut first = [0u8; 7];
+        for k in 1..7 {
+            first[k] = if c[k] < c[k - 1] {
+                k as u8
+            } else {
+                first[k - 1]
+            };
+        }
+        (m[0], best[0]) = split(c[6], first[6]);
+        for i in 1..7 {
+            (m[i], best[i]) = split(c[i - 1], first[i - 1]);
+        }
+        return (m, best);
+    }
+    search_splits(left, right)
+}
+
+/// [`best_splits`] by trying every share, each budget's in increasing order.
+fn search_splits(left: &[f32; 7], right: &[f32; 7]) -> ([f32; 7], [u8; 7]) {
+    let mut m = [f32::INFINITY; 7];
+    let mut best = [INVALID; 7];
+    for k in 0..7 {
+        let c = left[k] + right[6 - k];
+        let better = c < m[0];
+        m[0] = if better { c } else { m[0] };
+        best[0] = if better { k as u8 } else { best[0] };
+    }
+    for i in 1..7 {
+        for k in 0..i {
+            let c = left[k] + right[i - k - 1];
+            let better = c < m[i];
+            m[i] = if better { c } else { m[i] };
+            best[i] = if better { k as u8 } else { best[i] };
+        }
+    }
+    (m, best)
+}
+
 /// The choices of an inner node from its children's costs: obvhs's
 /// `calculate_cost_impl`, the same arithmetic in the same order.
 #[inline(always)]
@@ -268,28 +413,7 @@ fn decide(
     } else {
         f32::INFINITY
     };
-    // The best split of each budget `i + 1` between the children, as the left
-    // child's share `k` (the first of equal minima), found for every budget on
-    // its own: obvhs's loop runs each search from the previous budget's cost, a
-    // chain of 28 dependent additions and comparisons a node; this takes the
-    // earlier budget's cost only afterwards, with the same outcome (a split is
-    // taken where it is strictly cheaper, the first of equal ones).
-    let mut m = [f32::INFINITY; 7];
-    let mut best = [INVALID; 7];
-    for k in 0..7 {
-        let c = left[k] + right[6 - k];
-        let better = c < m[0];
-        m[0] = if better { c } else { m[0] };
-        best[0] = if better { k as u8 } else { best[0] };
-    }
-    for i in 1..7 {
-        for k in 0..i {
-            let c = left[k] + right[i - k - 1];
-            let better = c < m[i];
-            m[i] = if better { c } else { m[i] };
-            best[i] = if better { k as u8 } else { best[i] };
-        }
-    }
+    let (m, best) = best_splits(&left, &right);
     let cost_internal = m[0] + half_area;
     (choice[0].kind, cost[0]) = if cost_leaf < cost_internal {
         (Kind::Leaf, cost_leaf)
@@ -317,10 +441,77 @@ fn decide(
     ((cost, num), choice)
 }
 
+/// Below this many primitives a subtree's wide nodes are emitted on one thread.
+const PAR_EMIT: usize = 32_768;
+/// Also below this fraction (one in so many) of the tree's primitives: enough tasks
+/// for the threads, few levels of joining (each copies the nodes below it).
+const PAR_EMIT_TASKS: usize = 8;
+
+/// The wide nodes and primitives of a subtree in obvhs's order (see [`Emitter`]), its
+/// root first, with child and primitive indices counted from the start of each list.
+struct Emitted {
+    nodes: Vec<CwBvhNode>,
+    prims: Vec<u32>,
+}
+
+/// The wide subtree over position `p`: as [`Emitter::emit`] writes it, with the
+/// subtrees of one of `serial_below` primitives or more emitted in parallel and joined in
+/// order (each subtree's nodes but its root, and its primitives, are a run of
+/// obvhs's lists, so joining only shifts their indices).
+fn emit_tree(flat: &Flat, p: u32, serial_below: usize) -> Emitted {
+    let prims = flat.prims_under(p) as usize;
+    let serial = prims < serial_below;
+    let mut top = Emitter {
+        flat,
+        nodes: Vec::with_capacity(if serial { prims / 2 + 1 } else { 9 }),
+        primitive_indices: Vec::with_capacity(prims),
+    };
+    top.nodes.push(CwBvhNode::default());
+    if serial {
+        top.emit(0, p);
+        return Emitted {
+            nodes: top.nodes,
+            prims: top.primitive_indices,
+        };
+    }
+    let (internal, count) = top.node(0, p);
+    let subs: Vec<Emitted> = internal[..count]
+        .par_iter()
+        .map(|&child| emit_tree(flat, child, serial_below))
+        .collect();
+    let Emitter {
+        mut nodes,
+        primitive_indices: mut prims,
+        ..
+    } = top;
+    debug_assert_eq!(nodes.len(), 1 + count);
+    nodes.reserve(subs.iter().map(|s| s.nodes.len() - 1).sum());
+    for (i, sub) in subs.iter().enumerate() {
+        // Index `r >= 1` of the subtree's nodes lands at `nodes.len() + r - 1`.
+        let node_shift = nodes.len() as u32 - 1;
+        let prim_shift = prims.len() as u32;
+        let (root, below) = sub.nodes.split_first().expect("a subtree has a root");
+        nodes[1 + i] = shifted(root, node_shift, prim_shift);
+        nodes.extend(below.iter().map(|n| shifted(n, node_shift, prim_shift)));
+        prims.extend_from_slice(&sub.prims);
+    }
+    Emitted { nodes, prims }
+}
+
+/// `node` with its child and primitive indices moved on by `nodes` and `prims`.
+#[inline(always)]
+fn shifted(node: &CwBvhNode, nodes: u32, prims: u32) -> CwBvhNode {
+    CwBvhNode {
+        child_base_idx: node.child_base_idx + nodes,
+        primitive_base_idx: node.primitive_base_idx + prims,
+        ..*node
+    }
+}
+
 /// The wide nodes, written in obvhs's order: a node's internal children next to each
 /// other, each subtree depth-first in child order.
 struct Emitter<'a> {
-    flat: &'a Flat,
+    flat: &'a Flat<'a>,
     nodes: Vec<CwBvhNode>,
     primitive_indices: Vec<u32>,
 }
@@ -328,6 +519,16 @@ struct Emitter<'a> {
 impl Emitter<'_> {
     /// obvhs's `convert_to_cwbvh_impl` for the wide node `wide` over position `p`.
     fn emit(&mut self, wide: usize, p: u32) {
+        let (internal, count) = self.node(wide, p);
+        let base = self.nodes[wide].child_base_idx as usize;
+        for (offset, &child) in internal[..count].iter().enumerate() {
+            self.emit(base + offset, child);
+        }
+    }
+
+    /// Writes the wide node `wide` over position `p`, appends its leaves' primitives
+    /// and room for its internal children, and returns their positions in order.
+    fn node(&mut self, wide: usize, p: u32) -> ([u32; 8], usize) {
         let aabb = self.flat.aabbs[p as usize];
         let mut node = self.nodes[wide];
         let node_p = aabb.min;
@@ -348,7 +549,8 @@ impl Emitter<'_> {
         node.imask = 0;
         node.primitive_base_idx = self.primitive_indices.len() as u32;
         node.child_base_idx = self.nodes.len() as u32;
-        let mut internal = 0;
+        let mut internal = [0u32; 8];
+        let mut n_internal = 0;
         let mut prims = 0u32;
         for (i, &child) in children.iter().enumerate() {
             if child == u32::MAX {
@@ -370,7 +572,8 @@ impl Emitter<'_> {
             if self.choice(child, 0).kind == Kind::Internal {
                 node.imask |= 1 << i;
                 node.child_meta[i] = (24 + i as u8) | 0b0010_0000;
-                internal += 1;
+                internal[n_internal] = child;
+                n_internal += 1;
             } else {
                 let n = self.leaf_primitives(child);
                 debug_assert!((1..=3).contains(&n));
@@ -383,17 +586,10 @@ impl Emitter<'_> {
                 prims += n;
             }
         }
-        let base = node.child_base_idx;
         self.nodes
-            .resize(self.nodes.len() + internal, CwBvhNode::default());
+            .resize(self.nodes.len() + n_internal, CwBvhNode::default());
         self.nodes[wide] = node;
-        let mut offset = 0;
-        for (i, &child) in children.iter().enumerate() {
-            if child != u32::MAX && node.imask & (1 << i) != 0 {
-                self.emit((base + offset) as usize, child);
-                offset += 1;
-            }
-        }
+        (internal, n_internal)
     }
 
     /// The choice at position `p` for `budget + 1` slots.
@@ -482,6 +678,48 @@ mod tests {
             && x.child_max_z == y.child_max_z
     }
 
+    /// Oracle: the search over every share, on cost arrays as the cost model makes
+    /// them (never rising with the budget, some flat, some infinite) and others.
+    #[test]
+    fn best_splits_equal_the_search() {
+        let mut s = 99u32;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s
+        };
+        let mut arrays: Vec<[f32; 7]> = vec![[1.5; 7], [f32::INFINITY; 7], [0.0; 7]];
+        for _ in 0..400 {
+            // Falling, with runs of equal values and values that tie when added.
+            let mut c = [0f32; 7];
+            let mut x = (rnd() % 64) as f32 * 0.25 + 1e-3 * (rnd() % 7) as f32;
+            for v in c.iter_mut() {
+                *v = x;
+                if rnd() % 3 != 0 {
+                    x -= (rnd() % 4) as f32 * 0.125;
+                    x = x.max(0.0);
+                }
+            }
+            if rnd() % 5 == 0 {
+                c[0] = f32::INFINITY;
+            }
+            arrays.push(c);
+            // And not falling: the search must be taken.
+            arrays.push(std::array::from_fn(|_| (rnd() % 16) as f32 * 0.5));
+        }
+        for l in &arrays {
+            for r in arrays.iter().step_by(7) {
+                let (a, b) = (best_splits(l, r), search_splits(l, r));
+                assert_eq!(a.1, b.1, "{l:?} {r:?}");
+                assert_eq!(a.0.map(f32::to_bits), b.0.map(f32::to_bits), "{l:?} {r:?}");
+                let (a, b) = (best_splits(r, l), search_splits(r, l));
+                assert_eq!(a.1, b.1, "{r:?} {l:?}");
+                assert_eq!(a.0.map(f32::to_bits), b.0.map(f32::to_bits), "{r:?} {l:?}");
+            }
+        }
+    }
+
     /// Oracle: obvhs's converter, on meshes of every size from one triangle up, with
     /// and without reinsertion (which scatters the binary nodes), at every leaf size.
     #[test]
@@ -510,7 +748,8 @@ mod tests {
             s ^= s << 5;
             s as f32 / u32::MAX as f32
         };
-        for n in [1usize, 2, 3, 5, 17, 1000] {
+        // 40,000 triangles: cost tables and wide nodes of large subtrees in parallel.
+        for n in [1usize, 2, 3, 5, 17, 1000, 40_000] {
             let mut tris = Vec::new();
             for _ in 0..n {
                 let c = Vec3::new(rnd(), rnd(), rnd()) * 10.0;
@@ -520,14 +759,16 @@ mod tests {
             tris.push(tris[0]);
             meshes.push(tris);
         }
+        // One set of buffers for all, as kept between builds.
+        let mut bufs = FlatBuffers::default();
         for tris in &meshes {
             for reinsert in [false, true] {
                 let bvh2 = bvh2_of(tris, reinsert);
                 for leaf in 1..=3 {
                     let want =
                         obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, false, false);
-                    let tree = Tree::Part(bvh2.clone());
-                    same(&tree_to_cwbvh(&tree, leaf), &want);
+                    let tree = Tree::Part(&bvh2);
+                    same(&tree_to_cwbvh(&tree, leaf, &mut bufs), &want);
                 }
             }
         }
