@@ -35,6 +35,12 @@ const PAR_SPLIT: usize = 1 << 18;
 /// At most this many sets of buffers are kept for later builds (one for each build
 /// running at the same time, as the scene's parts are built).
 const MAX_KEPT: usize = 16;
+/// The most memory the kept sets may hold together, by [`Scratch::bytes`]' estimate:
+/// a set for a mesh of a million triangles, or many for the parts of a model.
+const MAX_KEPT_BYTES: usize = 512 << 20;
+/// About how much a set of buffers holds per triangle of the mesh it last built
+/// (measured on the benchmark's meshes).
+const BYTES_PER_TRIANGLE: usize = 400;
 
 /// A binary BVH made of parts, borrowing the parts' trees from a [`Scratch`].
 pub(crate) enum Tree<'a> {
@@ -63,8 +69,9 @@ impl Tree<'_> {
 /// first touch of a page cost as much as the work done on it, about a fifth of a
 /// build. Every buffer is overwritten before it is read (obvhs's builders are made
 /// for such reuse), so a kept set gives the same tree as a fresh one; what it costs
-/// is memory kept after the last build, at most [`MAX_KEPT`] sets of about 400 bytes
-/// a triangle of the largest mesh each set has built.
+/// is memory kept after the last build, at most [`MAX_KEPT`] sets of about
+/// [`BYTES_PER_TRIANGLE`] a triangle of the largest mesh each set has built, and no
+/// more than [`MAX_KEPT_BYTES`] in all (a set for a larger mesh is let go).
 #[derive(Default)]
 pub(crate) struct Scratch {
     /// The box of every triangle, in the mesh's order (filled by the caller).
@@ -97,6 +104,11 @@ struct PartScratch {
     bvh: Bvh2,
 }
 
+/// Whether a pool of `sets` sets holding `held` bytes keeps one more of `bytes`.
+fn keeps(sets: usize, held: usize, bytes: usize) -> bool {
+    sets < MAX_KEPT && held.saturating_add(bytes) <= MAX_KEPT_BYTES
+}
+
 /// The kept sets of buffers.
 static KEPT: Mutex<Vec<Scratch>> = Mutex::new(Vec::new());
 
@@ -107,12 +119,19 @@ impl Scratch {
         kept.pop().unwrap_or_default()
     }
 
-    /// Keeps these buffers for a later build.
+    /// Keeps these buffers for a later build, if the pool has room for them.
     pub(crate) fn give_back(self) {
         let mut kept = KEPT.lock().unwrap_or_else(|e| e.into_inner());
-        if kept.len() < MAX_KEPT {
+        let held: usize = kept.iter().map(Scratch::bytes).sum();
+        if keeps(kept.len(), held, self.bytes()) {
             kept.push(self);
         }
+    }
+
+    /// About how much memory the set holds: [`BYTES_PER_TRIANGLE`] for each triangle
+    /// its boxes have room for.
+    fn bytes(&self) -> usize {
+        self.boxes.capacity().saturating_mul(BYTES_PER_TRIANGLE)
     }
 
     /// The CWBVH over [`Self::boxes`] (at least one) with at most `max_prims_per_leaf`
@@ -472,6 +491,24 @@ fn ploc_obvhs(ps: &mut PartScratch, params: &BvhBuildParams) {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_pool_keeps_sets_only_while_they_fit() {
+        // Room by count and by memory; a set too large for what is left is let go,
+        // however few are kept, and a million triangles' set fits an empty pool.
+        assert!(keeps(0, 0, 1_000_000 * BYTES_PER_TRIANGLE));
+        assert!(keeps(MAX_KEPT - 1, 0, 1));
+        assert!(!keeps(MAX_KEPT, 0, 1));
+        assert!(!keeps(0, 0, MAX_KEPT_BYTES + 1));
+        assert!(keeps(1, MAX_KEPT_BYTES - 10, 10));
+        assert!(!keeps(1, MAX_KEPT_BYTES - 10, 11));
+        assert!(!keeps(1, usize::MAX, 1));
+        let set = Scratch {
+            boxes: Vec::with_capacity(1000),
+            ..Scratch::default()
+        };
+        assert_eq!(set.bytes(), set.boxes.capacity() * BYTES_PER_TRIANGLE);
+    }
+
     use super::*;
     use crate::triangle::RtTri;
     use konstrukt_math::glam::Vec3;
