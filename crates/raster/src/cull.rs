@@ -327,27 +327,29 @@ impl FrontFaces {
     /// [`Self::bound`] at one point `(x, y)` of the screen (in samples).
     #[cfg(test)]
     fn bound_at(&self, near: f32, x: f64, y: f64, reach: Reach) -> f64 {
-        let (across, any) = (reach.across as f64, reach.any as f64);
-        let mut z = near as f64;
-        for &[c, a, b] in &self.planes[..self.len] {
-            let pad = a.abs().max(b.abs()) * across + (a.abs() + b.abs()) * any;
-            z = z.max(c + a * x + b * y - pad - PLANE_MARGIN);
-        }
-        z
+        self.padded_max(near, reach, |_, _| (x, y))
     }
 
     /// A depth that anything drawn from inside the box with `reach` at a sample centre
     /// in the columns `x0..=x1` and rows `y0..=y1` is at or behind; at least `near`.
     #[inline]
     fn bound(&self, near: f32, [x0, x1]: [usize; 2], [y0, y1]: [usize; 2], reach: Reach) -> f64 {
-        let (across, any) = (reach.across as f64, reach.any as f64);
         let (x0, x1) = (x0 as f64 + 0.5, x1 as f64 + 0.5);
         let (y0, y1) = (y0 as f64 + 0.5, y1 as f64 + 0.5);
+        // An affine function's least value over a rectangle is at a corner.
+        self.padded_max(near, reach, |a, b| {
+            (if a > 0.0 { x0 } else { x1 }, if b > 0.0 { y0 } else { y1 })
+        })
+    }
+
+    /// The largest over the planes of each one's padded depth at the point
+    /// `at(a, b)` gives for its slopes, and at least `near`.
+    #[inline]
+    fn padded_max(&self, near: f32, reach: Reach, at: impl Fn(f64, f64) -> (f64, f64)) -> f64 {
+        let (across, any) = (reach.across as f64, reach.any as f64);
         let mut z = near as f64;
         for &[c, a, b] in &self.planes[..self.len] {
-            // An affine function's least value over a rectangle is at a corner.
-            let x = if a > 0.0 { x0 } else { x1 };
-            let y = if b > 0.0 { y0 } else { y1 };
+            let (x, y) = at(a, b);
             let pad = a.abs().max(b.abs()) * across + (a.abs() + b.abs()) * any;
             z = z.max(c + a * x + b * y - pad - PLANE_MARGIN);
         }
@@ -804,13 +806,14 @@ pub(crate) fn cull<'a>(
             any: LINE_REACH_SLACK,
         },
     };
-    // Per item, the eye in the mesh's frame (NaN where the transform cannot be
-    // inverted: no face is found facing it), for the boxes' depth planes.
+    // Per part, the eye in the mesh's frame, once (NaN where the transform cannot be
+    // inverted: no face faces it), for the occluders, the boxes' depth planes and the
+    // tubes.
     let eyes: Vec<Option<Vec3>> = items
         .par_iter()
         .map(|item| {
-            (culling.occlusion && item.slot.is_some())
-                .then(|| item.model.inverse().transform_point3(eye))
+            item.slot
+                .map(|_| item.model.inverse().transform_point3(eye))
         })
         .collect();
     let places: Vec<Place> = items
@@ -840,9 +843,7 @@ pub(crate) fn cull<'a>(
                     if let Some(slot) = item.slot {
                         // In the mesh's frame; NaN (no occluder) if the transform
                         // cannot be inverted.
-                        let eye = item
-                            .cull
-                            .then(|| item.model.inverse().transform_point3(eye));
+                        let eye = eyes[i].filter(|_| item.cull);
                         occluders(item, &shapes[slot].info.occluders, eye, vp, &mut out);
                     }
                 }
@@ -853,18 +854,19 @@ pub(crate) fn cull<'a>(
         Coarse::new(vp, &tris, store)
     });
     if let Some(coarse) = &coarse {
+        // A mesh with lines draws both.
+        let with_lines = Reach {
+            across: reach.lines.across,
+            any: reach.tris.any.max(reach.lines.any),
+        };
         let hidden: Vec<bool> = items
             .par_iter()
             .zip(&places)
             .zip(&keep)
             .map(|((item, place), &kept)| {
-                // A mesh with lines draws both.
                 let far = match item.line_count {
                     0 => reach.tris,
-                    _ => Reach {
-                        across: reach.lines.across,
-                        any: reach.tris.any.max(reach.lines.any),
-                    },
+                    _ => with_lines,
                 };
                 kept && !item.phantom
                     && matches!(place, Place::Inside(Some(sb)) if coarse.hides(sb, far))
@@ -900,9 +902,9 @@ pub(crate) fn cull<'a>(
             // opaque: not in a translucent part, nor in one with translucent faces.
             let opaque = item.alpha.is_none() && !item.glazed;
             let inner = (lod.filter(|v| v.skip_inner && opaque && !shape.inner.is_empty()))
-                .and_then(|view| {
+                .and_then(|_| {
                     // The walls hide a tube from an eye outside the mesh's box only.
-                    let eye = item.model.inverse().transform_point3(view.eye);
+                    let eye = eye_m?;
                     let outside = !shape.info.bounds.contains(eye);
                     let hidden: Vec<bool> = (shape.inner.iter())
                         .map(|s| outside && s.hidden_from(eye))
