@@ -422,12 +422,12 @@ mod tests {
 
     /// The same BVH on one thread and on three: the parts of a large mesh do not
     /// depend on the pool.
-    #[test]
-    fn build_does_not_depend_on_the_threads() {
+    /// `n` UV spheres of 60×60 segments, sphere `i` moved by `offset(i)`.
+    fn spheres(n: usize, offset: impl Fn(usize) -> Vec3) -> Mesh {
         let one = konstrukt_mesh::uv_sphere(1.0, 60, 60);
         let mut mesh = Mesh::default();
-        for i in 0..10 {
-            let offset = Vec3::new((i % 4) as f32, 0.0, (i / 4) as f32) * 2.5;
+        for i in 0..n {
+            let offset = offset(i);
             let base = mesh.positions.len() as u32;
             mesh.positions
                 .extend(one.positions.iter().map(|p| *p + offset));
@@ -435,6 +435,12 @@ mod tests {
             mesh.indices
                 .extend(one.indices.iter().map(|t| t.map(|k| k + base)));
         }
+        mesh
+    }
+
+    #[test]
+    fn build_does_not_depend_on_the_threads() {
+        let mesh = spheres(10, |i| Vec3::new((i % 4) as f32, 0.0, (i / 4) as f32) * 2.5);
         assert!(mesh.triangle_count() > 4 * crate::build::MIN_PART);
         let mesh = Arc::new(mesh);
         let on = |threads| {
@@ -454,22 +460,16 @@ mod tests {
     #[test]
     fn kept_buffers_give_the_tree_of_fresh_ones() {
         let params = BUILD_PARAMS;
-        let mut grid = Mesh::default();
-        let one = konstrukt_mesh::uv_sphere(1.0, 60, 60);
-        for i in 0..6 {
-            let offset = Vec3::new(i as f32 * 2.5, 0.0, 0.0);
-            let base = grid.positions.len() as u32;
-            grid.positions
-                .extend(one.positions.iter().map(|p| *p + offset));
-            grid.normals.extend_from_slice(&one.normals);
-            grid.indices
-                .extend(one.indices.iter().map(|t| t.map(|k| k + base)));
-        }
+        let grid = spheres(6, |i| Vec3::new(i as f32 * 2.5, 0.0, 0.0));
         assert!(
             grid.triangle_count() > 2 * crate::build::MIN_PART,
             "two parts at least"
         );
-        let meshes = [grid, StandardPart::Cone.generate(), one];
+        let meshes = [
+            grid,
+            StandardPart::Cone.generate(),
+            konstrukt_mesh::uv_sphere(1.0, 60, 60),
+        ];
         let digest = |b: &CwBvh| {
             let bvh = MeshBvh {
                 bvh: b.clone(),
