@@ -79,6 +79,8 @@ const LINE_REACH_SLACK: f32 = 1.0 / 16.0;
 const NEAR_FAR_TOLERANCE: f32 = 1.0e-5;
 /// Items per job of the coarse depth pass.
 const OCCLUDER_JOB: usize = 64;
+/// Items per job of the cutting of items into their pieces.
+const PIECES_JOB: usize = 64;
 
 /// Which kinds of culling the rasterizer does. All on by default
 /// ([`RenderSettings::new`]); each can be turned off, and with frustum and occlusion
@@ -935,17 +937,34 @@ pub(crate) fn cull<'a>(
         stats.clusters_culled += s.culled;
     }
 
-    let mut out = Vec::with_capacity(items.len());
-    for ((item, kept), plan) in items.drain(..).zip(keep).zip(plans) {
-        if !kept {
-            continue;
-        }
-        match (item.slot, plan) {
-            (Some(slot), Some(plan)) => pieces(item, &shapes[slot], &plan, &mut out, stats),
-            _ => out.push(item), // whole, its own mesh
-        }
+    // The items that stay, cut into their pieces: in jobs of consecutive items, joined
+    // in order.
+    let jobs: Vec<(Vec<Item<'a>>, RenderStats)> = (items.par_chunks(PIECES_JOB))
+        .zip(keep.par_chunks(PIECES_JOB))
+        .zip(plans.par_chunks(PIECES_JOB))
+        .map(|((items, keep), plans)| {
+            let mut out = Vec::with_capacity(2 * items.len());
+            let mut counts = RenderStats::default();
+            for ((item, &kept), plan) in items.iter().zip(keep).zip(plans) {
+                match (kept, item.slot, plan) {
+                    (false, ..) => {}
+                    (true, Some(slot), Some(plan)) => {
+                        pieces(item.clone(), &shapes[slot], plan, &mut out, &mut counts)
+                    }
+                    _ => out.push(item.clone()), // whole, its own mesh
+                }
+            }
+            (out, counts)
+        })
+        .collect();
+    items.clear();
+    items.reserve(jobs.iter().map(|(out, _)| out.len()).sum());
+    for (out, counts) in jobs {
+        items.extend(out);
+        stats.studs_low += counts.studs_low;
+        stats.studs_cap += counts.studs_cap;
+        stats.inner_skipped += counts.inner_skipped;
     }
-    *items = out;
     if let Some(c) = coarse {
         (store.depth, store.samples) = (c.depth, c.samples);
     }

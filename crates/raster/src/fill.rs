@@ -162,6 +162,14 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
     let alpha = paint.alpha.unwrap_or(1.0);
     let id = paint.id;
 
+    if !BLEND
+        && !TEX
+        && blocks_allowed()
+        && let Some(edges) = setup.block_edges()
+    {
+        opaque_block::<FLAT, TINT>(band, &setup, edges, &lo, &hi, &look, id);
+        return;
+    }
     let width = band.width;
     let y0 = band.y0;
     setup.spans(|r, first, last| {
@@ -288,9 +296,126 @@ struct RowPlanes {
     hi_dx: Vec4,
 }
 
-/// The hot loop of the design view and the benchmark: an opaque, untextured run of
-/// samples, four at a time in `Vec4` lanes (SSE2 on x86-64, scalar elsewhere). `kx` is
-/// the run's first column relative to the plane origin.
+#[cfg(test)]
+thread_local! {
+    /// Set by a test to draw every triangle by its runs ([`Setup::spans`]).
+    static NO_BLOCKS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether small triangles are filled by [`opaque_block`] (always, but in the test
+/// that compares it with the runs).
+#[inline(always)]
+fn blocks_allowed() -> bool {
+    #[cfg(test)]
+    return !NO_BLOCKS.get();
+    #[cfg(not(test))]
+    true
+}
+
+/// An opaque, untextured row's values four columns at a time: each lane's depth and
+/// colour at column offset `k` from the plane origin (`Vec4` lanes: SSE2 on x86-64,
+/// scalar elsewhere). [`opaque_span`] and [`opaque_block`] both take their samples'
+/// values from here, so a sample gets the same bytes whichever of them draws it.
+struct OpaqueLanes {
+    z: [Vec4; 2],
+    q: [Vec4; 2],
+    r: [Vec4; 2],
+    g: [Vec4; 2],
+    b: [Vec4; 2],
+    tint: [Vec4; 3],
+    flat: [u8; 4],
+}
+
+impl OpaqueLanes {
+    /// The lanes of the row `p` ([`RowPlanes`]) with the look `look`.
+    #[inline(always)]
+    fn new(p: &RowPlanes, look: &Look<'_>) -> Self {
+        let splat = Vec4::splat;
+        let flat = look.flat.map(quantize);
+        Self {
+            z: [splat(p.lo.x), splat(p.lo_dx.x)],
+            q: [splat(p.lo.y), splat(p.lo_dx.y)],
+            r: [splat(p.lo.z), splat(p.lo_dx.z)],
+            g: [splat(p.lo.w), splat(p.lo_dx.w)],
+            b: [splat(p.hi.x), splat(p.hi_dx.x)],
+            tint: look.tint.map(splat),
+            flat: [flat[0], flat[1], flat[2], 255],
+        }
+    }
+
+    /// The depths at column offsets `k`.
+    #[inline(always)]
+    fn depth(&self, k: Vec4) -> Vec4 {
+        self.z[0] + self.z[1] * k
+    }
+
+    /// The colours at column offsets `k`: the flat colour, or the perspective-correct
+    /// interpolated one (times the tint).
+    #[inline(always)]
+    fn colors<const FLAT: bool, const TINT: bool>(&self, k: Vec4) -> [[u8; 4]; 4] {
+        if FLAT {
+            return [self.flat; 4];
+        }
+        let mut w = [Vec4::ONE / (self.q[0] + self.q[1] * k); 3];
+        if TINT {
+            w = [
+                w[0] * self.tint[0],
+                w[1] * self.tint[1],
+                w[2] * self.tint[2],
+            ];
+        }
+        let r = quantize4((self.r[0] + self.r[1] * k) * w[0]);
+        let g = quantize4((self.g[0] + self.g[1] * k) * w[1]);
+        let b = quantize4((self.b[0] + self.b[1] * k) * w[2]);
+        [0, 1, 2, 3].map(|l| [r[l], g[l], b[l], 255])
+    }
+}
+
+/// The depths of `depth[at..]`, four of them; lanes past the buffer's end are
+/// `-∞`, so that no depth test passes there.
+#[inline(always)]
+fn load4(depth: &[f32], at: usize) -> Vec4 {
+    match depth.get(at..at + 4) {
+        Some(d) => Vec4::from_slice(d),
+        None => {
+            let mut d = [f32::NEG_INFINITY; 4];
+            for (x, &v) in d.iter_mut().zip(depth.get(at..).unwrap_or_default()) {
+                *x = v;
+            }
+            Vec4::from_array(d)
+        }
+    }
+}
+
+/// Writes the lanes of `mask` (bit `l` for lane `l`) from `at`: depth, colour, id.
+#[inline(always)]
+fn store4(
+    (depth, color, ids): (&mut [f32], &mut [[u8; 4]], &mut [u32]),
+    at: usize,
+    mask: u32,
+    z: Vec4,
+    px: &[[u8; 4]; 4],
+    id: u32,
+) {
+    let z = z.to_array();
+    if mask == 0b1111 {
+        depth[at..at + 4].copy_from_slice(&z);
+        color[at..at + 4].copy_from_slice(px);
+        ids[at..at + 4].fill(id);
+    } else {
+        for l in 0..4 {
+            if mask & (1 << l) != 0 {
+                depth[at + l] = z[l];
+                color[at + l] = px[l];
+                ids[at + l] = id;
+            }
+        }
+    }
+}
+
+/// The hot loop of the design view and the benchmark for larger triangles: an
+/// opaque, untextured run of samples, four at a time ([`OpaqueLanes`]). `kx` is the
+/// run's first column relative to the plane origin.
 #[inline]
 fn opaque_span<const FLAT: bool, const TINT: bool>(
     depth: &mut [f32],
@@ -302,65 +427,93 @@ fn opaque_span<const FLAT: bool, const TINT: bool>(
     id: u32,
 ) {
     let lanes = Vec4::new(0.0, 1.0, 2.0, 3.0);
-    let splat = Vec4::splat;
-    let (z0, dz) = (splat(p.lo.x), splat(p.lo_dx.x));
-    let (q0, dq) = (splat(p.lo.y), splat(p.lo_dx.y));
-    let (r0, dr) = (splat(p.lo.z), splat(p.lo_dx.z));
-    let (g0, dg) = (splat(p.lo.w), splat(p.lo_dx.w));
-    let (b0, db) = (splat(p.hi.x), splat(p.hi_dx.x));
-    let tint = look.tint.map(splat);
-    let flat = look.flat.map(quantize);
-    let flat = [flat[0], flat[1], flat[2], 255];
+    let row = OpaqueLanes::new(p, look);
     let n = depth.len();
     let mut j = 0;
     while j < n {
-        let m = (n - j).min(4);
-        let k = splat(kx + j as f32) + lanes;
-        let z = z0 + dz * k;
-        let old = if m == 4 {
-            Vec4::from_slice(&depth[j..j + 4])
-        } else {
-            // Lanes past the run never pass.
-            let mut d = [f32::NEG_INFINITY; 4];
-            for (l, x) in d.iter_mut().enumerate().take(m) {
-                *x = depth[j + l];
-            }
-            Vec4::from_array(d)
-        };
-        let mask = z.cmplt(old).bitmask();
+        let k = Vec4::splat(kx + j as f32) + lanes;
+        let z = row.depth(k);
+        // Lanes past the run are -∞ (`load4`): they fail the test.
+        let mask = z.cmplt(load4(depth, j)).bitmask();
         if mask != 0 {
-            let px = if FLAT {
-                [flat; 4]
-            } else {
-                let mut w = [Vec4::ONE / (q0 + dq * k); 3];
-                if TINT {
-                    w = [w[0] * tint[0], w[1] * tint[1], w[2] * tint[2]];
-                }
-                let r = quantize4((r0 + dr * k) * w[0]);
-                let g = quantize4((g0 + dg * k) * w[1]);
-                let b = quantize4((b0 + db * k) * w[2]);
-                [0, 1, 2, 3].map(|l| [r[l], g[l], b[l], 255])
-            };
-            let z = z.to_array();
-            if mask == 0b1111 {
-                depth[j..j + 4].copy_from_slice(&z);
-                color[j..j + 4].copy_from_slice(&px);
-                ids[j..j + 4].fill(id);
-            } else {
-                for l in 0..m {
-                    if mask & (1 << l) != 0 {
-                        depth[j + l] = z[l];
-                        color[j + l] = px[l];
-                        ids[j + l] = id;
-                    }
-                }
-            }
+            let px = row.colors::<FLAT, TINT>(k);
+            store4((&mut *depth, &mut *color, &mut *ids), j, mask, z, &px, id);
         }
         j += 4;
     }
 }
 
-/// [`quantize`] on four lanes.
+/// The fill of an opaque, untextured triangle at most [`BLOCK_COLS`](crate::setup::BLOCK_COLS) columns wide
+/// (most of a brick model's, a few samples each), from its edge functions in `i32`
+/// (`edges`, [`Setup::block_edges`]): each row of its columns is tested four samples
+/// at a time, coverage and depth together, with no search for the ends of the row's
+/// run. The samples covered are exactly those [`Setup::spans`] gives (the same
+/// integers, the same test), and each gets the values [`opaque_span`] gives it
+/// ([`OpaqueLanes`] at the same column offset), so the bytes are the same.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)] // reason: the fill loop's state, from one caller
+fn opaque_block<const FLAT: bool, const TINT: bool>(
+    band: &mut Band<'_>,
+    setup: &Setup,
+    edges: [[f32; 3]; 3],
+    lo: &Plane,
+    hi: &Plane,
+    look: &Look<'_>,
+    id: u32,
+) {
+    let [c0, c1] = setup.cols;
+    let [r0, r1] = setup.rows;
+    let ncols = (c1 - c0 + 1) as usize;
+    let lanes = Vec4::new(0.0, 1.0, 2.0, 3.0);
+    // Per edge, its values at the first four columns of the row (exact: every value
+    // and partial sum taken is an integer below 2^24, `block_edges`).
+    let mut at_row = edges.map(|[v, sx, _]| Vec4::splat(v) + lanes * sx);
+    let right = edges.map(|[_, sx, _]| Vec4::splat(4.0 * sx));
+    let down = edges.map(|[_, _, sy]| Vec4::splat(sy));
+    let buffers = (&mut *band.depth, &mut *band.color, &mut *band.ids);
+    for r in r0..=r1 {
+        let ky = (r - r0) as f32;
+        let p = RowPlanes {
+            lo: lo.at + lo.ddy * ky,
+            lo_dx: lo.ddx,
+            hi: hi.at + hi.ddy * ky,
+            hi_dx: hi.ddx,
+        };
+        let first = (r as usize - band.y0) * band.width + c0 as usize;
+        let mut e = at_row;
+        let mut row: Option<OpaqueLanes> = None;
+        for j in (0..ncols).step_by(4) {
+            // Inside where all three are >= 0, in the block's columns.
+            let zero = Vec4::ZERO;
+            let inside = (e[0].cmpge(zero) & e[1].cmpge(zero) & e[2].cmpge(zero)).bitmask()
+                & (0b1111 >> (4 - (ncols - j).min(4)));
+            if inside != 0 {
+                let row = row.get_or_insert_with(|| OpaqueLanes::new(&p, look));
+                let k = Vec4::splat(j as f32) + lanes;
+                let z = row.depth(k);
+                let mask = inside & z.cmplt(load4(buffers.0, first + j)).bitmask();
+                if mask != 0 {
+                    let px = row.colors::<FLAT, TINT>(k);
+                    store4(
+                        (&mut *buffers.0, &mut *buffers.1, &mut *buffers.2),
+                        first + j,
+                        mask,
+                        z,
+                        &px,
+                        id,
+                    );
+                }
+            }
+            if j + 4 < ncols {
+                e = [0, 1, 2].map(|i| e[i] + right[i]);
+            }
+        }
+        if r < r1 {
+            at_row = [0, 1, 2].map(|i| at_row[i] + down[i]);
+        }
+    }
+}
+
 #[inline(always)]
 fn quantize4(c: Vec4) -> [u8; 4] {
     let v = c.max(Vec4::ZERO).min(Vec4::ONE) * 255.0 + Vec4::splat(QUANTIZE_BIAS);
@@ -422,6 +575,7 @@ pub(crate) fn quantize(c: f32) -> u8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::viewport::to_fixed;
 
     #[test]
     fn quantisation_rounds_and_clamps() {
@@ -439,5 +593,94 @@ mod tests {
         }
         assert_eq!(quantize(f32::NAN), 0);
         assert_eq!(quantize(0.8 * (0.15 + 0.5)), 133); // 132.6
+    }
+
+    /// The oracle for [`opaque_block`]: random triangles, small and large, across the
+    /// band's edges and the frame's, drawn into one band with and without it, in every
+    /// opaque untextured variant, give the same colour, depth and id bytes.
+    #[test]
+    fn small_triangles_fill_as_their_runs_do() {
+        let mut seed = 0x2468_ace1u32;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed % 1_000_000) as f32 / 1_000_000.0
+        };
+        let (w, rows, y0) = (45usize, 32usize, 96usize);
+        let mut blocks = 0;
+        for round in 0..300 {
+            let tris: Vec<[ScreenVertex; 3]> = (0..40)
+                .map(|_| {
+                    let size = if next() < 0.8 { 9.0 } else { 60.0 };
+                    let (cx, cy) = (next() * 55.0 - 5.0, y0 as f32 + next() * 44.0 - 6.0);
+                    // Half the triangles have their corners on sample centres and
+                    // halves, so that samples lie exactly on edges (the fill rule).
+                    let on_grid = next() < 0.5;
+                    let at = |c: f32| match on_grid {
+                        true => (c * 2.0).round() * 0.5,
+                        false => c,
+                    };
+                    [0, 1, 2].map(|_| {
+                        let q = 0.5 + next();
+                        ScreenVertex {
+                            x: to_fixed(at(cx + (next() - 0.5) * size)),
+                            y: to_fixed(at(cy + (next() - 0.5) * size)),
+                            z: next(),
+                            q,
+                            aq: [next() * q, next() * q, next() * q, 0.0, 0.0],
+                        }
+                    })
+                })
+                .collect();
+            blocks += tris
+                .iter()
+                .filter_map(|t| Setup::new(t, w as u32, [y0 as i32, (y0 + rows) as i32 - 1]))
+                .filter(|s| s.block_edges().is_some())
+                .count();
+            let paint = Paint {
+                flat: (round % 3 == 0).then(|| [next(), next(), next()]),
+                texture: None,
+                alpha: None,
+                phantom: false,
+                id: round,
+                tint: (round % 4 == 1).then(|| [next(), next(), next()]),
+                depth_offset: if round % 2 == 0 { 0.0 } else { 1.5 },
+            };
+            let draw = |no_blocks: bool| {
+                NO_BLOCKS.set(no_blocks);
+                let mut color = vec![[9u8; 4]; w * rows];
+                let mut depth = vec![0.9f32; w * rows];
+                let mut ids = vec![u32::MAX; w * rows];
+                let mut band = Band {
+                    width: w,
+                    y0,
+                    rows,
+                    color: &mut color,
+                    depth: &mut depth,
+                    ids: &mut ids,
+                    tdepth: &mut [],
+                    pdepth: &mut [],
+                    pids: &mut [],
+                };
+                for (k, t) in tris.iter().enumerate() {
+                    let paint = Paint {
+                        id: paint.id * 64 + k as u32,
+                        ..paint
+                    };
+                    draw_triangle(&mut band, t, &paint);
+                }
+                NO_BLOCKS.set(false);
+                (
+                    color,
+                    depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+                    ids,
+                )
+            };
+            let (by_runs, by_blocks) = (draw(true), draw(false));
+            assert!(by_runs.2.iter().any(|&i| i != u32::MAX));
+            assert!(by_runs == by_blocks, "round {round}");
+        }
+        assert!(blocks > 3000, "{blocks}");
     }
 }

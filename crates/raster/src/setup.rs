@@ -196,6 +196,34 @@ impl Setup {
         }
     }
 
+    /// For a triangle at most [`BLOCK_COLS`] sample columns wide, its three biased edge
+    /// functions as `f32`, each `[value at the first sample of the first row, change
+    /// per column, change per row]`, such that every value a fill of the
+    /// [`BLOCK_COLS`]-column block from the first column over its rows reaches by
+    /// sums of these (and every partial sum on the way) is an integer below 2^24 in
+    /// magnitude: exact in `f32`, so the same integers as the `i64` edge functions and
+    /// the same test. `None` for a wider triangle, or one whose values could be
+    /// larger there.
+    #[inline(always)]
+    pub fn block_edges(&self) -> Option<[[f32; 3]; 3]> {
+        if self.cols[1] - self.cols[0] >= BLOCK_COLS as i32 {
+            return None;
+        }
+        let rows = (self.rows[1] - self.rows[0]) as i64;
+        let mut out = [[0.0; 3]; 3];
+        for (o, e) in out.iter_mut().zip(&self.edges) {
+            // The largest value anywhere in the block, by the triangle inequality; and
+            // the sums are taken only inside it (see `fill::opaque_block`).
+            let reach =
+                e.row.abs() + (BLOCK_COLS as i64 - 1) * e.step_x.abs() + rows * e.step_y.abs();
+            if reach >= 1 << f32::MANTISSA_DIGITS {
+                return None;
+            }
+            *o = [e.row as f32, e.step_x as f32, e.step_y as f32];
+        }
+        Some(out)
+    }
+
     /// Calls `visit(column, row)` for every covered sample (see [`Self::spans`]).
     #[cfg(test)]
     pub fn scan(&self, mut visit: impl FnMut(i32, i32)) {
@@ -205,6 +233,11 @@ impl Setup {
 
 /// Triangles fewer columns wide than this find their runs by stepping.
 const NARROW: i64 = 8;
+
+/// The widest triangle, in sample columns, that [`Setup::block_edges`] gives: the
+/// fill loop tests such a triangle's samples four columns at a time, with no search
+/// for the ends of each row's run.
+pub(crate) const BLOCK_COLS: usize = 8;
 
 /// The first `k >= 0` with `v + k·s >= 0`, for `v < 0 < s`, at most `cap`. `inv ≈ 1/s`
 /// only seeds the search; the exact test decides.
