@@ -482,7 +482,9 @@ fn opaque_block<const FLAT: bool, const TINT: bool>(
         let first = (r as usize - band.y0) * band.width + c0 as usize;
         let mut e = at_row;
         let mut row: Option<OpaqueLanes> = None;
-        for j in (0..ncols).step_by(4) {
+        // Two steps at most (`BLOCK_COLS`); a plain loop, which `step_by` is not.
+        let mut j = 0;
+        while j < ncols {
             // Inside where all three are >= 0, in the block's columns.
             let zero = Vec4::ZERO;
             let inside = (e[0].cmpge(zero) & e[1].cmpge(zero) & e[2].cmpge(zero)).bitmask()
@@ -507,6 +509,7 @@ fn opaque_block<const FLAT: bool, const TINT: bool>(
             if j + 4 < ncols {
                 e = [0, 1, 2].map(|i| e[i] + right[i]);
             }
+            j += 4;
         }
         if r < r1 {
             at_row = [0, 1, 2].map(|i| at_row[i] + down[i]);
