@@ -85,10 +85,33 @@ pub(crate) fn clip_triangle(tri: [ClipVertex; 3], planes: u8, vp: &Viewport) -> 
 /// Clips the segment `a`–`b` against every plane (near, far and the guard band), in
 /// clip space; `None` if nothing of it is left or a coordinate is not finite. The ends
 /// that come back are inside every plane, with `w > 0`.
+///
+/// A segment wholly inside (most of a frame's lines) takes a fast path: one vector
+/// test per end instead of the outcodes and the planes' loop, with the same result.
+#[inline]
 pub(crate) fn clip_line(a: Vec4, b: Vec4, vp: &Viewport) -> Option<(Vec4, Vec4)> {
     if !(a.is_finite() && b.is_finite()) {
         return None;
     }
+    if inside(vp, a) && inside(vp, b) {
+        // What the planes' loop leaves, t0 = 0 and t1 = 1, with its arithmetic.
+        let d = b - a;
+        let (p, q) = (a + d * 0.0, a + d * 1.0);
+        return (p.w > 0.0 && q.w > 0.0).then_some((p, q));
+    }
+    clip_line_planes(a, b, vp)
+}
+
+/// Whether `c` is inside every plane: `vp.outcode(c) == 0`, in one vector test
+/// (`|x| <= gx·w`, `|y| <= gy·w`, `|z| <= w`, and `|w| <= w`, which those imply; any
+/// NaN fails it).
+#[inline]
+fn inside(vp: &Viewport, c: Vec4) -> bool {
+    c.abs().cmple(Vec4::new(vp.gx, vp.gy, 1.0, 1.0) * c.w).all()
+}
+
+/// [`clip_line`] of finite ends, by Liang–Barsky against the planes they are outside.
+fn clip_line_planes(a: Vec4, b: Vec4, vp: &Viewport) -> Option<(Vec4, Vec4)> {
     let (ca, cb) = (vp.outcode(a), vp.outcode(b));
     if ca & cb != 0 {
         return None;
@@ -230,6 +253,59 @@ mod tests {
         assert_eq!(clip_line(Vec4::NAN, b, &vp), None);
         // Inside: unchanged.
         assert_eq!(clip_line(b, b * 2.0, &vp), Some((b, b * 2.0)));
+    }
+
+    #[test]
+    fn the_fast_path_of_lines_inside_is_the_planes_loop() {
+        // The oracle: on random segments (most inside, some across or outside a plane,
+        // some with a NaN or a zero w), `clip_line` gives what the general path gives,
+        // to the bit, and `inside` agrees with the outcodes.
+        let vp = Viewport::new(640, 360);
+        let mut seed = 0x1357_9bdfu32;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed % 100_000) as f32 / 100_000.0
+        };
+        let mut point = |spread: f32| {
+            let w = 0.1 + 5.0 * next();
+            Vec4::new(
+                (next() * 2.0 - 1.0) * spread * w,
+                (next() * 2.0 - 1.0) * spread * w,
+                (next() * 2.0 - 1.0) * spread * w,
+                w,
+            )
+        };
+        let mut fast = 0;
+        for k in 0..20_000 {
+            let spread = if k % 4 == 0 { 60.0 } else { 1.0 };
+            let (mut a, b) = (point(spread), point(spread));
+            match k % 97 {
+                0 => a.x = f32::NAN,
+                1 => a = Vec4::ZERO,
+                2 => a.z = -a.w,
+                _ => {}
+            }
+            assert_eq!(inside(&vp, a), vp.outcode(a) == 0, "{a}");
+            let want = if a.is_finite() && b.is_finite() {
+                clip_line_planes(a, b, &vp)
+            } else {
+                None
+            };
+            let got = clip_line(a, b, &vp);
+            let bits = |r: Option<(Vec4, Vec4)>| {
+                r.map(|(p, q)| {
+                    (
+                        p.to_array().map(f32::to_bits),
+                        q.to_array().map(f32::to_bits),
+                    )
+                })
+            };
+            assert_eq!(bits(got), bits(want), "{a} {b}");
+            fast += usize::from(inside(&vp, a) && inside(&vp, b));
+        }
+        assert!(fast > 5_000, "{fast}");
     }
 
     #[test]

@@ -16,6 +16,15 @@
 //! with lines are pushed back by their steepest depth slope times half the line's width
 //! plus one sample (`Item::depth_offset`), and each line moves [`LINE_DEPTH_BIAS`]
 //! towards the viewer; an edge hidden behind other faces stays hidden.
+//!
+//! Most lines are a few samples long (a stud's edges), so a line's set-up would cost
+//! more than its samples if it were done in every band it reaches. A short line (at
+//! most [`MAX_LINE_SAMPLES`] columns or rows in the frame) is therefore walked once,
+//! when it is binned: each of its samples goes, with its depth, to the list of the band
+//! it falls in ([`LineSample`]), and a band only depth-tests the samples in its list.
+//! A longer line is binned whole, as a marker in those lists, and [`draw_line`] draws
+//! it band by band. Either way a band draws in the lines' order and covers the samples
+//! [`draw_line`] covers, at the same depths.
 
 use crate::clip::clip_line;
 use crate::fill::{Band, quantize};
@@ -27,6 +36,12 @@ use konstrukt_mesh::Paint as MeshPaint;
 
 /// Lines per job of the line stage.
 pub(crate) const LINE_CHUNK: usize = 2048;
+
+/// The most columns (of an x-major line) or rows (of a y-major one) inside the frame
+/// that a line may have to be set up as samples (see the module docs); a longer one is
+/// drawn by [`draw_line`] in each band it reaches. It bounds a chunk's samples to
+/// `LINE_CHUNK * MAX_LINE_SAMPLES` times the line width.
+pub(crate) const MAX_LINE_SAMPLES: i32 = 64;
 
 /// How far a line moves towards the viewer, in window depth, before its depth test:
 /// some 16 units in the last place of depths near 1, more than the rounding of a face's
@@ -107,6 +122,116 @@ impl ScreenLine {
     }
 }
 
+impl ScreenLine {
+    /// Calls `put(column, row, depth)` for every sample the line covers when `width`
+    /// samples wide in a frame of `vp`'s size, in [`draw_line`]'s order and with its
+    /// depths (before the bias), and returns `true`; or, if it has more than
+    /// [`MAX_LINE_SAMPLES`] columns (rows) in the frame, returns `false` and calls
+    /// nothing. It is [`draw_line`] into one band of the whole frame, without the
+    /// per-band bounds.
+    ///
+    /// Only a line whose ends are within [`SHORT_REACH`] samples of the frame's origin
+    /// (every line the pipeline sets up: the guard band bounds them) is walked here;
+    /// any other is left to [`draw_line`].
+    #[inline]
+    fn samples(&self, width: u32, vp: &Viewport, put: impl FnMut(i32, i32, f32)) -> bool {
+        // False for a NaN too.
+        let near = |p: Vec3| p.abs().cmplt(Vec3::splat(SHORT_REACH)).all();
+        if !(near(self.a) && near(self.b)) {
+            return false;
+        }
+        if width == 1 {
+            self.samples_of::<true>(1, vp, put)
+        } else {
+            self.samples_of::<false>(width, vp, put)
+        }
+    }
+
+    /// [`Self::samples`], with the loop across the line unrolled when `THIN` (one
+    /// sample wide).
+    #[inline(always)]
+    fn samples_of<const THIN: bool>(
+        &self,
+        width: u32,
+        vp: &Viewport,
+        mut put: impl FnMut(i32, i32, f32),
+    ) -> bool {
+        let (a, b) = (self.a, self.b);
+        let d = b - a;
+        let half = width as f32 * 0.5;
+        let thick = if THIN { 1 } else { width as i32 };
+        let (cols, rows) = (vp.width, vp.height);
+        if d.x.abs() >= d.y.abs() {
+            if d.x == 0.0 {
+                return true; // seen end-on
+            }
+            let [c0, c1] = centres(a.x.min(b.x), a.x.max(b.x));
+            let (c0, c1) = (c0.max(0), c1.min(cols as i32 - 1));
+            if c1.saturating_sub(c0) >= MAX_LINE_SAMPLES {
+                return false;
+            }
+            let inv = 1.0 / d.x;
+            for c in c0..c1 + 1 {
+                let t = (c as f32 + 0.5 - a.x) * inv;
+                let y = a.y + t * d.y;
+                let r0 = ceil_near(y - half - 0.5);
+                if THIN {
+                    if (r0 as u32) < rows {
+                        put(c, r0, a.z + t * d.z);
+                    }
+                } else {
+                    let z = a.z + t * d.z;
+                    for r in across(r0, thick, rows) {
+                        put(c, r, z);
+                    }
+                }
+            }
+        } else {
+            let [r0, r1] = centres(a.y.min(b.y), a.y.max(b.y));
+            let (r0, r1) = (r0.max(0), r1.min(rows as i32 - 1));
+            if r1.saturating_sub(r0) >= MAX_LINE_SAMPLES {
+                return false;
+            }
+            let inv = 1.0 / d.y;
+            for r in r0..r1 + 1 {
+                let t = (r as f32 + 0.5 - a.y) * inv;
+                let x = a.x + t * d.x;
+                let c0 = ceil_near(x - half - 0.5);
+                if THIN {
+                    if (c0 as u32) < cols {
+                        put(c0, r, a.z + t * d.z);
+                    }
+                } else {
+                    let z = a.z + t * d.z;
+                    for c in across(c0, thick, cols) {
+                        put(c, r, z);
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
+/// The samples `first..first + thick` that lie in `0..n`.
+#[inline(always)]
+fn across(first: i32, thick: i32, n: u32) -> std::ops::Range<i32> {
+    first.max(0)..first.saturating_add(thick).min(n as i32)
+}
+
+/// How far from the frame's origin, in samples, the ends of a line walked by
+/// [`ScreenLine::samples`] may be: its coordinates then stay far inside the range where
+/// [`ceil_near`] is [`ceil_i32`].
+const SHORT_REACH: f32 = (1 << 20) as f32;
+
+/// [`ceil_i32`] of a `v` up to 2^31, without its saturating add: above, it wraps to
+/// `i32::MIN` instead of saturating to `i32::MAX`, a sample far off the frame either way.
+#[inline(always)]
+fn ceil_near(v: f32) -> i32 {
+    let t = v as i32;
+    t.wrapping_add(((t as f32) < v) as i32)
+}
+
 /// The first and last sample (column or row) whose centre lies in the half-open span
 /// `[lo, hi)`, unclamped (the first is past the last if there is none).
 #[inline]
@@ -114,14 +239,146 @@ fn centres(lo: f32, hi: f32) -> [i32; 2] {
     [ceil_i32(lo - 0.5), ceil_i32(hi - 0.5) - 1]
 }
 
-/// The lines one chunk set up, and per band the indices of those that reach it, in
-/// the chunk's order.
+/// An entry of a chunk's list: a sample of a short line, set up once, or a long line
+/// that [`draw_line`] draws (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LineSample {
+    /// The sample's index in its band (row in the band times the frame's width plus
+    /// column), or [`LONG_LINE`].
+    pub at: u32,
+    /// Its window depth less [`LINE_DEPTH_BIAS`], as [`draw_line`] tests it.
+    pub z: f32,
+    /// Its line, an index into [`LineBins::lines`].
+    pub line: u32,
+}
+
+/// [`LineSample::at`] of a long line's entry: the band draws the whole line.
+pub(crate) const LONG_LINE: u32 = u32::MAX;
+
+/// The lines one chunk set up, and per band what of them it draws, in the chunk's
+/// order.
 #[derive(Default)]
 pub(crate) struct LineBins {
-    /// Per band, indices into `lines`.
-    pub bands: Vec<Vec<u32>>,
+    /// The short lines' samples and the long lines' entries, in the chunk's order.
+    pub samples: Vec<LineSample>,
+    /// Per band, the runs `[start, end)` of `samples` in it, in order. A long line's
+    /// entry is in the runs of every band its rows reach.
+    pub runs: Vec<Vec<[u32; 2]>>,
     /// The chunk's lines that are drawn.
     pub lines: Vec<ScreenLine>,
+}
+
+impl LineBins {
+    /// Empties the bins and gives them `nbands` bands.
+    fn reset(&mut self, nbands: usize) {
+        self.runs.resize_with(nbands, Vec::new);
+        self.runs.truncate(nbands);
+        for b in &mut self.runs {
+            b.clear();
+        }
+        self.samples.clear();
+        self.lines.clear();
+    }
+
+    /// Bins `line`, `width` samples wide, into bands of `band_rows` rows of a frame of
+    /// `vp`'s size: its samples if it is short, else a [`LONG_LINE`] entry in each band
+    /// its rows reach. A line that covers no sample is left out.
+    #[inline]
+    fn push(&mut self, line: ScreenLine, width: u32, vp: &Viewport, band_rows: usize) {
+        let index = self.lines.len() as u32;
+        let before = self.samples.len();
+        let mut sink = SampleSink {
+            samples: &mut self.samples,
+            runs: &mut self.runs,
+            band_rows: band_rows as u32,
+            width: vp.width,
+            line: index,
+            band: 0,
+            first: i32::MIN,
+            start: before as u32,
+        };
+        if line.samples(width, vp, |c, r, z| sink.put(c, r, z)) {
+            sink.flush();
+            if self.samples.len() > before {
+                self.lines.push(line);
+            }
+            return;
+        }
+        let Some([r0, r1]) = line.rows(width, vp) else {
+            return;
+        };
+        self.lines.push(line);
+        self.samples.push(LineSample {
+            at: LONG_LINE,
+            z: 0.0,
+            line: index,
+        });
+        let at = before as u32;
+        for runs in &mut self.runs[r0 / band_rows..=r1 / band_rows] {
+            add_run(runs, at, at + 1);
+        }
+    }
+}
+
+/// Appends the run `[start, end)` to a band's `runs`, joined to the last one if it
+/// ends there.
+#[inline]
+fn add_run(runs: &mut Vec<[u32; 2]>, start: u32, end: u32) {
+    match runs.last_mut() {
+        Some(last) if last[1] == start => last[1] = end,
+        _ => runs.push([start, end]),
+    }
+}
+
+/// Where a short line's samples go: appended to the chunk's samples, each run of
+/// them in one band added to that band's runs.
+struct SampleSink<'b> {
+    samples: &'b mut Vec<LineSample>,
+    runs: &'b mut [Vec<[u32; 2]>],
+    band_rows: u32,
+    /// The frame's width in samples.
+    width: u32,
+    /// The line's index.
+    line: u32,
+    /// The band of the samples since `start`, and its first row.
+    band: usize,
+    first: i32,
+    start: u32,
+}
+
+impl SampleSink<'_> {
+    /// Appends the sample at column `c`, row `r` of the frame, at depth `z`.
+    #[inline(always)]
+    fn put(&mut self, c: i32, r: i32, z: f32) {
+        debug_assert!(c >= 0 && r >= 0 && (c as u32) < self.width);
+        if r.wrapping_sub(self.first) as u32 >= self.band_rows {
+            self.enter(r);
+        }
+        let at = (r - self.first) as u32 * self.width + c as u32;
+        self.samples.push(LineSample {
+            at,
+            z: z - LINE_DEPTH_BIAS,
+            line: self.line,
+        });
+    }
+
+    /// Ends the run of the band so far and starts one in the band of row `r`: about
+    /// once a line, as lines are short.
+    #[cold]
+    fn enter(&mut self, r: i32) {
+        self.flush();
+        self.band = r as usize / self.band_rows as usize;
+        self.first = (self.band * self.band_rows as usize) as i32;
+    }
+
+    /// Adds the samples since the last run to the band's runs.
+    fn flush(&mut self) {
+        let end = self.samples.len() as u32;
+        if end > self.start {
+            add_run(&mut self.runs[self.band], self.start, end);
+        }
+        self.start = end;
+    }
 }
 
 /// Sets up the frame's lines `start..end` (each item's edges, then its conditional
@@ -138,12 +395,7 @@ pub(crate) fn bin_lines(
     vp: &Viewport,
     width: u32,
 ) {
-    bins.bands.resize_with(nbands, Vec::new);
-    bins.bands.truncate(nbands);
-    for b in &mut bins.bands {
-        b.clear();
-    }
-    bins.lines.clear();
+    bins.reset(nbands);
     for_items(items, start, end, Item::line_span, |item, lo, hi| {
         let mesh = item.mesh;
         let plain = mesh.edges.len();
@@ -169,19 +421,32 @@ pub(crate) fn bin_lines(
                     (c.ends, c.paint)
                 }
             };
-            let Some(line) = ScreenLine::new(item, ends, color(paint), vp) else {
-                continue;
-            };
-            let Some([r0, r1]) = line.rows(width, vp) else {
-                continue;
-            };
-            let index = bins.lines.len() as u32;
-            bins.lines.push(line);
-            for band in &mut bins.bands[r0 / band_rows..=r1 / band_rows] {
-                band.push(index);
+            if let Some(line) = ScreenLine::new(item, ends, color(paint), vp) {
+                bins.push(line, width, vp, band_rows);
             }
         }
     });
+}
+
+/// Draws what `bins` holds for band `index` into `band`, `width` samples wide: each
+/// short line's samples depth-tested as [`draw_line`] tests them, each long line by
+/// [`draw_line`].
+pub(crate) fn draw_lines(band: &mut Band<'_>, bins: &LineBins, index: usize, width: u32) {
+    for &[start, end] in &bins.runs[index] {
+        for s in &bins.samples[start as usize..end as usize] {
+            if s.at == LONG_LINE {
+                draw_line(band, &bins.lines[s.line as usize], width);
+                continue;
+            }
+            let i = s.at as usize;
+            if s.z < band.depth[i] {
+                let line = &bins.lines[s.line as usize];
+                band.depth[i] = s.z;
+                band.color[i] = line.color;
+                band.ids[i] = line.id;
+            }
+        }
+    }
 }
 
 /// Draws `line`, `width` samples wide, into the samples of `band` (see the module
@@ -387,6 +652,183 @@ mod tests {
             }
         }
         assert!(none > 1000 && some > 1000, "{none} {some}");
+    }
+
+    /// A `w × h` frame's colour, depth and id buffers, cut into bands of `rows`; `draw`
+    /// is called with each band and its index.
+    fn banded(
+        w: usize,
+        h: usize,
+        rows: usize,
+        mut draw: impl FnMut(&mut Band<'_>, usize),
+    ) -> (Vec<[u8; 4]>, Vec<u32>, Vec<u32>) {
+        let mut color = vec![[0u8; 4]; w * h];
+        let mut depth = vec![1.0f32; w * h];
+        let mut ids = vec![NO_PART; w * h];
+        let bands = color
+            .chunks_mut(rows * w)
+            .zip(depth.chunks_mut(rows * w))
+            .zip(ids.chunks_mut(rows * w));
+        for (index, ((c, d), i)) in bands.enumerate() {
+            let mut band = Band {
+                width: w,
+                y0: index * rows,
+                rows: c.len() / w,
+                color: c,
+                depth: d,
+                ids: i,
+                tdepth: &mut [],
+                pdepth: &mut [],
+                pids: &mut [],
+            };
+            draw(&mut band, index);
+        }
+        (color, depth.iter().map(|z| z.to_bits()).collect(), ids)
+    }
+
+    #[test]
+    fn binned_samples_and_long_lines_draw_what_draw_line_draws() {
+        // The oracle: random lines (short and long, some off the frame, some seen
+        // end-on, each its own colour, many at equal depths so that the order decides)
+        // binned and drawn band by band give the colours, depths and ids that
+        // `draw_line` gives drawing each line whole, in order, into one band.
+        let mut seed = 0x6a09_e667u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed % 10_000) as f32 / 10_000.0
+        };
+        let (w, h) = (96usize, 80usize);
+        let vp = Viewport::new(w as u32, h as u32);
+        let lines: Vec<ScreenLine> = (0..600u32)
+            .map(|k| {
+                let a = [next() * 120.0 - 12.0, next() * 100.0 - 10.0];
+                let reach = [2.0, 6.0, 90.0, 300.0][k as usize % 4];
+                let mut b = [
+                    a[0] + (next() * 2.0 - 1.0) * reach,
+                    a[1] + (next() * 2.0 - 1.0) * reach,
+                ];
+                if k % 37 == 0 {
+                    b = a;
+                }
+                if k % 41 == 0 {
+                    b[0] += 3.0e6; // beyond `SHORT_REACH`
+                }
+                let z = |flat: bool, v: f32| if flat { 0.5 } else { 0.3 + 0.4 * v };
+                ScreenLine {
+                    a: Vec3::new(a[0], a[1], z(k % 3 != 0, next())),
+                    b: Vec3::new(b[0], b[1], z(k % 3 != 0, next())),
+                    color: [k as u8, (k >> 8) as u8, 9, 255],
+                    id: k,
+                }
+            })
+            .collect();
+        for width in [1, 2, 4] {
+            let whole = banded(w, h, h, |band, _| {
+                for l in &lines {
+                    draw_line(band, l, width);
+                }
+            });
+            assert!(whole.2.iter().filter(|&&id| id != NO_PART).count() > 1000);
+            for rows in [1, 3, 16, 32, 80] {
+                let mut bins = LineBins::default();
+                bins.reset(h.div_ceil(rows));
+                for l in &lines {
+                    bins.push(*l, width, &vp, rows);
+                }
+                let entries = || {
+                    bins.runs
+                        .iter()
+                        .flatten()
+                        .flat_map(|&[s, e]| &bins.samples[s as usize..e as usize])
+                };
+                let long = entries().filter(|s| s.at == LONG_LINE).count();
+                let short = entries().count() - long;
+                assert!(long > 50 && short > 2000, "{long} {short}");
+                let got = banded(w, h, rows, |band, index| {
+                    draw_lines(band, &bins, index, width);
+                });
+                assert!(got == whole, "bands of {rows}, width {width}");
+            }
+        }
+    }
+
+    #[test]
+    fn ceil_near_is_ceil_i32_up_to_2_to_the_31() {
+        let mut seed = 0x3c6e_f372u32;
+        let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, -1.5, 2.0e9, -2.0e9, 3.0e9];
+        values.extend(
+            [f32::MAX, f32::INFINITY, f32::NAN]
+                .into_iter()
+                .flat_map(|v| [v, -v]),
+        );
+        for _ in 0..200_000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            values.push((seed % 2_000_000) as f32 / 256.0 - 4000.0);
+            values.push(f32::from_bits(seed));
+        }
+        for v in values {
+            if v > 2_147_483_648.0 {
+                assert_eq!((ceil_near(v), ceil_i32(v)), (i32::MIN, i32::MAX), "{v:e}");
+            } else {
+                assert_eq!(ceil_near(v), ceil_i32(v), "{v:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_short_line_bins_its_samples_in_order_and_a_long_one_a_marker() {
+        let vp = Viewport::new(100, 40);
+        let mut bins = LineBins::default();
+        bins.reset(5);
+        // From x 2.0 to 5.0 at y 7.5: columns 2, 3 and 4 of row 7, in band 0 of 8 rows.
+        bins.push(line([2.0, 7.5], [5.0, 7.5]), 1, &vp, 8);
+        // Down column 1 from y 6.0 to 10.0: rows 6 and 7 in band 0, 8 and 9 in band 1.
+        bins.push(line([1.5, 6.0], [1.5, 10.0]), 1, &vp, 8);
+        // Too short to cover a sample centre: left out.
+        bins.push(line([3.1, 20.6], [3.4, 20.9]), 1, &vp, 8);
+        // Across the frame: a marker in every band it reaches.
+        bins.push(line([0.0, 30.2], [100.0, 38.7]), 1, &vp, 8);
+        // Back in band 0: columns 10 and 11 of row 2.
+        bins.push(line([10.0, 2.5], [12.0, 2.5]), 1, &vp, 8);
+        assert_eq!(bins.lines.len(), 4);
+        // Not walked: a NaN, and an end beyond `SHORT_REACH`.
+        for far in [f32::NAN, 2.0e6] {
+            assert!(!line([far, 2.5], [2.0, 2.5]).samples(1, &vp, |_, _, _| ()));
+        }
+        let ats = |b: usize| {
+            bins.runs[b]
+                .iter()
+                .flat_map(|&[s, e]| &bins.samples[s as usize..e as usize])
+                .map(|s| (s.at, s.line))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            ats(0),
+            vec![
+                (702, 0),
+                (703, 0),
+                (704, 0),
+                (601, 1),
+                (701, 1),
+                (210, 3),
+                (211, 3)
+            ]
+        );
+        assert_eq!(ats(1), vec![(1, 1), (101, 1)]);
+        assert!(ats(2).is_empty());
+        assert_eq!(ats(3), vec![(LONG_LINE, 2)]);
+        assert_eq!(ats(4), vec![(LONG_LINE, 2)]);
+        assert_eq!(bins.samples[0].z, 0.5 - LINE_DEPTH_BIAS);
+        // Lines 0 and 1 join in one run of band 0; line 1 goes on in band 1 and line 2
+        // is in bands 3 and 4 before line 3 comes back to band 0.
+        assert_eq!(bins.runs[0], vec![[0, 5], [8, 10]]);
+        assert_eq!(bins.runs[1], vec![[5, 7]]);
+        assert_eq!(bins.runs[3], vec![[7, 8]]);
+        assert_eq!(bins.runs[4], vec![[7, 8]]);
     }
 
     #[test]

@@ -17,7 +17,7 @@ use crate::items::{
     Faces, Item, Lighting, build_items, clip_vertex, face_color, for_items, number_items,
     vertex_job,
 };
-use crate::lines::{LINE_CHUNK, LineBins, bin_lines, draw_line, line_width};
+use crate::lines::{LINE_CHUNK, LineBins, bin_lines, draw_lines, line_width};
 use crate::lod::LodView;
 use crate::overlay::{MARKER_RADIUS, OUTLINE_WIDTH};
 use crate::post;
@@ -299,9 +299,7 @@ impl Rasterizer {
                 };
                 raster_band(&mut band, index, &tris(0..part_tris));
                 for chunk in line_bins {
-                    for &e in &chunk.bands[index] {
-                        draw_line(&mut band, &chunk.lines[e as usize], line_w);
-                    }
+                    draw_lines(&mut band, chunk, index, line_w);
                 }
                 if part_tris < ntris {
                     raster_band(&mut band, index, &tris(part_tris..ntris));
