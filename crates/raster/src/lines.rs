@@ -31,7 +31,7 @@ use crate::fill::{Band, quantize};
 use crate::frame::RenderSettings;
 use crate::items::{Item, for_items};
 use crate::viewport::{Viewport, ceil_i32, floor_i32};
-use konstrukt_math::glam::Vec3;
+use konstrukt_math::glam::{Vec3, Vec4};
 use konstrukt_mesh::Paint as MeshPaint;
 
 /// Lines per job of the line stage.
@@ -135,9 +135,10 @@ impl ScreenLine {
     /// any other is left to [`draw_line`].
     #[inline]
     fn samples(&self, width: u32, vp: &Viewport, put: impl FnMut(i32, i32, f32)) -> bool {
-        // False for a NaN too.
-        let near = |p: Vec3| p.abs().cmplt(Vec3::splat(SHORT_REACH)).all();
-        if !(near(self.a) && near(self.b)) {
+        // Only x and y are rounded to samples; false for a NaN too.
+        let (a, b) = (self.a, self.b);
+        let xy = Vec4::new(a.x, a.y, b.x, b.y).abs();
+        if !xy.cmplt(Vec4::splat(SHORT_REACH)).all() {
             return false;
         }
         if width == 1 {
@@ -165,9 +166,9 @@ impl ScreenLine {
             if d.x == 0.0 {
                 return true; // seen end-on
             }
-            let [c0, c1] = centres(a.x.min(b.x), a.x.max(b.x));
+            let [c0, c1] = near_centres(a.x, b.x);
             let (c0, c1) = (c0.max(0), c1.min(cols as i32 - 1));
-            if c1.saturating_sub(c0) >= MAX_LINE_SAMPLES {
+            if c1 - c0 >= MAX_LINE_SAMPLES {
                 return false;
             }
             let inv = 1.0 / d.x;
@@ -187,9 +188,9 @@ impl ScreenLine {
                 }
             }
         } else {
-            let [r0, r1] = centres(a.y.min(b.y), a.y.max(b.y));
+            let [r0, r1] = near_centres(a.y, b.y);
             let (r0, r1) = (r0.max(0), r1.min(rows as i32 - 1));
-            if r1.saturating_sub(r0) >= MAX_LINE_SAMPLES {
+            if r1 - r0 >= MAX_LINE_SAMPLES {
                 return false;
             }
             let inv = 1.0 / d.y;
@@ -223,6 +224,14 @@ fn across(first: i32, thick: i32, n: u32) -> std::ops::Range<i32> {
 /// [`ScreenLine::samples`] may be: its coordinates then stay far inside the range where
 /// [`ceil_near`] is [`ceil_i32`].
 const SHORT_REACH: f32 = (1 << 20) as f32;
+
+/// [`centres`] of the span between `p` and `q`, neither NaN and both of magnitude
+/// below [`SHORT_REACH`], in fewer instructions.
+#[inline(always)]
+fn near_centres(p: f32, q: f32) -> [i32; 2] {
+    let (lo, hi) = if p <= q { (p, q) } else { (q, p) };
+    [ceil_near(lo - 0.5), ceil_near(hi - 0.5) - 1]
+}
 
 /// [`ceil_i32`] of a `v` up to 2^31, without its saturating add: above, it wraps to
 /// `i32::MIN` instead of saturating to `i32::MAX`, a sample far off the frame either way.
@@ -280,43 +289,27 @@ impl LineBins {
         self.lines.clear();
     }
 
-    /// Bins `line`, `width` samples wide, into bands of `band_rows` rows of a frame of
-    /// `vp`'s size: its samples if it is short, else a [`LONG_LINE`] entry in each band
-    /// its rows reach. A line that covers no sample is left out.
-    #[inline]
-    fn push(&mut self, line: ScreenLine, width: u32, vp: &Viewport, band_rows: usize) {
-        let index = self.lines.len() as u32;
-        let before = self.samples.len();
-        let mut sink = SampleSink {
-            samples: &mut self.samples,
-            runs: &mut self.runs,
+    /// A writer that bins lines, `width` samples wide, into bands of `band_rows` rows
+    /// of a frame of `vp`'s size, after those already in.
+    fn writer<'b>(&'b mut self, width: u32, vp: &'b Viewport, band_rows: usize) -> LineWriter<'b> {
+        let start = self.samples.len() as u32;
+        LineWriter {
+            bins: self,
+            width,
+            vp,
             band_rows: band_rows as u32,
-            width: vp.width,
-            line: index,
             band: 0,
             first: i32::MIN,
-            start: before as u32,
-        };
-        if line.samples(width, vp, |c, r, z| sink.put(c, r, z)) {
-            sink.flush();
-            if self.samples.len() > before {
-                self.lines.push(line);
-            }
-            return;
+            start,
         }
-        let Some([r0, r1]) = line.rows(width, vp) else {
-            return;
-        };
-        self.lines.push(line);
-        self.samples.push(LineSample {
-            at: LONG_LINE,
-            z: 0.0,
-            line: index,
-        });
-        let at = before as u32;
-        for runs in &mut self.runs[r0 / band_rows..=r1 / band_rows] {
-            add_run(runs, at, at + 1);
-        }
+    }
+
+    /// Bins the one line `line` (see [`LineBins::writer`]).
+    #[cfg(test)]
+    fn push(&mut self, line: ScreenLine, width: u32, vp: &Viewport, band_rows: usize) {
+        let mut writer = self.writer(width, vp, band_rows);
+        writer.push(line);
+        writer.finish();
     }
 }
 
@@ -330,40 +323,69 @@ fn add_run(runs: &mut Vec<[u32; 2]>, start: u32, end: u32) {
     }
 }
 
-/// Where a short line's samples go: appended to the chunk's samples, each run of
-/// them in one band added to that band's runs.
-struct SampleSink<'b> {
-    samples: &'b mut Vec<LineSample>,
-    runs: &'b mut [Vec<[u32; 2]>],
-    band_rows: u32,
-    /// The frame's width in samples.
+/// Bins lines in order: a short line's samples are appended to the chunk's samples,
+/// each run of them in one band added to that band's runs when the run ends (at the
+/// next band, the next long line, or [`LineWriter::finish`]); a long line is appended
+/// as one [`LONG_LINE`] entry in the runs of every band its rows reach.
+struct LineWriter<'b> {
+    bins: &'b mut LineBins,
+    /// The lines' width in samples.
     width: u32,
-    /// The line's index.
-    line: u32,
+    vp: &'b Viewport,
+    band_rows: u32,
     /// The band of the samples since `start`, and its first row.
     band: usize,
     first: i32,
     start: u32,
 }
 
-impl SampleSink<'_> {
-    /// Appends the sample at column `c`, row `r` of the frame, at depth `z`.
+impl LineWriter<'_> {
+    /// Bins `line`; a line that covers no sample is left out.
+    #[inline]
+    fn push(&mut self, line: ScreenLine) {
+        let index = self.bins.lines.len() as u32;
+        let before = self.bins.samples.len();
+        if line.samples(self.width, self.vp, |c, r, z| self.put(c, r, z, index)) {
+            if self.bins.samples.len() > before {
+                self.bins.lines.push(line);
+            }
+            return;
+        }
+        let Some([r0, r1]) = line.rows(self.width, self.vp) else {
+            return;
+        };
+        self.flush();
+        let bins = &mut *self.bins;
+        bins.lines.push(line);
+        bins.samples.push(LineSample {
+            at: LONG_LINE,
+            z: 0.0,
+            line: index,
+        });
+        let band_rows = self.band_rows as usize;
+        for runs in &mut bins.runs[r0 / band_rows..=r1 / band_rows] {
+            add_run(runs, self.start, self.start + 1);
+        }
+        self.start += 1;
+    }
+
+    /// Appends the sample at column `c`, row `r` of the frame, at depth `z`, of line
+    /// `line`.
     #[inline(always)]
-    fn put(&mut self, c: i32, r: i32, z: f32) {
-        debug_assert!(c >= 0 && r >= 0 && (c as u32) < self.width);
+    fn put(&mut self, c: i32, r: i32, z: f32, line: u32) {
+        debug_assert!(c >= 0 && r >= 0 && (c as u32) < self.vp.width);
         if r.wrapping_sub(self.first) as u32 >= self.band_rows {
             self.enter(r);
         }
-        let at = (r - self.first) as u32 * self.width + c as u32;
-        self.samples.push(LineSample {
+        let at = (r - self.first) as u32 * self.vp.width + c as u32;
+        self.bins.samples.push(LineSample {
             at,
             z: z - LINE_DEPTH_BIAS,
-            line: self.line,
+            line,
         });
     }
 
-    /// Ends the run of the band so far and starts one in the band of row `r`: about
-    /// once a line, as lines are short.
+    /// Ends the run of the band so far and starts one in the band of row `r`.
     #[cold]
     fn enter(&mut self, r: i32) {
         self.flush();
@@ -371,13 +393,18 @@ impl SampleSink<'_> {
         self.first = (self.band * self.band_rows as usize) as i32;
     }
 
-    /// Adds the samples since the last run to the band's runs.
+    /// Adds the samples since the last run to their band's runs.
     fn flush(&mut self) {
-        let end = self.samples.len() as u32;
+        let end = self.bins.samples.len() as u32;
         if end > self.start {
-            add_run(&mut self.runs[self.band], self.start, end);
+            add_run(&mut self.bins.runs[self.band], self.start, end);
         }
         self.start = end;
+    }
+
+    /// Adds the last run: the bins are complete.
+    fn finish(mut self) {
+        self.flush();
     }
 }
 
@@ -396,6 +423,7 @@ pub(crate) fn bin_lines(
     width: u32,
 ) {
     bins.reset(nbands);
+    let mut writer = bins.writer(width, vp, band_rows);
     for_items(items, start, end, Item::line_span, |item, lo, hi| {
         let mesh = item.mesh;
         let plain = mesh.edges.len();
@@ -422,10 +450,11 @@ pub(crate) fn bin_lines(
                 }
             };
             if let Some(line) = ScreenLine::new(item, ends, color(paint), vp) {
-                bins.push(line, width, vp, band_rows);
+                writer.push(line);
             }
         }
     });
+    writer.finish();
 }
 
 /// Draws what `bins` holds for band `index` into `band`, `width` samples wide: each
@@ -734,9 +763,11 @@ mod tests {
             for rows in [1, 3, 16, 32, 80] {
                 let mut bins = LineBins::default();
                 bins.reset(h.div_ceil(rows));
+                let mut writer = bins.writer(width, &vp, rows);
                 for l in &lines {
-                    bins.push(*l, width, &vp, rows);
+                    writer.push(*l);
                 }
+                writer.finish();
                 let entries = || {
                     bins.runs
                         .iter()
