@@ -221,8 +221,8 @@ fn across(first: i32, thick: i32, n: u32) -> std::ops::Range<i32> {
 }
 
 /// How far from the frame's origin, in samples, the ends of a line walked by
-/// [`ScreenLine::samples`] may be: its coordinates then stay far inside the range where
-/// [`ceil_near`] is [`ceil_i32`].
+/// [`ScreenLine::samples`] may be: the coordinates it rounds then stay below 2^22,
+/// where [`ceil_near`] is [`ceil_i32`].
 const SHORT_REACH: f32 = (1 << 20) as f32;
 
 /// [`centres`] of the span between `p` and `q`, neither NaN and both of magnitude
@@ -233,12 +233,16 @@ fn near_centres(p: f32, q: f32) -> [i32; 2] {
     [ceil_near(lo - 0.5), ceil_near(hi - 0.5) - 1]
 }
 
-/// [`ceil_i32`] of a `v` up to 2^31, without its saturating add: above, it wraps to
-/// `i32::MIN` instead of saturating to `i32::MAX`, a sample far off the frame either way.
+/// [`ceil_i32`] of a `v` of magnitude below 2^22, in fewer instructions than a
+/// conversion: `v + 1.5·2^23` holds `v` rounded to the nearest integer in its low
+/// mantissa bits, one more if that is below `v`. Another `v` gives another value,
+/// without panicking.
 #[inline(always)]
 fn ceil_near(v: f32) -> i32 {
-    let t = v as i32;
-    t.wrapping_add(((t as f32) < v) as i32)
+    const SHIFT: f32 = 12_582_912.0; // 1.5 · 2^23
+    let m = v + SHIFT;
+    let nearest = (m.to_bits() as i32).wrapping_sub(SHIFT.to_bits() as i32);
+    nearest.wrapping_add(((m - SHIFT) < v) as i32)
 }
 
 /// The first and last sample (column or row) whose centre lies in the half-open span
@@ -786,27 +790,29 @@ mod tests {
     }
 
     #[test]
-    fn ceil_near_is_ceil_i32_up_to_2_to_the_31() {
+    fn ceil_near_is_ceil_i32_below_2_to_the_22() {
         let mut seed = 0x3c6e_f372u32;
-        let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, -1.5, 2.0e9, -2.0e9, 3.0e9];
-        values.extend(
-            [f32::MAX, f32::INFINITY, f32::NAN]
-                .into_iter()
-                .flat_map(|v| [v, -v]),
-        );
-        for _ in 0..200_000 {
+        let edge = 4_194_304.0f32; // 2^22
+        let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, -1.5, 2.5, edge.next_down()];
+        values.push(-edge.next_down());
+        for _ in 0..300_000 {
             seed ^= seed << 13;
             seed ^= seed >> 17;
             seed ^= seed << 5;
+            // Values near small integers and halves, and any below 2^22.
             values.push((seed % 2_000_000) as f32 / 256.0 - 4000.0);
-            values.push(f32::from_bits(seed));
+            values.push((seed % 16_000) as f32 * 0.5 - 4000.0);
+            let any = f32::from_bits(seed);
+            if any.abs() < edge {
+                values.push(any);
+            }
+            let _ = ceil_near(any); // no panic elsewhere
         }
         for v in values {
-            if v > 2_147_483_648.0 {
-                assert_eq!((ceil_near(v), ceil_i32(v)), (i32::MIN, i32::MAX), "{v:e}");
-            } else {
-                assert_eq!(ceil_near(v), ceil_i32(v), "{v:e}");
-            }
+            assert_eq!(ceil_near(v), ceil_i32(v), "{v:e}");
+        }
+        for v in [f32::NAN, f32::INFINITY, -f32::MAX, 3.0e9] {
+            let _ = ceil_near(v);
         }
     }
 
