@@ -467,16 +467,23 @@ pub(crate) fn bin_lines(
 pub(crate) fn draw_lines(band: &mut Band<'_>, bins: &LineBins, index: usize, width: u32) {
     for &[start, end] in &bins.runs[index] {
         for s in &bins.samples[start as usize..end as usize] {
-            if s.at == LONG_LINE {
-                draw_line(band, &bins.lines[s.line as usize], width);
-                continue;
-            }
             let i = s.at as usize;
-            if s.z < band.depth[i] {
-                let line = &bins.lines[s.line as usize];
-                band.depth[i] = s.z;
-                band.color[i] = line.color;
-                band.ids[i] = line.id;
+            // A sample is always in the band; `LONG_LINE` never is.
+            match band.depth.get(i) {
+                Some(&depth) => {
+                    if s.z < depth {
+                        let line = &bins.lines[s.line as usize];
+                        band.depth[i] = s.z;
+                        band.color[i] = line.color;
+                        band.ids[i] = line.id;
+                    }
+                }
+                None => {
+                    debug_assert_eq!(s.at, LONG_LINE);
+                    if s.at == LONG_LINE {
+                        draw_line(band, &bins.lines[s.line as usize], width);
+                    }
+                }
             }
         }
     }
@@ -519,8 +526,9 @@ pub(crate) fn draw_line(band: &mut Band<'_>, line: &ScreenLine, width: u32) {
         } else {
             let xa = a.x + (ylo - a.y) / slope;
             let xb = a.x + (yhi - a.y) / slope;
-            c0 = c0.max(floor_i32(xa.min(xb)) - 1);
-            c1 = c1.min(ceil_i32(xa.max(xb)) + 1);
+            // Saturating: a nearly level line reaches far past `i32`'s range.
+            c0 = c0.max(floor_i32(xa.min(xb)).saturating_sub(1));
+            c1 = c1.min(ceil_i32(xa.max(xb)).saturating_add(1));
         }
         for c in c0..=c1 {
             let t = (c as f32 + 0.5 - a.x) * inv;
