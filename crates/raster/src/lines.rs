@@ -20,10 +20,11 @@
 //! Most lines are a few samples long (a stud's edges), so a line's set-up would cost
 //! more than its samples if it were done in every band it reaches. A short line (at
 //! most [`MAX_LINE_SAMPLES`] columns or rows in the frame) is therefore walked once,
-//! when it is binned: each of its samples goes, with its depth, to the list of the band
-//! it falls in ([`LineSample`]), and a band only depth-tests the samples in its list.
-//! A longer line is binned whole, as a marker in those lists, and [`draw_line`] draws
-//! it band by band. Either way a band draws in the lines' order and covers the samples
+//! when it is binned: each of its samples goes, with its depth, to the chunk's list
+//! ([`LineSample`]), each band keeps the runs of that list that fall in it, and a band
+//! only depth-tests the samples of its runs. A longer line is binned whole, as one
+//! marker entry in the runs of every band it reaches, and [`draw_line`] draws it band
+//! by band. Either way a band draws in the lines' order and covers the samples
 //! [`draw_line`] covers, at the same depths.
 
 use crate::clip::clip_line;
