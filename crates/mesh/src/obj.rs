@@ -16,6 +16,8 @@
 //! line where the largest one first appears), then the triangle limit, then a file
 //! without triangles.
 
+mod fast;
+
 use crate::{Mesh, MeshError, one_line};
 use konstrukt_math::glam::{Vec2, Vec3};
 use std::collections::HashMap;
@@ -158,8 +160,9 @@ pub(crate) fn parse_stream_pieces(
             || parse_pieces(text, line, last, path, min_piece),
         );
         merged?;
+        let (pieces, lines) = pieces;
         parsed = pieces;
-        line += count_lines(text);
+        line += lines;
         buf.copy_within(end..filled, 0);
         filled -= end;
         if last {
@@ -214,14 +217,21 @@ pub(crate) fn parse_obj_pieces(
     min_piece: usize,
 ) -> Result<Mesh, MeshError> {
     let mut merger = Merger::new(path, options);
-    merger.add_all(parse_pieces(bytes, 0, true, path, min_piece))?;
+    merger.add_all(parse_pieces(bytes, 0, true, path, min_piece).0)?;
     merger.finish(missing)
 }
 
 /// Cuts `text` (whole lines, the first of them line `line + 1`; the last may lack its
 /// line feed only when `last`) into pieces at line feeds and parses them in parallel.
-/// Pieces of the same text give the same mesh and errors however it is cut.
-fn parse_pieces(text: &[u8], line: usize, last: bool, path: &Path, min_piece: usize) -> Vec<Piece> {
+/// Pieces of the same text give the same mesh and errors however it is cut. Also the
+/// number of line feeds in `text`.
+fn parse_pieces(
+    text: &[u8],
+    line: usize,
+    last: bool,
+    path: &Path,
+    min_piece: usize,
+) -> (Vec<Piece>, usize) {
     use rayon::prelude::*;
     let min_piece = min_piece.max(1);
     let wanted = (text.len() / min_piece).clamp(1, 2 * rayon::current_num_threads().max(1));
@@ -235,21 +245,28 @@ fn parse_pieces(text: &[u8], line: usize, last: bool, path: &Path, min_piece: us
     }
     cuts.dedup();
     cuts.push(text.len());
-    // The line each piece starts after.
-    let mut starts = Vec::with_capacity(cuts.len());
-    let mut l = line;
-    for w in cuts.windows(2) {
-        starts.push(l);
-        l += count_lines(&text[w[0]..w[1]]);
-    }
+    // The line each piece starts after, from the pieces' lines counted on all cores.
+    let lines: Vec<usize> = cuts
+        .par_windows(2)
+        .map(|w| count_lines(&text[w[0]..w[1]]))
+        .collect();
+    let starts: Vec<usize> = lines
+        .iter()
+        .scan(line, |l, &n| {
+            let start = *l;
+            *l += n;
+            Some(start)
+        })
+        .collect();
     let count = cuts.len() - 1;
-    (0..count)
+    let pieces = (0..count)
         .into_par_iter()
         .map(|k| {
             let piece = &text[cuts[k]..cuts[k + 1]];
             Parser::new(path, starts[k]).run(piece, last && k + 1 == count)
         })
-        .collect()
+        .collect();
+    (pieces, lines.iter().sum())
 }
 
 /// Marks an absent texture coordinate or normal in a corner's index triple.
@@ -340,6 +357,14 @@ impl<'a> Parser<'a> {
         }
         let mut rest = block;
         loop {
+            // The common lines in one pass over their bytes; the rest word by word.
+            if let Some((parsed, used)) = fast::read_line(rest)
+                && self.store(parsed, self.line + 1).is_some()
+            {
+                self.line += 1;
+                rest = &rest[used..];
+                continue;
+            }
             let (line, next) = match rest.iter().position(|&b| b == b'\n') {
                 Some(i) => (&rest[..i], Some(&rest[i + 1..])),
                 None => (rest, None),
@@ -386,9 +411,9 @@ impl<'a> Parser<'a> {
     }
 
     /// The common lines (`v`, `vt`, `vn`, `f` with well-formed numbers and indices)
-    /// read straight from the bytes of an ASCII line, with what [`Self::line_words`]
-    /// would store. `None` when the line is anything else, or has anything wrong with
-    /// it: then nothing was stored, and `line_words` reads it (and says what is wrong).
+    /// of an ASCII line, read word by word, with what [`Self::line_words`] would store.
+    /// `None` when the line is anything else, or has anything wrong with it: then
+    /// nothing was stored, and `line_words` reads it (and says what is wrong).
     fn fast_line(&mut self, line: &str) -> Option<()> {
         let bytes = line.as_bytes();
         let mut words = bytes
@@ -403,9 +428,40 @@ impl<'a> Parser<'a> {
             let x: f64 = w.parse().ok()?;
             (x.is_finite() && x.abs() <= f32::MAX as f64).then_some(x)
         };
-        match words.next()? {
+        let parsed = match words.next()? {
             "v" => {
                 let (v, len) = fast_numbers::<7>(words, number)?;
+                fast::Line::Vertex(v, len)
+            }
+            "vt" => {
+                let (v, len) = fast_numbers::<3>(words, number)?;
+                fast::Line::TexCoord(v, len)
+            }
+            "vn" => match fast_numbers::<3>(words, number)? {
+                (v, 3) => fast::Line::Normal(v),
+                _ => return None,
+            },
+            "f" => {
+                let mut corners = [[0i64; 3]; 16];
+                let mut len = 0;
+                for w in words {
+                    *corners.get_mut(len)? = fast_corner(w)?;
+                    len += 1;
+                }
+                fast::Line::Face(corners, len)
+            }
+            _ => return None,
+        };
+        self.store(parsed, self.line)
+    }
+
+    /// Stores a common line read by [`Self::fast_line`] or [`fast::read_line`] (line
+    /// `n`), as [`Self::line_words`] would; `None`, with nothing stored, when the line
+    /// needs `line_words` to say what is wrong with it.
+    #[inline]
+    fn store(&mut self, parsed: fast::Line, n: usize) -> Option<()> {
+        match parsed {
+            fast::Line::Vertex(v, len) => {
                 let (x, y, z) = match len {
                     3 | 6 | 7 => (v[0], v[1], v[2]),
                     4 if v[3] != 0.0 => (v[0] / v[3], v[1] / v[3], v[2] / v[3]),
@@ -422,8 +478,7 @@ impl<'a> Parser<'a> {
                     .push(Vec3::new(x as f32, y as f32, z as f32));
                 self.piece.counts[0] += 1;
             }
-            "vt" => {
-                let (v, len) = fast_numbers::<3>(words, number)?;
+            fast::Line::TexCoord(v, len) => {
                 if len == 0 {
                     return None;
                 }
@@ -433,25 +488,14 @@ impl<'a> Parser<'a> {
                     .push(Vec2::new(v[0] as f32, second as f32));
                 self.piece.counts[1] += 1;
             }
-            "vn" => {
-                let (v, len) = fast_numbers::<3>(words, number)?;
-                if len != 3 {
-                    return None;
-                }
+            fast::Line::Normal(v) => {
                 self.piece
                     .normals
                     .push(Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32));
                 self.piece.counts[2] += 1;
             }
-            "f" => {
-                // Every corner checked before anything is stored.
-                let mut corners = [[0i64; 3]; 16];
-                let mut len = 0;
-                for w in words {
-                    *corners.get_mut(len)? = fast_corner(w)?;
-                    len += 1;
-                }
-                let n = self.line;
+            fast::Line::Face(corners, len) => {
+                // Every corner was checked before anything is stored.
                 let first = self.piece.corners.len();
                 for c in &corners[..len] {
                     let mut corner = RawCorner {
@@ -460,7 +504,7 @@ impl<'a> Parser<'a> {
                     };
                     for (k, &i) in c.iter().enumerate() {
                         if i != 0 {
-                            // Zero (absent here) was refused by `fast_corner`.
+                            // Zero (absent here) was refused before.
                             self.resolve(i, k, n, &mut corner).ok()?;
                         }
                     }
@@ -469,7 +513,6 @@ impl<'a> Parser<'a> {
                 let count = self.piece.corners.len() - first;
                 self.piece.faces.push(count as u32);
             }
-            _ => return None,
         }
         Some(())
     }
