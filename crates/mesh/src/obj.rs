@@ -107,7 +107,7 @@ pub fn load_obj_normals(
 
 /// Parses OBJ text read from `reader` `block` bytes at a time (more for a longer line).
 pub(crate) fn parse_stream(
-    reader: impl Read,
+    reader: impl Read + Send,
     path: &Path,
     options: &LoadOptions,
     missing: MissingNormals,
@@ -117,9 +117,10 @@ pub(crate) fn parse_stream(
 }
 
 /// [`parse_stream`], each block cut into pieces of at least `min_piece` bytes (whole
-/// lines) that are parsed on all cores while the block before is merged.
+/// lines) that are parsed on all cores while the block before is merged and the next
+/// one is read.
 pub(crate) fn parse_stream_pieces(
-    mut reader: impl Read,
+    mut reader: impl Read + Send,
     path: &Path,
     options: &LoadOptions,
     missing: MissingNormals,
@@ -128,50 +129,76 @@ pub(crate) fn parse_stream_pieces(
 ) -> Result<Mesh, MeshError> {
     let mut merger = Merger::new(path, options);
     let mut buf = vec![0u8; block.max(1)];
-    let mut filled = 0;
+    let mut next = Vec::new();
+    let mut filled = read_full(&mut reader, &mut buf, 0).map_err(|e| io_error(path, e))?;
     // Lines before the text in `buf`.
     let mut line = 0;
     // The pieces of the block before, merged while this block is parsed.
     let mut parsed: Vec<Piece> = Vec::new();
     loop {
-        if filled == buf.len() {
-            // A line longer than the buffer: make room for the rest of it.
-            buf.resize(buf.len() * 2, 0);
-        }
-        let n = match reader.read(&mut buf[filled..]) {
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(io_error(path, e)),
-        };
-        filled += n;
-        let end = if n == 0 {
+        // A buffer not filled holds the end of the file.
+        let last = filled < buf.len();
+        let end = if last {
             filled
         } else {
             match buf[..filled].iter().rposition(|&b| b == b'\n') {
                 Some(i) => i + 1,
-                None => continue,
+                None => {
+                    // A line longer than the buffer: make room for the rest of it.
+                    buf.resize(buf.len() * 2, 0);
+                    filled =
+                        read_full(&mut reader, &mut buf, filled).map_err(|e| io_error(path, e))?;
+                    continue;
+                }
             }
         };
+        // The next block starts with the rest of this one's last line.
+        next.resize(buf.len(), 0);
+        let rest = filled - end;
+        next[..rest].copy_from_slice(&buf[end..filled]);
         let text = &buf[..end];
-        let last = n == 0;
         let before = std::mem::take(&mut parsed);
-        let (merged, pieces) = rayon::join(
-            || merger.add_all(before),
-            || parse_pieces(text, line, last, path, min_piece),
+        let ((merged, (pieces, lines)), read) = rayon::join(
+            || {
+                rayon::join(
+                    || merger.add_all(before),
+                    || parse_pieces(text, line, last, path, min_piece),
+                )
+            },
+            || {
+                if last {
+                    Ok(rest)
+                } else {
+                    read_full(&mut reader, &mut next, rest)
+                }
+            },
         );
         merged?;
-        let (pieces, lines) = pieces;
         parsed = pieces;
         line += lines;
-        buf.copy_within(end..filled, 0);
-        filled -= end;
         if last {
             break;
         }
+        filled = read.map_err(|e| io_error(path, e))?;
+        std::mem::swap(&mut buf, &mut next);
     }
-    drop(buf);
+    drop((buf, next));
     merger.add_all(parsed)?;
     merger.finish(missing)
+}
+
+/// Reads into `buf[filled..]` until `buf` is full or the reader is at its end; how
+/// much of `buf` is filled then.
+fn read_full(reader: &mut impl Read, buf: &mut [u8], mut filled: usize) -> std::io::Result<usize> {
+    while filled < buf.len() {
+        match reader.read(&mut buf[filled..]) {
+            Ok(0) => break,
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(filled)
 }
 
 /// Bytes read at a time: large enough that reading costs nothing next to parsing,
@@ -272,18 +299,44 @@ fn parse_pieces(
 /// Marks an absent texture coordinate or normal in a corner's index triple.
 const MISSING: u32 = u32::MAX;
 
-/// An absent index in a [`RawCorner`].
-const ABSENT: i64 = i64::MIN;
-
 const KINDS: [&str; 3] = ["vertex", "texture coordinate", "normal"];
 
-/// A face corner as a piece read it: 1-based `[v, vt, vn]` ([`ABSENT`] where not
-/// given); those marked in `relative` (bit `k`) still need the number of elements of
-/// their kind before the piece added.
+/// A face corner as a piece read it, 16 bytes (a million-triangle file has three
+/// million): for each of `[v, vt, vn]` the 0-based index as the mesh takes it
+/// ([`MISSING`] where not given), or for a relative one (bit `k` of `relative`) the
+/// index from the piece's start, which the number of elements of its kind before the
+/// piece still has to be added to: as an `i32`, or where it does not fit one (bit
+/// `k + 3`), the place in [`Piece::far`] of the `i64` it is.
 #[derive(Clone, Copy)]
 struct RawCorner {
-    index: [i64; 3],
+    index: [u32; 3],
     relative: u8,
+}
+
+impl RawCorner {
+    const NONE: Self = Self {
+        index: [MISSING; 3],
+        relative: 0,
+    };
+
+    /// The 0-based index of kind `k`, `before` elements of its kind before the piece:
+    /// [`MISSING`] where absent, [`MISSING`]` - 1` where past what a mesh can index.
+    #[inline]
+    fn resolved(&self, k: usize, before: usize, far: &[i64]) -> u32 {
+        let index = self.index[k];
+        if self.relative & (1 << k) == 0 {
+            return index;
+        }
+        let from_start = if self.relative & (8 << k) != 0 {
+            far.get(index as usize).copied().unwrap_or(i64::MIN)
+        } else {
+            i64::from(index as i32)
+        };
+        // Positive and past the end only until the end of the file, where that is an
+        // error; a vertex index that large never reaches a mesh.
+        let i = (before as i64).saturating_add(from_start);
+        u32::try_from(i).unwrap_or(MISSING - 1).min(MISSING - 1)
+    }
 }
 
 /// A relative index that reaches before its piece: it is bad when the elements before
@@ -316,6 +369,9 @@ struct Piece {
     normals: Vec<Vec3>,
     /// All faces' corners, in order.
     corners: Vec<RawCorner>,
+    /// Relative indices from the piece's start too far back for an `i32` (see
+    /// [`RawCorner`]).
+    far: Vec<i64>,
     /// The number of corners of each face.
     faces: Vec<u32>,
 }
@@ -343,6 +399,7 @@ impl<'a> Parser<'a> {
                 texcoords: Vec::new(),
                 normals: Vec::new(),
                 corners: Vec::new(),
+                far: Vec::new(),
                 faces: Vec::new(),
             },
         }
@@ -498,10 +555,7 @@ impl<'a> Parser<'a> {
                 // Every corner was checked before anything is stored.
                 let first = self.piece.corners.len();
                 for c in &corners[..len] {
-                    let mut corner = RawCorner {
-                        index: [ABSENT; 3],
-                        relative: 0,
-                    };
+                    let mut corner = RawCorner::NONE;
                     for (k, &i) in c.iter().enumerate() {
                         if i != 0 {
                             // Zero (absent here) was refused before.
@@ -619,10 +673,7 @@ impl<'a> Parser<'a> {
     ) -> Result<(), MeshError> {
         let first = self.piece.corners.len();
         for word in words {
-            let mut corner = RawCorner {
-                index: [ABSENT; 3],
-                relative: 0,
-            };
+            let mut corner = RawCorner::NONE;
             let mut parts = word.split('/');
             for k in 0..3 {
                 let Some(part) = parts.next() else { break };
@@ -676,15 +727,26 @@ impl<'a> Parser<'a> {
                         reach,
                     });
                 }
-                corner.index[kind] = reach;
+                // The index from the piece's start, 0-based.
+                let from_start = reach - 1;
                 corner.relative |= 1 << kind;
+                match i32::try_from(from_start) {
+                    Ok(i) => corner.index[kind] = i as u32,
+                    Err(_) => {
+                        corner.relative |= 8 << kind;
+                        corner.index[kind] = self.piece.far.len() as u32;
+                        self.piece.far.push(from_start);
+                    }
+                }
                 Ok(())
             }
             i => {
                 if i > self.piece.max_ref[kind].0 {
                     self.piece.max_ref[kind] = (i, line);
                 }
-                corner.index[kind] = i;
+                // What the mesh takes: 0-based, at most `MISSING - 1` (an index past
+                // the end is an error at the end of the file).
+                corner.index[kind] = u32::try_from(i - 1).unwrap_or(MISSING - 1).min(MISSING - 1);
                 Ok(())
             }
         }
@@ -867,22 +929,11 @@ impl<'a> Merger<'a> {
                 continue;
             }
             self.corners.clear();
-            self.corners.extend(face.iter().map(|c| {
-                std::array::from_fn(|k| match c.index[k] {
-                    ABSENT => MISSING,
-                    i => {
-                        let i = if c.relative & (1 << k) != 0 {
-                            before[k] as i64 + i
-                        } else {
-                            i
-                        };
-                        // Positive and past the end only until the end of the file,
-                        // where that is an error; a vertex index that large never
-                        // reaches a mesh.
-                        u32::try_from(i - 1).unwrap_or(MISSING - 1).min(MISSING - 1)
-                    }
-                })
-            }));
+            let far = &piece.far;
+            self.corners.extend(
+                face.iter()
+                    .map(|c| std::array::from_fn(|k| c.resolved(k, before[k], far))),
+            );
             let vertices = &mut self.vertices;
             let first = vertices.vertex(self.corners[0]);
             let mut prev = vertices.vertex(self.corners[1]);
@@ -1186,6 +1237,40 @@ mod tests {
         assert!(e("v 0 0 0\nf 1/1/1/1 1 1\n").contains("more than 3 indices"));
         assert!(e("v 0 0 0 0\n").contains("w = 0"));
         assert!(e("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/4 2 3\n").contains("texture coordinate 4"));
+    }
+
+    #[test]
+    fn corners_resolve_as_the_indices_they_were() {
+        // Built by the parser: a relative index within the piece, one reaching before
+        // it, and one too far back for an `i32`.
+        let mut p = Parser::new(Path::new("t.obj"), 0);
+        p.piece.counts[0] = 10;
+        let mut c = RawCorner::NONE;
+        p.resolve(-1, 0, 1, &mut c).expect("relative");
+        p.resolve(7, 1, 1, &mut c).expect("absolute");
+        assert_eq!(c.resolved(0, 5, &p.piece.far), 5 + 9);
+        assert_eq!(c.resolved(1, 5, &p.piece.far), 6);
+        assert_eq!(c.resolved(2, 5, &p.piece.far), MISSING);
+        let mut far = RawCorner::NONE;
+        p.resolve(-3_000_000_000, 0, 2, &mut far).expect("far back");
+        p.resolve(-20, 2, 2, &mut far).expect("before the piece");
+        assert_eq!(p.piece.far, [10 - 3_000_000_000]);
+        assert_eq!(far.resolved(0, 3_500_000_000, &p.piece.far), 500_000_010);
+        assert_eq!(
+            far.resolved(0, 5, &p.piece.far),
+            MISSING - 1,
+            "before the file"
+        );
+        assert_eq!(far.resolved(2, 100, &p.piece.far), 80);
+        assert_eq!(p.piece.pending.len(), 2, "both reach before the piece");
+        let mut big = RawCorner::NONE;
+        p.resolve(i64::MAX, 0, 3, &mut big).expect("past the end");
+        assert_eq!(big.resolved(0, 0, &p.piece.far), MISSING - 1);
+        let e = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3000000000 1 2\n").expect_err("bad");
+        assert_eq!(
+            e.to_string(),
+            "t.obj: line 4: face refers to vertex -3000000000, but the file has 3"
+        );
     }
 
     #[test]
