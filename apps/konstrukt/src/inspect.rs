@@ -37,14 +37,15 @@ pub fn run(file: &Path) -> Result<()> {
     // back before they are found (a million-triangle file holds 6 MB of them).
     let has_normals = mesh.normals_given;
     mesh.normals = Vec::new();
-    let b = mesh.bounds();
+    // The search finds the bounds first as well: on both cores at once, they cost one.
+    let (b, faces) = rayon::join(|| mesh.bounds(), || konstrukt_scene::attach_faces(&mesh));
     let line = json!({
         "triangles": mesh.triangle_count(),
         "vertices": mesh.vertex_count(),
         "has_normals": has_normals,
         "has_uvs": mesh.has_uvs(),
         "bounds": {"min": b.min.to_array(), "max": b.max.to_array()},
-        "attach_faces": konstrukt_scene::attach_faces(&mesh).len(),
+        "attach_faces": faces.len(),
     });
     crate::output::print_line(line)?;
     Ok(())

@@ -635,23 +635,30 @@ fn coplanar(mesh: &Mesh, eps: f32, (a, na): (usize, &Vec3), (b, nb): (usize, &Ve
         .all(|&p| na.dot(p - pa).abs() <= eps)
 }
 
-/// The coplanar regions of `mesh`'s triangles over its welded `corner`s: each
+/// Whether each triangle of `mesh` takes part in the regions: not degenerate by `plane`.
+fn live_triangles(mesh: &Mesh, plane: &(dyn Fn(usize) -> Option<(Vec3, f32)> + Sync)) -> Vec<bool> {
+    use rayon::prelude::*;
+    (0..mesh.indices.len())
+        .into_par_iter()
+        .map(|t| plane(t).is_some())
+        .collect()
+}
+
+/// The coplanar regions of `mesh`'s triangles over its welded `corner`s (`live`: from
+/// [`live_triangles`]): each
 /// triangle's region root (its first triangle) and, for a root, the region's area, for
 /// any other live triangle its own; a degenerate triangle is its own root with area
 /// `-1`. Also the mesh's surface area. Areas are summed in triangle order.
 fn coplanar_regions(
     mesh: &Mesh,
     corner: &[u32],
+    live: Vec<bool>,
     plane: &(dyn Fn(usize) -> Option<(Vec3, f32)> + Sync),
     eps: f32,
     range: u32,
 ) -> (Vec<u32>, Vec<f32>, f32) {
     use rayon::prelude::*;
     let tri_count = mesh.indices.len();
-    let live: Vec<bool> = (0..tri_count)
-        .into_par_iter()
-        .map(|t| plane(t).is_some())
-        .collect();
 
     // Join triangles across shared edges when they are coplanar.
     let mut regions = Regions::new(tri_count);
@@ -698,8 +705,6 @@ fn flat_regions<'h>(
 ) -> Vec<AttachFace> {
     let diag = bounds.diagonal();
     let eps = PLANE_EPS * diag;
-    // Vertices split for UV or normal seams are one corner here.
-    let corner = weld(&mesh.positions, diag);
 
     // Unit normals and areas, computed where they are needed rather than kept for every
     // triangle (a million-triangle OBJ would keep 16 MB); degenerate triangles take part
@@ -710,7 +715,13 @@ fn flat_regions<'h>(
         let len = c.length();
         (len.is_finite() && len > min_cross).then(|| (c / len, 0.5 * len))
     };
-    let (root, totals, surface) = coplanar_regions(mesh, &corner, &plane, eps, FAN_RANGE);
+    // Vertices split for UV or normal seams are one corner here. The weld is one core's
+    // work: the live triangles are found on the other meanwhile.
+    let (corner, live) = rayon::join(
+        || weld(&mesh.positions, diag),
+        || live_triangles(mesh, &plane),
+    );
+    let (root, totals, surface) = coplanar_regions(mesh, &corner, live, &plane, eps, FAN_RANGE);
 
     let smallest = bounds.size().min_element().max(diag * 1e-3);
     let min_width = MIN_FACE_FRACTION * smallest;
@@ -1060,11 +1071,13 @@ mod tests {
                 let len = c.length();
                 (len.is_finite() && len > 1e-6).then(|| (c / len, 0.5 * len))
             };
-            let (root, totals, surface) = coplanar_regions(&mesh, &corner, &plane, eps, FAN_RANGE);
+            let live = || live_triangles(&mesh, &plane);
+            let (root, totals, surface) =
+                coplanar_regions(&mesh, &corner, live(), &plane, eps, FAN_RANGE);
             let brute = brute_force_roots(&mesh, &corner, &plane, eps);
             assert_eq!(root, brute, "seed {seed}");
             // The corners in many ranges of a few listings each: the same regions.
-            let (in_ranges, ..) = coplanar_regions(&mesh, &corner, &plane, eps, 7);
+            let (in_ranges, ..) = coplanar_regions(&mesh, &corner, live(), &plane, eps, 7);
             assert_eq!(in_ranges, brute, "seed {seed}, in ranges");
             let live = |t: usize| plane(t).is_some();
             let corners = corner.iter().max().map_or(0, |&c| c as usize + 1);
