@@ -314,6 +314,7 @@ struct RawCorner {
 }
 
 impl RawCorner {
+    /// A corner with no index given yet.
     const NONE: Self = Self {
         index: [MISSING; 3],
         relative: 0,
