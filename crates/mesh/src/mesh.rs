@@ -62,6 +62,7 @@ impl ConditionalLine {
     /// Whether the line is a silhouette seen from `eye` (a point in the mesh's frame):
     /// the control points lie on the same side of the plane through the line and the
     /// eye. A degenerate line (its plane undefined) is not drawn.
+    #[inline]
     pub fn is_visible_from(&self, eye: Vec3) -> bool {
         let [a, b] = self.ends;
         let n = (b - a).cross(eye - a);
