@@ -857,15 +857,15 @@ mod tests {
         assert_eq!(accel.transmittance(Vec3A::ZERO, Vec3A::NEG_Z, 10.0), 0.0);
     }
 
-    /// The packet queries of both levels against the single-ray ones, with both
-    /// kernels, on random rays (some lanes off) through parts that overlap, touch and
-    /// coincide (two cubes at one spot: every ray meets a tie), with and without
-    /// analytic spheres.
+    /// The packet queries of both levels against the single-ray ones, with every
+    /// kernel this CPU has, on random rays (some lanes off) through parts that overlap,
+    /// touch and coincide (two cubes at one spot: every ray meets a tie), with and
+    /// without analytic spheres.
     #[test]
     fn packets_agree_with_single_rays_on_two_levels() {
-        #[cfg(target_arch = "x86_64")]
-        use crate::kernel::Avx2;
         use crate::kernel::Baseline;
+        #[cfg(target_arch = "x86_64")]
+        use crate::kernel::{Avx2, Avx512};
         let cube = Arc::new(StandardPart::Cube.generate());
         let sphere = Arc::new(StandardPart::Sphere.generate());
         let cone = Arc::new(StandardPart::Cone.generate());
@@ -949,6 +949,12 @@ mod tests {
                 if let Some(avx2) = Avx2::detect() {
                     check(accel.closest8_with(avx2, &rays, active), &|r, a| {
                         accel.occluded8_with(avx2, r, a)
+                    });
+                }
+                #[cfg(target_arch = "x86_64")]
+                if let Some(avx512) = Avx512::detect() {
+                    check(accel.closest8_with(avx512, &rays, active), &|r, a| {
+                        accel.occluded8_with(avx512, r, a)
                     });
                 }
             }

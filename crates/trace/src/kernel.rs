@@ -1,13 +1,16 @@
 //! The BVH node test, compiled twice: for the baseline x86-64 (obvhs's SSE test) and,
-//! chosen at run time, for AVX2, which tests all eight children of a node at once.
+//! chosen at run time, for AVX2, which tests all eight children of a node at once; the
+//! packet walks have a third build for AVX-512, which tests two rays of a packet
+//! against all eight children in one 16-wide vector.
 //!
 //! Both compute every slab distance as `q · (extent / d) + (p − o) / d` with the same
 //! operations in the same order (no fused multiply-add), so they accept exactly the
 //! same children and a picture does not depend on the CPU it was traced on.
 //!
 //! The choice is made in one place, [`dispatch`], and is carried in the type: an
-//! [`Avx2`] value can only come from [`Avx2::detect`], so code holding one may run the
-//! AVX2 functions, and the work given to `dispatch` is compiled for AVX2 as a whole.
+//! [`Avx2`] value can only come from [`Avx2::detect`] (an [`Avx512`] from
+//! [`Avx512::detect`]), so code holding one may run the AVX2 (AVX-512) functions, and
+//! the work given to `dispatch` is compiled for that instruction set as a whole.
 
 use crate::triangle::RtTri;
 #[cfg(target_arch = "x86_64")]
@@ -134,13 +137,18 @@ pub(crate) trait KernelJob {
     fn run<K: Kernel>(self, kernel: K) -> Self::Output;
 }
 
-/// Runs `job` with the fastest kernel this CPU has: AVX2 where [`Avx2::detect`] finds
-/// it, else the baseline. The only place that chooses; `KONSTRUKT_TRACE_BASELINE=1`
-/// forces the baseline, for comparisons.
+/// Runs `job` with the fastest kernel this CPU has: AVX-512 where [`Avx512::detect`]
+/// finds it, else AVX2 where [`Avx2::detect`] does, else the baseline. The only place
+/// that chooses; `KONSTRUKT_TRACE_BASELINE=1` forces the baseline and
+/// `KONSTRUKT_TRACE_AVX512=0` stops at AVX2, for comparisons (all give the same
+/// pictures).
 #[inline]
 pub(crate) fn dispatch<J: KernelJob>(job: J) -> J::Output {
     #[cfg(target_arch = "x86_64")]
     if let Some(avx2) = chosen_avx2() {
+        if let Some(avx512) = chosen_avx512() {
+            return avx512.run(job);
+        }
         return avx2.run(job);
     }
     job.run(Baseline)
@@ -170,6 +178,18 @@ fn chosen_avx2() -> Option<Avx2> {
     let forced_off = *FORCED_OFF
         .get_or_init(|| std::env::var_os("KONSTRUKT_TRACE_BASELINE").is_some_and(|v| v == "1"));
     if forced_off { None } else { Avx2::detect() }
+}
+
+/// The AVX-512 kernel, unless `KONSTRUKT_TRACE_AVX512=0` turns it off (cached as
+/// [`chosen_avx2`]'s answer is).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn chosen_avx512() -> Option<Avx512> {
+    use std::sync::OnceLock;
+    static FORCED_OFF: OnceLock<bool> = OnceLock::new();
+    let forced_off = *FORCED_OFF
+        .get_or_init(|| std::env::var_os("KONSTRUKT_TRACE_AVX512").is_some_and(|v| v == "0"));
+    if forced_off { None } else { Avx512::detect() }
 }
 
 /// obvhs's `traverse!` loop and SSE node test; runs on every x86-64 and elsewhere.
@@ -297,6 +317,97 @@ impl Kernel for Avx2 {
     ) {
         // SAFETY: `self` exists, so the CPU has AVX2.
         unsafe { packet::walk8_avx2(&bvh.nodes, rays, active, tmax, leaf) }
+    }
+}
+
+/// The AVX-512 kernels: the AVX2 ones, with packet walks whose node test takes two
+/// rays at a time in 16-wide vectors ([`packet`]), the walks compiled for AVX-512 (32
+/// vector registers, mask registers). Same operations in the same order per ray, so
+/// the same answers bit for bit. A value exists only where [`Self::detect`] found
+/// AVX-512F, AVX-512VL, AVX2 and BMI2 on this CPU, so it is the proof that their
+/// `unsafe` functions may run.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Avx512 {
+    _detected: (),
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Avx512 {
+    /// The kernel, if this CPU has what it needs (the standard library caches the
+    /// answers).
+    #[inline]
+    pub(crate) fn detect() -> Option<Self> {
+        use std::arch::is_x86_feature_detected as has;
+        (has!("avx2") && has!("avx512f") && has!("avx512vl") && has!("bmi2"))
+            .then_some(Self { _detected: () })
+    }
+
+    /// Runs `job` with this kernel (see [`run_avx512`]).
+    #[inline]
+    fn run<J: KernelJob>(self, job: J) -> J::Output {
+        // SAFETY: `self` exists, so the CPU has AVX-512F, AVX-512VL, AVX2 and BMI2.
+        unsafe { run_avx512(self, job) }
+    }
+}
+
+/// `job` run with the AVX-512 kernel inside a function compiled for AVX2, as
+/// [`run_avx2`]: the packet walks it calls are compiled for AVX-512, the work around
+/// them is not: compiled for AVX-512, the protocol frame's per-pixel work rose from
+/// 16 % to 21 % of a profile of spheres:16 on a Xeon, which ate the walks' gain.
+///
+/// # Safety
+///
+/// The CPU must have AVX-512F, AVX-512VL, AVX2 and BMI2; holding `proof` means it does.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx512<J: KernelJob>(proof: Avx512, job: J) -> J::Output {
+    job.run(proof)
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Kernel for Avx512 {
+    #[inline(always)]
+    fn closest(self, bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> Option<(f32, u32)> {
+        // SAFETY: `self` exists, so the CPU has AVX2.
+        unsafe { closest_avx2(&bvh.nodes, tris, ray) }
+    }
+
+    #[inline(always)]
+    fn occluded(self, bvh: &CwBvh, tris: &[RtTri], ray: &Ray) -> bool {
+        // SAFETY: `self` exists, so the CPU has AVX2.
+        unsafe { occluded_avx2(&bvh.nodes, tris, ray) }
+    }
+
+    #[inline(always)]
+    fn closest8(
+        self,
+        bvh: &CwBvh,
+        tris: &[RtTri],
+        rays: &[Ray; 8],
+        active: u8,
+    ) -> ([Option<(f32, u32)>; 8], u8) {
+        // SAFETY: `self` exists, so the CPU has what the AVX-512 walks need.
+        unsafe { packet::closest8_avx512(&bvh.nodes, tris, rays, active) }
+    }
+
+    #[inline(always)]
+    fn occluded8(self, bvh: &CwBvh, tris: &[RtTri], rays: &[Ray; 8], active: u8) -> u8 {
+        // SAFETY: as above.
+        unsafe { packet::occluded8_avx512(&bvh.nodes, tris, rays, active) }
+    }
+
+    #[inline(always)]
+    fn walk8(
+        self,
+        bvh: &CwBvh,
+        rays: &[Ray; 8],
+        active: u8,
+        tmax: &mut [f32; 8],
+        leaf: impl Leaf8,
+    ) {
+        // SAFETY: as above.
+        unsafe { packet::walk8_avx512(&bvh.nodes, rays, active, tmax, leaf) }
     }
 }
 

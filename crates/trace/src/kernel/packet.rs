@@ -1,6 +1,7 @@
 //! Eight rays traced together with AVX2 (a 4×2 pixel block's primary rays, or their
 //! shadow rays): one walk of the BVH for the packet, one decode and one sort per node,
-//! and the triangle test done for all eight rays at once.
+//! and the triangle test done for all eight rays at once. The walks are compiled twice,
+//! for AVX2 and for AVX-512, whose node test ([`Avx512Test`]) takes two rays at a time.
 //!
 //! Every ray keeps the arithmetic of the single-ray kernel: each active ray runs the
 //! same 8-wide node test as [`super::slabs_avx2`] with its own range (on planes widened
@@ -153,25 +154,56 @@ impl Planes {
         const MIN_X: usize = std::mem::offset_of!(CwBvhNode, child_min_x);
         const _: () = assert!(std::mem::offset_of!(CwBvhNode, child_max_z) == MIN_X + 40);
         let base = node as *const CwBvhNode as *const u8;
-        // SAFETY: every load lies inside the node (`repr(C)`, 80 bytes): the first 16
-        // bytes are `p`, `e` and `imask`, and the six `[u8; 8]` plane arrays follow each
-        // other from `MIN_X`.
+        // SAFETY: every load lies inside the node (`repr(C)`, 80 bytes): the six
+        // `[u8; 8]` plane arrays follow each other from `MIN_X`.
+        let q = std::array::from_fn(|k| unsafe {
+            _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(
+                base.add(MIN_X + 8 * k) as *const __m128i,
+            )))
+        });
+        let (p, extent) = head(node);
+        Self { q, p, extent }
+    }
+}
+
+/// A node's origin `p` and its scale per axis (`f32::from_bits(e << 23)`, as
+/// `CwBvhNode::compute_extent`), from one 16-byte load.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn head(node: &CwBvhNode) -> (__m128, __m128) {
+    const _: () = assert!(std::mem::offset_of!(CwBvhNode, e) == 12);
+    // SAFETY: the node's first 16 bytes (`repr(C)`) are `p` (3 floats), `e` and `imask`.
+    let head = unsafe { _mm_loadu_si128(node as *const CwBvhNode as *const __m128i) };
+    let extent = _mm_slli_epi32::<23>(_mm_cvtepu8_epi32(_mm_srli_si128::<12>(head)));
+    (_mm_castsi128_ps(head), _mm_castsi128_ps(extent))
+}
+
+/// The per-ray factors of the slab test at a node with origin `p` and scale `extent`:
+/// `[a]` is `extent / d` along axis `a`, `[3 + a]` is `(p − o) / d`, lane `i` for ray
+/// `i` (the same bits as each ray's own product).
+#[target_feature(enable = "avx2")]
+#[inline]
+fn factors(packet: &Packet, p: __m128, extent: __m128) -> [[f32; 8]; 6] {
+    let (mut pa, mut ea) = ([0f32; 4], [0f32; 4]);
+    // SAFETY: each array holds 4 floats, and `adj[k]` 8.
+    unsafe {
+        _mm_storeu_ps(pa.as_mut_ptr(), p);
+        _mm_storeu_ps(ea.as_mut_ptr(), extent);
+    }
+    let mut adj = [[0f32; 8]; 6];
+    for a in 0..3 {
+        let dir = _mm256_mul_ps(_mm256_set1_ps(ea[a]), packet.inv[a]);
+        let org = _mm256_mul_ps(
+            _mm256_sub_ps(_mm256_set1_ps(pa[a]), packet.org[a]),
+            packet.inv[a],
+        );
+        // SAFETY: as above.
         unsafe {
-            let head = _mm_loadu_si128(base as *const __m128i);
-            let q = std::array::from_fn(|k| {
-                _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(
-                    base.add(MIN_X + 8 * k) as *const __m128i,
-                )))
-            });
-            Self {
-                q,
-                p: _mm_castsi128_ps(head),
-                extent: _mm_castsi128_ps(_mm_slli_epi32::<23>(_mm_cvtepu8_epi32(
-                    _mm_srli_si128::<12>(head),
-                ))),
-            }
+            _mm256_storeu_ps(adj[a].as_mut_ptr(), dir);
+            _mm256_storeu_ps(adj[3 + a].as_mut_ptr(), org);
         }
     }
+    adj
 }
 
 /// What the packet node test needs of its rays: the axes each runs down (its choice
@@ -253,21 +285,7 @@ unsafe fn test_node(
     unsafe {
         let inf = _mm256_set1_ps(f32::INFINITY);
         let planes = Planes::new(node);
-        let (mut p, mut extent) = ([0f32; 4], [0f32; 4]);
-        _mm_storeu_ps(p.as_mut_ptr(), planes.p);
-        _mm_storeu_ps(extent.as_mut_ptr(), planes.extent);
-        // `adj[a]` is `extent / d` along axis `a`, `adj[3 + a]` is `(p − o) / d`, lane `i`
-        // for ray `i`.
-        let mut adj = [[0f32; 8]; 6];
-        for a in 0..3 {
-            let dir = _mm256_mul_ps(_mm256_set1_ps(extent[a]), packet.inv[a]);
-            let org = _mm256_mul_ps(
-                _mm256_sub_ps(_mm256_set1_ps(p[a]), packet.org[a]),
-                packet.inv[a],
-            );
-            _mm256_storeu_ps(adj[a].as_mut_ptr(), dir);
-            _mm256_storeu_ps(adj[3 + a].as_mut_ptr(), org);
-        }
+        let adj = factors(packet, planes.p, planes.extent);
         // Lane `c`: the rays (bit `r` for ray `r`) that enter child `c`.
         let mut per_child = _mm256_setzero_si256();
         let mut near = inf;
@@ -318,6 +336,173 @@ unsafe fn test_node(
     }
 }
 
+/// A packet node test, as [`test_node`] defines it; the walks are generic over it.
+trait NodeTest {
+    /// [`test_node`]'s answer.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have the implementation's instruction set, and the caller must be
+    /// compiled for it (the test is inlined into it).
+    unsafe fn test(
+        node: &CwBvhNode,
+        packet: &Packet,
+        tmax: &[f32; 8],
+        lanes: u32,
+        octant: Option<[usize; 3]>,
+    ) -> (u64, __m256);
+}
+
+/// [`test_node`] itself: AVX2, one ray at a time.
+struct Avx2Test;
+
+impl NodeTest for Avx2Test {
+    #[inline(always)]
+    unsafe fn test(
+        node: &CwBvhNode,
+        packet: &Packet,
+        tmax: &[f32; 8],
+        lanes: u32,
+        octant: Option<[usize; 3]>,
+    ) -> (u64, __m256) {
+        // SAFETY: the caller promises AVX2.
+        unsafe { test_node(node, packet, tmax, lanes, octant) }
+    }
+}
+
+/// [`test_node`] with AVX-512: two rays at a time, ray `2j` in the even lanes and ray
+/// `2j + 1` in the odd lanes of 16-wide vectors whose lanes `2c` and `2c + 1` hold child
+/// `c`. Per lane the operations of [`test_node`] in the same order, so the same bits.
+struct Avx512Test;
+
+impl NodeTest for Avx512Test {
+    #[inline(always)]
+    unsafe fn test(
+        node: &CwBvhNode,
+        packet: &Packet,
+        tmax: &[f32; 8],
+        lanes: u32,
+        octant: Option<[usize; 3]>,
+    ) -> (u64, __m256) {
+        // SAFETY: the caller promises AVX-512F, AVX-512VL, AVX2 and BMI2.
+        unsafe { test_node_x16(node, packet, tmax, lanes, octant) }
+    }
+}
+
+/// Lanes `2c` and `2c + 1` of each of a node's six plane arrays (field order, as
+/// [`Planes`]) as floats: child `c` for both rays of a pair.
+///
+/// # Safety
+///
+/// The CPU must have AVX-512F.
+#[inline(always)]
+unsafe fn planes_x16(node: &CwBvhNode) -> [__m512; 6] {
+    const MIN_X: usize = std::mem::offset_of!(CwBvhNode, child_min_x);
+    let base = node as *const CwBvhNode as *const u8;
+    // SAFETY: the caller promises AVX-512F; each load reads one `[u8; 8]` plane array
+    // inside the node (as in `Planes::new`).
+    std::array::from_fn(|k| unsafe {
+        let b = _mm_loadl_epi64(base.add(MIN_X + 8 * k) as *const __m128i);
+        _mm512_cvtepi32_ps(_mm512_cvtepu8_epi32(_mm_unpacklo_epi8(b, b)))
+    })
+}
+
+/// `v[r]` in the even lanes and `v[r + 1]` in the odd lanes (`r` even): one 8-byte
+/// broadcast load.
+///
+/// # Safety
+///
+/// The CPU must have AVX-512F, and `r + 1 < 8`.
+#[inline(always)]
+unsafe fn pair(v: &[f32; 8], r: usize) -> __m512 {
+    debug_assert!(r % 2 == 0 && r + 1 < 8);
+    // SAFETY: `v[r]` and `v[r + 1]` are the 8 bytes read.
+    unsafe {
+        let two = std::ptr::read_unaligned(v.as_ptr().add(r) as *const i64);
+        _mm512_castsi512_ps(_mm512_set1_epi64(two))
+    }
+}
+
+/// [`test_node`] two rays at a time (see [`Avx512Test`]).
+///
+/// # Safety
+///
+/// The CPU must have AVX-512F, AVX-512VL, AVX2 and BMI2.
+#[inline(always)]
+unsafe fn test_node_x16(
+    node: &CwBvhNode,
+    packet: &Packet,
+    tmax: &[f32; 8],
+    lanes: u32,
+    octant: Option<[usize; 3]>,
+) -> (u64, __m256) {
+    // Even lanes (ray `r`), odd lanes (ray `r + 1`).
+    const EVEN: u32 = 0x5555;
+    const ODD: u32 = 0xaaaa;
+    // SAFETY: the caller promises the instruction sets; `pair` reads inside its arrays
+    // (`r` is even and below 8).
+    unsafe {
+        let q = planes_x16(node);
+        let (p, extent) = head(node);
+        let adj = factors(packet, p, extent);
+        let eps = _mm512_set1_ps(NODE_EPSILON);
+        let mut per_child = 0u64;
+        let mut near = _mm512_set1_ps(f32::INFINITY);
+        // The near and far planes per axis, chosen once per node where the rays share
+        // them (the far plane is the other one of its pair, `k ^ 1`).
+        let chosen = octant.map(|n| (n.map(|k| q[k]), n.map(|k| q[k ^ 1])));
+        // Bit `r` (even) where ray `r` or `r + 1` is in `lanes`.
+        let mut pairs = (lanes | lanes >> 1) & 0x55;
+        while pairs != 0 {
+            let r = pairs.trailing_zeros() as usize;
+            pairs &= pairs - 1;
+            let both = |bits: u32| (EVEN * (bits & 1) | ODD * (bits >> 1 & 1)) as __mmask16;
+            let live = both(lanes >> r);
+            // Otherwise per pair: the max plane is the near one in the lanes of a ray
+            // that runs down the axis.
+            let (qn, qf): ([__m512; 3], [__m512; 3]) = match chosen {
+                Some(c) => c,
+                None => {
+                    let down: [__mmask16; 3] = std::array::from_fn(|a| both(packet.neg[a] >> r));
+                    (
+                        std::array::from_fn(|a| {
+                            _mm512_mask_blend_ps(down[a], q[2 * a], q[2 * a + 1])
+                        }),
+                        std::array::from_fn(|a| {
+                            _mm512_mask_blend_ps(down[a], q[2 * a + 1], q[2 * a])
+                        }),
+                    )
+                }
+            };
+            let plane = |q: __m512, axis: usize| {
+                _mm512_add_ps(
+                    _mm512_mul_ps(q, pair(&adj[axis], r)),
+                    pair(&adj[3 + axis], r),
+                )
+            };
+            let tmin = _mm512_max_ps(
+                _mm512_max_ps(plane(qn[0], 0), plane(qn[1], 1)),
+                _mm512_max_ps(plane(qn[2], 2), eps),
+            );
+            let tfar = _mm512_min_ps(
+                _mm512_min_ps(plane(qf[0], 0), plane(qf[1], 1)),
+                _mm512_min_ps(plane(qf[2], 2), pair(tmax, r)),
+            );
+            let entered = _mm512_mask_cmp_ps_mask::<_CMP_LE_OQ>(live, tmin, tfar);
+            // Bit `2c + h` to bit `8c + r + h`: byte `c`, ray `r + h`.
+            per_child |= _pdep_u64(entered as u64, 0x0303_0303_0303_0303 << r);
+            near = _mm512_mask_min_ps(near, entered, near, tmin);
+        }
+        // Child `c`'s nearest entry over both lanes of the pairs, then lane `2c` to `c`.
+        let near = _mm512_min_ps(near, _mm512_permute_ps::<0b10_11_00_01>(near));
+        let even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 0, 0, 0, 0, 0, 0, 0, 0);
+        (
+            per_child,
+            _mm512_castps512_ps256(_mm512_permutexvar_ps(even, near)),
+        )
+    }
+}
+
 /// The near planes all rays in `lanes` share, if they do (see [`test_node`]).
 #[inline(always)]
 fn shared_octant(packet: &Packet, lanes: u32) -> Option<[usize; 3]> {
@@ -360,6 +545,32 @@ pub(crate) fn closest8_avx2(
     rays: &[Ray; 8],
     active: u8,
 ) -> ([Option<(f32, u32)>; 8], u8) {
+    closest8::<Avx2Test>(nodes, tris, rays, active)
+}
+
+/// [`closest8_avx2`] with the AVX-512 node test and compiled for AVX-512: the same
+/// answers.
+#[target_feature(enable = "avx2,avx512f,avx512vl,bmi2")]
+pub(crate) fn closest8_avx512(
+    nodes: &[CwBvhNode],
+    tris: &[RtTri],
+    rays: &[Ray; 8],
+    active: u8,
+) -> ([Option<(f32, u32)>; 8], u8) {
+    closest8::<Avx512Test>(nodes, tris, rays, active)
+}
+
+/// [`closest8_avx2`] with the node test `T`. (`#[inline]`, and called from one place
+/// for each `T`, so that it is compiled into that caller with the caller's
+/// instruction set.)
+#[target_feature(enable = "avx2")]
+#[inline]
+fn closest8<T: NodeTest>(
+    nodes: &[CwBvhNode],
+    tris: &[RtTri],
+    rays: &[Ray; 8],
+    active: u8,
+) -> ([Option<(f32, u32)>; 8], u8) {
     let packet = Packet::new(rays);
     let soa = Soa::new(rays);
     let octant = shared_octant(&packet, active as u32);
@@ -388,8 +599,8 @@ pub(crate) fn closest8_avx2(
         let mut far = [0f32; 8];
         // SAFETY: `far` holds 8 floats.
         unsafe { _mm256_storeu_ps(far.as_mut_ptr(), widen8(tmax)) };
-        // SAFETY: this function runs with AVX2.
-        let (per_child, near) = unsafe { test_node(node, &packet, &far, lanes, octant) };
+        // SAFETY: the caller runs this with `T`'s instruction set.
+        let (per_child, near) = unsafe { T::test(node, &packet, &far, lanes, octant) };
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
@@ -473,6 +684,33 @@ pub(crate) fn walk8_avx2(
     rays: &[Ray; 8],
     active: u8,
     tmax: &mut [f32; 8],
+    leaf: impl super::Leaf8,
+) {
+    walk8::<Avx2Test>(nodes, rays, active, tmax, leaf)
+}
+
+/// [`walk8_avx2`] with the AVX-512 node test and compiled for AVX-512: the same leaves
+/// for the same rays.
+#[target_feature(enable = "avx2,avx512f,avx512vl,bmi2")]
+#[inline]
+pub(crate) fn walk8_avx512(
+    nodes: &[CwBvhNode],
+    rays: &[Ray; 8],
+    active: u8,
+    tmax: &mut [f32; 8],
+    leaf: impl super::Leaf8,
+) {
+    walk8::<Avx512Test>(nodes, rays, active, tmax, leaf)
+}
+
+/// [`walk8_avx2`] with the node test `T` (inlined into its caller, as [`closest8`]).
+#[target_feature(enable = "avx2")]
+#[inline]
+fn walk8<T: NodeTest>(
+    nodes: &[CwBvhNode],
+    rays: &[Ray; 8],
+    active: u8,
+    tmax: &mut [f32; 8],
     mut leaf: impl super::Leaf8,
 ) {
     if nodes.is_empty() || active == 0 {
@@ -486,8 +724,8 @@ pub(crate) fn walk8_avx2(
     let (mut idx, mut lanes) = (0u32, active as u32);
     loop {
         let node = &nodes[idx as usize];
-        // SAFETY: this function runs with AVX2.
-        let (per_child, near) = unsafe { test_node(node, &packet, tmax, lanes, octant) };
+        // SAFETY: the caller runs this with `T`'s instruction set.
+        let (per_child, near) = unsafe { T::test(node, &packet, tmax, lanes, octant) };
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
@@ -557,6 +795,26 @@ pub(crate) fn occluded8_avx2(
     rays: &[Ray; 8],
     active: u8,
 ) -> u8 {
+    occluded8::<Avx2Test>(nodes, tris, rays, active)
+}
+
+/// [`occluded8_avx2`] with the AVX-512 node test and compiled for AVX-512: the same
+/// answers.
+#[target_feature(enable = "avx2,avx512f,avx512vl,bmi2")]
+pub(crate) fn occluded8_avx512(
+    nodes: &[CwBvhNode],
+    tris: &[RtTri],
+    rays: &[Ray; 8],
+    active: u8,
+) -> u8 {
+    occluded8::<Avx512Test>(nodes, tris, rays, active)
+}
+
+/// [`occluded8_avx2`] with the node test `T` (inlined into its caller, as
+/// [`closest8`]).
+#[target_feature(enable = "avx2")]
+#[inline]
+fn occluded8<T: NodeTest>(nodes: &[CwBvhNode], tris: &[RtTri], rays: &[Ray; 8], active: u8) -> u8 {
     let active = active as u32;
     let packet = Packet::new(rays);
     let soa = Soa::new(rays);
@@ -570,8 +828,8 @@ pub(crate) fn occluded8_avx2(
     let (mut idx, mut lanes) = (0u32, active);
     loop {
         let node = &nodes[idx as usize];
-        // SAFETY: this function runs with AVX2.
-        let (per_child, near) = unsafe { test_node(node, &packet, &far, lanes, octant) };
+        // SAFETY: the caller runs this with `T`'s instruction set.
+        let (per_child, near) = unsafe { T::test(node, &packet, &far, lanes, octant) };
         let mut near_c = [0f32; 8];
         // SAFETY: `near_c` holds 8 floats.
         unsafe { _mm256_storeu_ps(near_c.as_mut_ptr(), near) };
@@ -630,7 +888,7 @@ pub(crate) fn occluded8_avx2(
 mod tests {
     use super::*;
     use crate::MeshBvh;
-    use crate::kernel::{Avx2, RayPre};
+    use crate::kernel::{Avx2, Avx512, Kernel, RayPre};
     use konstrukt_math::glam::{Vec3, Vec3A};
     use konstrukt_mesh::{Mesh, StandardPart, load_obj};
     use std::path::Path;
@@ -732,7 +990,7 @@ mod tests {
         }
         let bvh = MeshBvh::build(teapot());
         let mut rng = Rng(11);
-        let (mut entered, mut shared) = (0, 0);
+        let (mut entered, mut shared, mut x16_nodes) = (0, 0, 0);
         for round in 0..120 {
             let rays: [Ray; 8] = if round % 2 == 0 {
                 // A bundle from one corner towards the middle: one octant.
@@ -795,9 +1053,52 @@ mod tests {
                 assert_eq!(children, want_children);
                 assert_eq!(near.map(f32::to_bits), want_near.map(f32::to_bits));
                 entered += (children != 0) as usize;
+                if let Some(avx512) = Avx512::detect() {
+                    let (children, near) = x16(avx512, node, &packet, &tmax, lanes, octant);
+                    assert_eq!(children, want_children, "AVX-512");
+                    assert_eq!(
+                        near.map(f32::to_bits),
+                        want_near.map(f32::to_bits),
+                        "AVX-512"
+                    );
+                    x16_nodes += 1;
+                }
             }
         }
         assert!(entered > 200 && shared >= 60, "{entered} {shared}");
+        assert!(
+            Avx512::detect().is_none() || x16_nodes > 1000,
+            "{x16_nodes}"
+        );
+    }
+
+    /// [`test_node_x16`]'s children and nearest entries, `proof` that the CPU can run it.
+    fn x16(
+        proof: Avx512,
+        node: &CwBvhNode,
+        packet: &Packet,
+        tmax: &[f32; 8],
+        lanes: u32,
+        octant: Option<[usize; 3]>,
+    ) -> (u64, [f32; 8]) {
+        #[target_feature(enable = "avx2,avx512f,avx512vl,bmi2")]
+        fn run(
+            node: &CwBvhNode,
+            packet: &Packet,
+            tmax: &[f32; 8],
+            lanes: u32,
+            octant: Option<[usize; 3]>,
+        ) -> (u64, [f32; 8]) {
+            // SAFETY: compiled for what the test needs, which the caller has.
+            let (children, v) = unsafe { test_node_x16(node, packet, tmax, lanes, octant) };
+            let mut near = [0f32; 8];
+            // SAFETY: `near` holds 8 floats.
+            unsafe { _mm256_storeu_ps(near.as_mut_ptr(), v) };
+            (children, near)
+        }
+        let _ = proof;
+        // SAFETY: `proof` exists, so the CPU has AVX-512F, AVX-512VL, AVX2 and BMI2.
+        unsafe { run(node, packet, tmax, lanes, octant) }
     }
 
     fn teapot() -> Arc<Mesh> {
@@ -813,6 +1114,16 @@ mod tests {
             return; // nothing to compare on this CPU
         };
         let bvh = MeshBvh::build(mesh);
+        packets_of(avx2, avx2, &bvh);
+        if let Some(avx512) = Avx512::detect() {
+            packets_of(avx512, avx2, &bvh);
+        }
+    }
+
+    /// [`packets_agree_with_single_rays`] for the packets of `kernel` against the single
+    /// rays of `single`.
+    fn packets_of(kernel: impl Kernel, single: Avx2, bvh: &MeshBvh) {
+        let avx2 = single;
         let b = bvh.bounds();
         let (centre, size) = ((b.min + b.max) * 0.5, (b.max - b.min).length());
         let eye = centre + Vec3A::new(0.3, 0.45, 0.85) * size;
@@ -824,7 +1135,7 @@ mod tests {
         let mut rng = Rng(3);
         let (mut hits, mut blocked, mut blocks) = (0, 0, 0);
         let compare = |rays: &[Ray; 8], active: u8, hits: &mut usize, blocked: &mut usize| {
-            let got = bvh.closest8_with(avx2, rays, active);
+            let got = bvh.closest8_with(kernel, rays, active);
             let mut shadows = *rays;
             let mut lit = 0u8;
             for i in 0..8 {
@@ -840,7 +1151,7 @@ mod tests {
                     lit |= 1 << i;
                 }
             }
-            let got = bvh.occluded8_with(avx2, &shadows, lit);
+            let got = bvh.occluded8_with(kernel, &shadows, lit);
             for (i, shadow) in shadows.iter().enumerate() {
                 let want = lit >> i & 1 == 1 && bvh.occluded_with(avx2, shadow);
                 assert_eq!(got >> i & 1 == 1, want, "shadow lane {i}: {shadow:?}");
