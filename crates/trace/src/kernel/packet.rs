@@ -415,7 +415,7 @@ unsafe fn planes_x16(node: &CwBvhNode) -> [__m512; 6] {
 /// The CPU must have AVX-512F, and `r + 1 < 8`.
 #[inline(always)]
 unsafe fn pair(v: &[f32; 8], r: usize) -> __m512 {
-    debug_assert!(r % 2 == 0 && r + 1 < 8);
+    debug_assert!(r.is_multiple_of(2) && r + 1 < 8);
     // SAFETY: `v[r]` and `v[r + 1]` are the 8 bytes read.
     unsafe {
         let two = std::ptr::read_unaligned(v.as_ptr().add(r) as *const i64);
@@ -456,7 +456,7 @@ unsafe fn test_node_x16(
         while pairs != 0 {
             let r = pairs.trailing_zeros() as usize;
             pairs &= pairs - 1;
-            let both = |bits: u32| (EVEN * (bits & 1) | ODD * (bits >> 1 & 1)) as __mmask16;
+            let both = |bits: u32| ((EVEN * (bits & 1)) | (ODD * (bits >> 1 & 1))) as __mmask16;
             let live = both(lanes >> r);
             // Otherwise per pair: the max plane is the near one in the lanes of a ray
             // that runs down the axis.
