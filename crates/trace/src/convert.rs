@@ -454,6 +454,40 @@ struct Emitted {
     prims: Vec<u32>,
 }
 
+/// `x.log2().ceil().exp2()` (see [`library_scale`]), obvhs's scale of a wide node's grid along one axis, for a
+/// positive normal `x`: the power of two `2^k` or `2^(k+1)` around `x = 2^k · m`
+/// (`1 <= m < 2`), without the two library calls where the answer is certain. Where `m`
+/// is 1 it is `x` itself (`log2` is exact there); where `m >= 1 + 2^-8`, `log2 x` lies
+/// more than 0.0056 above `k`, far more than its rounding (at most a unit in the last
+/// place of a number below 128 in magnitude, 2^-17), so its ceiling is `k + 1`, and
+/// `exp2` of an integer is exact. Only the rest, mantissas just above 1, and exponents
+/// near the ends of the range, take the library's path, which decides them as before.
+#[inline]
+fn scale(x: f32) -> f32 {
+    const MANTISSA: u32 = (1 << 23) - 1;
+    /// `m >= 1 + 2^-8`: the mantissa's top 8 bits are not all zero.
+    const CERTAIN: u32 = 1 << 15;
+    let bits = x.to_bits();
+    let exponent = bits >> 23;
+    let mantissa = bits & MANTISSA;
+    // Normal, positive and below 2^126, so that 2^(k+1) is normal too.
+    if (1..=252).contains(&exponent) {
+        if mantissa == 0 {
+            return x;
+        }
+        if mantissa >= CERTAIN {
+            return f32::from_bits((exponent + 1) << 23);
+        }
+    }
+    library_scale(x)
+}
+
+/// The scale as the conversion computed it before [`scale`]: glam's `log2`, `ceil` and
+/// `exp2` (the standard library's or libm's, as glam is built).
+fn library_scale(x: f32) -> f32 {
+    Vec3A::splat(x).log2().ceil().exp2().x
+}
+
 /// The wide subtree over position `p`: as [`Emitter::emit`] writes it, with the
 /// subtrees of one of `serial_below` primitives or more emitted in parallel and joined in
 /// order (each subtree's nodes but its root, and its primitives, are a run of
@@ -533,10 +567,8 @@ impl Emitter<'_> {
         let mut node = self.nodes[wide];
         let node_p = aabb.min;
         node.p = node_p.into();
-        let e: Vec3A = ((aabb.max - aabb.min).max(Vec3A::splat(1e-20)) * DENOM)
-            .log2()
-            .ceil()
-            .exp2();
+        let x = (aabb.max - aabb.min).max(Vec3A::splat(1e-20)) * DENOM;
+        let e = Vec3A::new(scale(x.x), scale(x.y), scale(x.z));
         debug_assert!(e.cmpgt(Vec3A::ZERO).all(), "aabb: {aabb:?} e: {e}");
         let rcp_e: Vec3A = 1.0 / e;
         let bits = UVec3::new(e.x.to_bits(), e.y.to_bits(), e.z.to_bits()) >> 23u32;
@@ -680,6 +712,31 @@ mod tests {
 
     /// Oracle: the search over every share, on cost arrays as the cost model makes
     /// them (never rising with the budget, some flat, some infinite) and others.
+    #[test]
+    fn scale_is_obvhs_log2_ceil_exp2() {
+        let check = |x: f32| {
+            let want = library_scale(x);
+            assert_eq!(scale(x).to_bits(), want.to_bits(), "{x:e}");
+        };
+        // Every exponent, with mantissas at and around the fast paths' edges.
+        for exponent in 1u32..255 {
+            for mantissa in [0, 1, 2, 0x7f, 0x7fff, 0x8000, 0x8001, 0x40_0000, 0x7f_ffff] {
+                check(f32::from_bits(exponent << 23 | mantissa));
+            }
+        }
+        // Random normal numbers over the range the conversion meets.
+        let mut seed = 5u32;
+        for _ in 0..200_000 {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            let exponent = 20 + (seed >> 24) % 200;
+            check(f32::from_bits(exponent << 23 | (seed & 0x7f_ffff)));
+        }
+        // The conversion's own inputs: extents over 255, from its floor of 1e-20 up.
+        for x in [1e-20f32, 1.0, 255.0, 256.0, 0.1, 3.0e6, 1.0e30] {
+            check(x * DENOM);
+        }
+    }
+
     #[test]
     fn best_splits_equal_the_search() {
         let mut s = 99u32;
