@@ -22,7 +22,7 @@ use crate::clip::ClipVertex;
 use crate::frame::RenderSettings;
 use crate::overlay::{HIGHLIGHT_ALPHA, HIGHLIGHT_LIFT, PHANTOM_ALPHA, PHANTOM_LIFT};
 use crate::viewport::{ATTRS, ScreenVertex, Viewport};
-use konstrukt_math::glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+use konstrukt_math::glam::{Mat3A, Mat4, Vec2, Vec3, Vec3A, Vec4};
 use konstrukt_math::{Color, Transform};
 use konstrukt_mesh::{Mesh, Paint as MeshPaint, Texture};
 use konstrukt_scene::{Instance, Overlay, RenderScene};
@@ -38,7 +38,9 @@ pub(crate) struct Item<'a> {
     /// The instance's transform.
     pub model: Mat4,
     mvp: Mat4,
-    normal: Mat3,
+    /// The normal matrix, in SIMD lanes (`Mat3A`: the same operations per lane as
+    /// `Mat3`, so the same bits).
+    normal: Mat3A,
     /// The transform has a negative determinant (turns the winding around).
     pub mirrored: bool,
     /// The material's colour ([`MeshPaint::Inherit`]).
@@ -119,7 +121,7 @@ impl<'a> Item<'a> {
             mesh,
             model,
             mvp: view_proj * model,
-            normal: transform.normal_matrix(),
+            normal: Mat3A::from(transform.normal_matrix()),
             mirrored: model.determinant() < 0.0,
             color: color.0,
             edge_color: color.0,
@@ -275,9 +277,14 @@ fn is_translucent(paint: MeshPaint) -> bool {
 }
 
 /// Ambient light and point lights as (position, radiance).
+///
+/// In `Vec3A` lanes: glam's `Vec3A` does each of `Vec3`'s operations lane by lane in
+/// the same order (the dot product's sums, `max` and `min` taking the second operand
+/// when the first is not greater or less, the reciprocal of the square root), so the
+/// light has the same bits as with `Vec3`, in fewer instructions.
 pub(crate) struct Lighting {
     ambient: f32,
-    lights: Vec<(Vec3, Vec3)>,
+    lights: Vec<(Vec3A, Vec3A)>,
 }
 
 impl Lighting {
@@ -288,15 +295,15 @@ impl Lighting {
             lights: scene
                 .lights
                 .iter()
-                .map(|l| (l.position, l.radiance().0))
+                .map(|l| (Vec3A::from(l.position), Vec3A::from(l.radiance().0)))
                 .collect(),
         }
     }
 
     /// Lambert: ambient plus every light's colour times `max(0, N·L)`.
     #[inline]
-    fn at(&self, p: Vec3, n: Vec3) -> Vec3 {
-        let mut c = Vec3::splat(self.ambient);
+    fn at(&self, p: Vec3A, n: Vec3A) -> Vec3A {
+        let mut c = Vec3A::splat(self.ambient);
         for &(pos, radiance) in &self.lights {
             let l = (pos - p).normalize_or_zero();
             c += radiance * n.dot(l).max(0.0);
@@ -306,9 +313,9 @@ impl Lighting {
 
     /// The clamped colour of a surface point of `item` in `color`.
     #[inline]
-    fn shade(&self, item: &Item<'_>, color: Vec3, p: Vec3, n: Vec3) -> Vec3 {
-        let c = self.at(p, n) * color;
-        (c + (Vec3::ONE - c) * item.lift).clamp(Vec3::ZERO, Vec3::ONE)
+    fn shade(&self, item: &Item<'_>, color: Vec3, p: Vec3A, n: Vec3A) -> Vec3A {
+        let c = self.at(p, n) * Vec3A::from(color);
+        (c + (Vec3A::ONE - c) * item.lift).clamp(Vec3A::ZERO, Vec3A::ONE)
     }
 }
 
@@ -502,15 +509,15 @@ pub(crate) fn clip_vertex(
     let p = mesh.positions[i];
     let pos = item.mvp * p.extend(1.0);
     let rgb = if gouraud {
-        let world = item.model.transform_point3(p);
-        let n = (item.normal * mesh.normals[i]).normalize_or_zero();
+        let world = item.model.transform_point3a(Vec3A::from(p));
+        let n = (item.normal * Vec3A::from(mesh.normals[i])).normalize_or_zero();
         if item.tinted {
             lighting.at(world, n)
         } else {
             lighting.shade(item, item.color, world, n)
         }
     } else {
-        Vec3::ZERO
+        Vec3A::ZERO
     };
     let uv = if mesh.has_uvs() {
         mesh.uvs[i]
@@ -540,9 +547,81 @@ pub(crate) fn face_color(item: &Item<'_>, lighting: &Lighting, t: usize) -> [f32
     } else {
         item.color
     };
-    lighting.shade(item, color, (a + b + c) / 3.0, n).to_array()
+    let centroid = Vec3A::from((a + b + c) / 3.0);
+    (lighting.shade(item, color, centroid, Vec3A::from(n))).to_array()
 }
 
 /// Keeps [`ATTRS`] honest: the clip vertex carries exactly the attributes the screen
 /// vertex does.
 const _: () = assert!(ATTRS == 5);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use konstrukt_math::glam::Mat3;
+
+    /// The oracle for [`Lighting`] in `Vec3A` lanes: the same vertex light, bit for
+    /// bit, as the same formula in `Vec3` (the transform of the point and the normal,
+    /// the normalisations, the lights' sum, the clamp), on random points, normals and
+    /// lights, with zero-length, huge and NaN normals among them.
+    #[test]
+    fn the_light_in_lanes_is_the_light_in_scalars() {
+        let mut seed = 0x9e37_79b9u32;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed % 2_000_000) as f32 / 1_000_000.0 - 1.0
+        };
+        for round in 0..2000 {
+            let lights: Vec<(Vec3, Vec3)> = (0..1 + round % 3)
+                .map(|_| {
+                    let p = Vec3::new(next(), next(), next()) * 300.0;
+                    (p, Vec3::new(next(), next(), next()).abs())
+                })
+                .collect();
+            let ambient = next().abs();
+            let lanes = Lighting {
+                ambient,
+                lights: lights
+                    .iter()
+                    .map(|&(p, r)| (Vec3A::from(p), Vec3A::from(r)))
+                    .collect(),
+            };
+            let model = Mat4::from_cols_array(&std::array::from_fn(|k| match k {
+                3 | 7 | 11 => 0.0,
+                15 => 1.0,
+                _ => next() * 2.0,
+            }));
+            let normal = Mat3::from_mat4(model).inverse().transpose();
+            let (color, lift) = (Vec3::new(next(), next(), next()).abs(), next().abs() * 0.5);
+            let p = Vec3::new(next(), next(), next()) * 100.0;
+            let n = match round % 50 {
+                0 => Vec3::ZERO,
+                1 => Vec3::splat(f32::NAN),
+                2 => Vec3::splat(3.0e38),
+                _ => Vec3::new(next(), next(), next()),
+            };
+            // The scalar formula, as it was written with `Vec3`.
+            let world = model.transform_point3(p);
+            let ns = (normal * n).normalize_or_zero();
+            let mut c = Vec3::splat(ambient);
+            for &(pos, radiance) in &lights {
+                let l = (pos - world).normalize_or_zero();
+                c += radiance * ns.dot(l).max(0.0);
+            }
+            let c = c * color;
+            let want = (c + (Vec3::ONE - c) * lift).clamp(Vec3::ZERO, Vec3::ONE);
+            // In lanes, as `clip_vertex` does it.
+            let wa = model.transform_point3a(Vec3A::from(p));
+            let na = (Mat3A::from(normal) * Vec3A::from(n)).normalize_or_zero();
+            let c = lanes.at(wa, na) * Vec3A::from(color);
+            let got = (c + (Vec3A::ONE - c) * lift).clamp(Vec3A::ZERO, Vec3A::ONE);
+            assert_eq!(
+                want.to_array().map(f32::to_bits),
+                got.to_array().map(f32::to_bits),
+                "round {round}"
+            );
+        }
+    }
+}
