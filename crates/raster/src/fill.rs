@@ -364,10 +364,15 @@ impl OpaqueLanes {
                 w[2] * self.tint[2],
             ];
         }
-        let r = quantize4((self.r[0] + self.r[1] * k) * w[0]);
-        let g = quantize4((self.g[0] + self.g[1] * k) * w[1]);
-        let b = quantize4((self.b[0] + self.b[1] * k) * w[2]);
-        [0, 1, 2, 3].map(|l| [r[l], g[l], b[l], 255])
+        let r = biased4((self.r[0] + self.r[1] * k) * w[0]);
+        let g = biased4((self.g[0] + self.g[1] * k) * w[1]);
+        let b = biased4((self.b[0] + self.b[1] * k) * w[2]);
+        // Each channel's byte is the low byte of its biased value's bits
+        // (as [`quantize`] takes it), packed as one word per sample.
+        [0, 1, 2, 3].map(|l| {
+            let word = (r[l] & 0xff) | (g[l] & 0xff) << 8 | (b[l] & 0xff) << 16 | 0xff << 24;
+            word.to_le_bytes()
+        })
     }
 }
 
@@ -517,10 +522,18 @@ fn opaque_block<const FLAT: bool, const TINT: bool>(
     }
 }
 
-#[inline(always)]
+/// [`quantize`] four lanes at a time (the fill packs [`biased4`]'s low bytes itself).
+#[cfg(test)]
 fn quantize4(c: Vec4) -> [u8; 4] {
+    biased4(c).map(|x| x as u8)
+}
+
+/// The bits of `clamp(c, 0, 1) · 255 + 2^23` per lane: [`quantize`]'s bytes are their
+/// low bytes.
+#[inline(always)]
+fn biased4(c: Vec4) -> [u32; 4] {
     let v = c.max(Vec4::ZERO).min(Vec4::ONE) * 255.0 + Vec4::splat(QUANTIZE_BIAS);
-    v.to_array().map(|x| x.to_bits() as u8)
+    v.to_array().map(f32::to_bits)
 }
 
 /// Adding 2^23 to a value in `0..=255` leaves its nearest integer in the low mantissa
