@@ -173,13 +173,7 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
     let width = band.width;
     let y0 = band.y0;
     setup.spans(|r, first, last| {
-        let ky = (r - r0) as f32;
-        let row = RowPlanes {
-            lo: lo.at + lo.ddy * ky,
-            lo_dx: lo.ddx,
-            hi: hi.at + hi.ddy * ky,
-            hi_dx: hi.ddx,
-        };
+        let row = RowPlanes::at(&lo, &hi, (r - r0) as f32);
         let a = (r as usize - y0) * width + first as usize;
         let n = (last - first + 1) as usize;
         let depth = &mut band.depth[a..a + n];
@@ -294,6 +288,19 @@ struct RowPlanes {
     lo_dx: Vec4,
     hi: Vec4,
     hi_dx: Vec4,
+}
+
+impl RowPlanes {
+    /// The planes `lo` and `hi` at row `ky` below their origin.
+    #[inline(always)]
+    fn at(lo: &Plane, hi: &Plane, ky: f32) -> Self {
+        Self {
+            lo: lo.at + lo.ddy * ky,
+            lo_dx: lo.ddx,
+            hi: hi.at + hi.ddy * ky,
+            hi_dx: hi.ddx,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -477,13 +484,7 @@ fn opaque_block<const FLAT: bool, const TINT: bool>(
     let down = edges.map(|[_, _, sy]| Vec4::splat(sy));
     let buffers = (&mut *band.depth, &mut *band.color, &mut *band.ids);
     for r in r0..=r1 {
-        let ky = (r - r0) as f32;
-        let p = RowPlanes {
-            lo: lo.at + lo.ddy * ky,
-            lo_dx: lo.ddx,
-            hi: hi.at + hi.ddy * ky,
-            hi_dx: hi.ddx,
-        };
+        let p = RowPlanes::at(lo, hi, (r - r0) as f32);
         let first = (r as usize - band.y0) * band.width + c0 as usize;
         let mut e = at_row;
         let mut row: Option<OpaqueLanes> = None;
