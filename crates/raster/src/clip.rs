@@ -261,11 +261,9 @@ mod tests {
         // some with a NaN or a zero w), `clip_line` gives what the general path gives,
         // to the bit, and `inside` agrees with the outcodes.
         let vp = Viewport::new(640, 360);
-        let mut seed = 0x1357_9bdfu32;
+        let mut bits = crate::xorshift32(0x1357_9bdf);
         let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
+            let seed = bits();
             (seed % 100_000) as f32 / 100_000.0
         };
         let mut point = |spread: f32| {

@@ -1444,11 +1444,9 @@ mod tests {
                 Some(sb.map(|b| [b.min[0], b.min[1], b.max[0], b.max[1], b.near].map(f32::to_bits)))
             }
         };
-        let mut seed = 0x2545_f491_u32;
+        let mut bits = crate::xorshift32(0x2545_f491);
         let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
+            let seed = bits();
             seed as f32 / u32::MAX as f32 * 2.0 - 1.0
         };
         let mirror = Transform {
@@ -1508,11 +1506,9 @@ mod tests {
         use konstrukt_math::Camera;
         use konstrukt_math::glam::Quat;
         use konstrukt_scene::{Material, Overlay, RenderScene};
-        let mut seed = 0x9e37_79b9_u32;
+        let mut bits = crate::xorshift32(0x9e37_79b9);
         let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
+            let seed = bits();
             seed as f32 / u32::MAX as f32
         };
         let turned = Transform {

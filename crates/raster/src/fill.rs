@@ -617,11 +617,9 @@ mod tests {
     /// opaque untextured variant, give the same colour, depth and id bytes.
     #[test]
     fn small_triangles_fill_as_their_runs_do() {
-        let mut seed = 0x2468_ace1u32;
+        let mut bits = crate::xorshift32(0x2468_ace1);
         let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
+            let seed = bits();
             (seed % 1_000_000) as f32 / 1_000_000.0
         };
         let (w, rows, y0) = (45usize, 32usize, 96usize);

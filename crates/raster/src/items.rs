@@ -566,11 +566,9 @@ mod tests {
     /// lights, with zero-length, huge and NaN normals among them.
     #[test]
     fn the_light_in_lanes_is_the_light_in_scalars() {
-        let mut seed = 0x9e37_79b9u32;
+        let mut bits = crate::xorshift32(0x9e37_79b9);
         let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
+            let seed = bits();
             (seed % 2_000_000) as f32 / 1_000_000.0 - 1.0
         };
         for round in 0..2000 {

@@ -626,11 +626,9 @@ mod tests {
     fn bands_draw_the_same_samples_as_one_buffer() {
         // The oracle: every line drawn whole into one band must cover what the same
         // lines cover when drawn band by band (bands of 1, 3, 16 and 32 rows).
-        let mut seed = 0x9e37_79b9u32;
+        let mut bits = crate::xorshift32(0x9e37_79b9);
         let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
+            let seed = bits();
             (seed % 4000) as f32 / 100.0 - 4.0
         };
         let lines: Vec<ScreenLine> = (0..60)
@@ -653,13 +651,7 @@ mod tests {
         // The oracle: each line drawn alone into the whole buffer covers only rows
         // inside `rows`, and nothing where `rows` is `None` (most lines shorter than a
         // sample, some long ones off the frame).
-        let mut seed = 0x2545_f491u32;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed
-        };
+        let mut next = crate::xorshift32(0x2545_f491);
         let (w, h) = (24usize, 20usize);
         let vp = Viewport::new(w as u32, h as u32);
         let (mut none, mut some) = (0, 0);
@@ -734,11 +726,9 @@ mod tests {
         // end-on, each its own colour, many at equal depths so that the order decides)
         // binned and drawn band by band give the colours, depths and ids that
         // `draw_line` gives drawing each line whole, in order, into one band.
-        let mut seed = 0x6a09_e667u32;
+        let mut bits = crate::xorshift32(0x6a09_e667);
         let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
+            let seed = bits();
             (seed % 10_000) as f32 / 10_000.0
         };
         let (w, h) = (96usize, 80usize);
@@ -800,14 +790,12 @@ mod tests {
 
     #[test]
     fn ceil_near_is_ceil_i32_below_2_to_the_22() {
-        let mut seed = 0x3c6e_f372u32;
+        let mut bits = crate::xorshift32(0x3c6e_f372);
         let edge = 4_194_304.0f32; // 2^22
         let mut values = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, -1.5, 2.5, edge.next_down()];
         values.push(-edge.next_down());
         for _ in 0..300_000 {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
+            let seed = bits();
             // Values near small integers and halves, and any below 2^22.
             values.push((seed % 2_000_000) as f32 / 256.0 - 4000.0);
             values.push((seed % 16_000) as f32 * 0.5 - 4000.0);

@@ -200,11 +200,9 @@ mod tests {
             f32::EPSILON,
             -f32::EPSILON,
         ];
-        let mut seed = 0x1234_5678u32;
+        let mut bits = crate::xorshift32(0x1234_5678);
         for _ in 0..100_000 {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
+            let seed = bits();
             // Random bit patterns, and values near small integers.
             values.push(f32::from_bits(seed));
             values.push((seed % 20_000) as f32 / 64.0 - 150.0);
