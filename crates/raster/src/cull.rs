@@ -467,8 +467,27 @@ struct Coarse {
 pub(crate) struct CoarseStore {
     depth: Vec<f32>,
     samples: Vec<f32>,
+    /// Whether `samples` is this frame's (the last frame culled by occlusion).
+    fresh: bool,
     /// Per band of rows of the coarse pass, the occluders that reach it.
     bins: Vec<Vec<u32>>,
+}
+
+impl CoarseStore {
+    /// The last frame's coarse buffer, if that frame was culled by occlusion.
+    pub(crate) fn behind(&self) -> Option<Behind<'_>> {
+        self.fresh.then_some(Behind {
+            samples: &self.samples,
+        })
+    }
+}
+
+/// A frame's coarse buffer, lent to the line stage: depths that the opaque parts'
+/// finished depth buffer is sure to be at or in front of (see the module docs).
+#[derive(Clone, Copy)]
+pub(crate) struct Behind<'a> {
+    /// Per sample of the frame, row by row.
+    pub samples: &'a [f32],
 }
 
 /// The rows of samples an occluder's corners span (floor of their y), unclamped.
@@ -534,7 +553,7 @@ impl Coarse {
             .zip(samples.par_chunks_mut(w * COARSE_BAND))
             .zip(&binned)
             .enumerate()
-            .for_each(|(band, ((tiles, samples), binned))| {
+            .for_each_with(Vec::new(), |far, (band, ((tiles, samples), binned))| {
                 let y0 = band * COARSE_BAND;
                 let nrows = COARSE_BAND.min(h - y0);
                 let limit = [y0 as i32, (y0 + nrows) as i32 - 1];
@@ -550,21 +569,10 @@ impl Coarse {
                         let z0 = plane.at(first, r);
                         // Each sample's depth from the row's first: no chain of sums.
                         let run = &mut samples[row + first as usize..=row + last as usize];
-                        for (k, d) in run.iter_mut().enumerate() {
-                            let z = z0 + plane.ddx * k as f64;
-                            *d = d.min((z as f32 + o.pad).min(o.cap));
-                        }
+                        lower_run(run, z0, plane.ddx, o.pad, o.cap);
                     });
                 }
-                // Each tile the farthest of its samples, row by row: the tiles of a
-                // row are independent, so their maxima overlap.
-                tiles.fill(0.0);
-                for (r, row) in samples.chunks_exact(w).take(nrows).enumerate() {
-                    let trow = &mut tiles[(r / TILE) * cols..(r / TILE + 1) * cols];
-                    for (tile, run) in trow.iter_mut().zip(row.chunks(TILE)) {
-                        *tile = run.iter().fold(*tile, |far, &d| far.max(d));
-                    }
-                }
+                tile_maxima(tiles, &samples[..nrows * w], w, far);
             });
         store.bins = binned;
         Self {
@@ -650,6 +658,42 @@ impl Coarse {
                 })
             })
         })
+    }
+}
+
+/// Lowers each sample of `run` to an occluder's bound there: its depth plane, starting
+/// at `z0` and rising by `ddx` a sample, rounded to `f32` and padded by `pad`, and at
+/// most `cap`. Each sample's depth is taken from the run's first (no chain of sums).
+/// The counter is an `i32`, whose conversion to `f64` is cheaper than `usize`'s and
+/// the same (a run is shorter than 2^31 samples).
+#[inline]
+fn lower_run(run: &mut [f32], z0: f64, ddx: f64, pad: f32, cap: f32) {
+    for (k, d) in (0i32..).zip(run.iter_mut()) {
+        let z = z0 + ddx * f64::from(k);
+        *d = d.min((z as f32 + pad).min(cap));
+    }
+}
+
+/// Each tile of a band of `TILE`-row strips the farthest of its samples: for each
+/// strip, the rows' maxima sample by sample first (whole rows at once), then each
+/// tile's across its `TILE` columns.
+/// No sample is NaN (each is 1 or a `min` with a number), and `max` of numbers is the
+/// same in any order, but for the sign of a zero, which no comparison sees.
+/// `far` is scratch for one row.
+fn tile_maxima(tiles: &mut [f32], samples: &[f32], w: usize, far: &mut Vec<f32>) {
+    let cols = w.div_ceil(TILE);
+    for (trow, strip) in tiles.chunks_mut(cols).zip(samples.chunks(TILE * w)) {
+        far.clear();
+        far.resize(w, 0.0);
+        for row in strip.chunks_exact(w) {
+            for (f, &d) in far.iter_mut().zip(row) {
+                // `max` of two numbers, which the compiler does four lanes at a time.
+                *f = if d > *f { d } else { *f };
+            }
+        }
+        for (tile, run) in trow.iter_mut().zip(far.chunks(TILE)) {
+            *tile = run.iter().fold(0.0, |m: f32, &d| m.max(d));
+        }
     }
 }
 
@@ -787,6 +831,7 @@ pub(crate) fn cull<'a>(
     store: &mut CoarseStore,
 ) {
     let culling = settings.culling;
+    store.fresh = false;
     if !culling.frustum && !culling.occlusion {
         return;
     }
@@ -965,6 +1010,7 @@ pub(crate) fn cull<'a>(
         stats.studs_cap += counts.studs_cap;
         stats.inner_skipped += counts.inner_skipped;
     }
+    store.fresh = coarse.is_some();
     if let Some(c) = coarse {
         (store.depth, store.samples) = (c.depth, c.samples);
     }

@@ -28,6 +28,7 @@
 //! [`draw_line`] covers, at the same depths.
 
 use crate::clip::clip_line;
+use crate::cull::Behind;
 use crate::fill::{Band, quantize};
 use crate::frame::RenderSettings;
 use crate::items::{Item, for_items};
@@ -296,12 +297,19 @@ impl LineBins {
 
     /// A writer that bins lines, `width` samples wide, into bands of `band_rows` rows
     /// of a frame of `vp`'s size, after those already in.
-    fn writer<'b>(&'b mut self, width: u32, vp: &'b Viewport, band_rows: usize) -> LineWriter<'b> {
+    fn writer<'b>(
+        &'b mut self,
+        width: u32,
+        vp: &'b Viewport,
+        band_rows: usize,
+        behind: Option<Behind<'b>>,
+    ) -> LineWriter<'b> {
         let start = self.samples.len() as u32;
         LineWriter {
             bins: self,
             width,
             vp,
+            behind,
             band_rows: band_rows as u32,
             band: 0,
             first: i32::MIN,
@@ -312,7 +320,7 @@ impl LineBins {
     /// Bins the one line `line` (see [`LineBins::writer`]).
     #[cfg(test)]
     fn push(&mut self, line: ScreenLine, width: u32, vp: &Viewport, band_rows: usize) {
-        let mut writer = self.writer(width, vp, band_rows);
+        let mut writer = self.writer(width, vp, band_rows, None);
         writer.push(line);
         writer.finish();
     }
@@ -337,6 +345,9 @@ struct LineWriter<'b> {
     /// The lines' width in samples.
     width: u32,
     vp: &'b Viewport,
+    /// The frame's coarse buffer (`cull`): depths that the opaque parts, all drawn
+    /// before any line, are sure to have drawn at or in front of.
+    behind: Option<Behind<'b>>,
     band_rows: u32,
     /// The band of the samples since `start`, and its first row.
     band: usize,
@@ -379,15 +390,18 @@ impl LineWriter<'_> {
     #[inline(always)]
     fn put(&mut self, c: i32, r: i32, z: f32, line: u32) {
         debug_assert!(c >= 0 && r >= 0 && (c as u32) < self.vp.width);
+        let z = z - LINE_DEPTH_BIAS;
+        // A sample at or behind what the opaque parts draw there fails the depth test.
+        if let Some(b) = self.behind
+            && z >= b.samples[(r as u32 * self.vp.width + c as u32) as usize]
+        {
+            return;
+        }
         if r.wrapping_sub(self.first) as u32 >= self.band_rows {
             self.enter(r);
         }
         let at = (r - self.first) as u32 * self.vp.width + c as u32;
-        self.bins.samples.push(LineSample {
-            at,
-            z: z - LINE_DEPTH_BIAS,
-            line,
-        });
+        self.bins.samples.push(LineSample { at, z, line });
     }
 
     /// Ends the run of the band so far and starts one in the band of row `r`.
@@ -426,9 +440,10 @@ pub(crate) fn bin_lines(
     end: usize,
     vp: &Viewport,
     width: u32,
+    behind: Option<Behind<'_>>,
 ) {
     bins.reset(nbands);
-    let mut writer = bins.writer(width, vp, band_rows);
+    let mut writer = bins.writer(width, vp, band_rows, behind);
     for_items(items, start, end, Item::line_span, |item, lo, hi| {
         let mesh = item.mesh;
         let plain = mesh.edges.len();
@@ -694,10 +709,20 @@ mod tests {
         w: usize,
         h: usize,
         rows: usize,
+        draw: impl FnMut(&mut Band<'_>, usize),
+    ) -> (Vec<[u8; 4]>, Vec<u32>, Vec<u32>) {
+        banded_over(w, h, rows, vec![1.0; w * h], draw)
+    }
+
+    /// [`banded`] over the depths `depth` (`w × h`) instead of the far plane.
+    fn banded_over(
+        w: usize,
+        h: usize,
+        rows: usize,
+        mut depth: Vec<f32>,
         mut draw: impl FnMut(&mut Band<'_>, usize),
     ) -> (Vec<[u8; 4]>, Vec<u32>, Vec<u32>) {
         let mut color = vec![[0u8; 4]; w * h];
-        let mut depth = vec![1.0f32; w * h];
         let mut ids = vec![NO_PART; w * h];
         let bands = color
             .chunks_mut(rows * w)
@@ -726,14 +751,108 @@ mod tests {
         // end-on, each its own colour, many at equal depths so that the order decides)
         // binned and drawn band by band give the colours, depths and ids that
         // `draw_line` gives drawing each line whole, in order, into one band.
-        let mut bits = crate::xorshift32(0x6a09_e667);
+        let (w, h) = (96usize, 80usize);
+        let vp = Viewport::new(w as u32, h as u32);
+        let lines = random_lines(0x6a09_e667);
+        for width in [1, 2, 4] {
+            let whole = banded(w, h, h, |band, _| {
+                for l in &lines {
+                    draw_line(band, l, width);
+                }
+            });
+            assert!(whole.2.iter().filter(|&&id| id != NO_PART).count() > 1000);
+            for rows in [1, 3, 16, 32, 80] {
+                let mut bins = LineBins::default();
+                bins.reset(h.div_ceil(rows));
+                let mut writer = bins.writer(width, &vp, rows, None);
+                for l in &lines {
+                    writer.push(*l);
+                }
+                writer.finish();
+                let entries = || {
+                    bins.runs
+                        .iter()
+                        .flatten()
+                        .flat_map(|&[s, e]| &bins.samples[s as usize..e as usize])
+                };
+                let long = entries().filter(|s| s.at == LONG_LINE).count();
+                let short = entries().count() - long;
+                assert!(long > 50 && short > 2000, "{long} {short}");
+                let got = banded(w, h, rows, |band, index| {
+                    draw_lines(band, &bins, index, width);
+                });
+                assert!(got == whole, "bands of {rows}, width {width}");
+            }
+        }
+    }
+
+    #[test]
+    fn samples_behind_the_coarse_buffer_are_left_out_and_the_picture_stays() {
+        // Over a depth buffer `drawn` (the opaque parts), lines binned with a coarse
+        // buffer at or behind it (`behind >= drawn` everywhere, equal at many samples
+        // and equal to the lines' own biased depth at some) draw what they draw binned
+        // without it, and fewer samples are binned.
+        let (w, h) = (96usize, 80usize);
+        let vp = Viewport::new(w as u32, h as u32);
+        let lines = random_lines(0x510e_527f);
+        let mut bits = crate::xorshift32(0x9b05_688c);
+        let mut drawn = vec![1.0f32; w * h];
+        let mut behind = vec![1.0f32; w * h];
+        for (d, b) in drawn.iter_mut().zip(&mut behind) {
+            let seed = bits();
+            *d = match seed % 4 {
+                0 => 1.0,
+                1 => 0.5 - LINE_DEPTH_BIAS, // a flat line's own depth
+                _ => 0.3 + (seed >> 8) as f32 / (1 << 24) as f32 * 0.4,
+            };
+            *b = match (seed >> 4) % 3 {
+                0 => *d,
+                1 => (*d + 0.05).min(1.0),
+                _ => 1.0,
+            };
+        }
+        for width in [1, 2, 4] {
+            let whole = banded_over(w, h, h, drawn.clone(), |band, _| {
+                for l in &lines {
+                    draw_line(band, l, width);
+                }
+            });
+            for rows in [1, 16, 80] {
+                let binned = |coarse: Option<Behind<'_>>| {
+                    let mut bins = LineBins::default();
+                    bins.reset(h.div_ceil(rows));
+                    let mut writer = bins.writer(width, &vp, rows, coarse);
+                    for l in &lines {
+                        writer.push(*l);
+                    }
+                    writer.finish();
+                    bins
+                };
+                let (all, fewer) = (binned(None), binned(Some(Behind { samples: &behind })));
+                assert!(
+                    fewer.samples.len() * 10 < all.samples.len() * 9,
+                    "{} of {}",
+                    fewer.samples.len(),
+                    all.samples.len()
+                );
+                let got = banded_over(w, h, rows, drawn.clone(), |band, index| {
+                    draw_lines(band, &fewer, index, width);
+                });
+                assert!(got == whole, "bands of {rows}, width {width}");
+            }
+        }
+    }
+
+    /// 600 random lines in a 96 × 80 frame: short and long, some off the frame, some
+    /// seen end-on, some beyond `SHORT_REACH`, each its own colour, many at equal
+    /// depths.
+    fn random_lines(seed: u32) -> Vec<ScreenLine> {
+        let mut bits = crate::xorshift32(seed);
         let mut next = move || {
             let seed = bits();
             (seed % 10_000) as f32 / 10_000.0
         };
-        let (w, h) = (96usize, 80usize);
-        let vp = Viewport::new(w as u32, h as u32);
-        let lines: Vec<ScreenLine> = (0..600u32)
+        (0..600u32)
             .map(|k| {
                 let a = [next() * 120.0 - 12.0, next() * 100.0 - 10.0];
                 let reach = [2.0, 6.0, 90.0, 300.0][k as usize % 4];
@@ -755,37 +874,7 @@ mod tests {
                     id: k,
                 }
             })
-            .collect();
-        for width in [1, 2, 4] {
-            let whole = banded(w, h, h, |band, _| {
-                for l in &lines {
-                    draw_line(band, l, width);
-                }
-            });
-            assert!(whole.2.iter().filter(|&&id| id != NO_PART).count() > 1000);
-            for rows in [1, 3, 16, 32, 80] {
-                let mut bins = LineBins::default();
-                bins.reset(h.div_ceil(rows));
-                let mut writer = bins.writer(width, &vp, rows);
-                for l in &lines {
-                    writer.push(*l);
-                }
-                writer.finish();
-                let entries = || {
-                    bins.runs
-                        .iter()
-                        .flatten()
-                        .flat_map(|&[s, e]| &bins.samples[s as usize..e as usize])
-                };
-                let long = entries().filter(|s| s.at == LONG_LINE).count();
-                let short = entries().count() - long;
-                assert!(long > 50 && short > 2000, "{long} {short}");
-                let got = banded(w, h, rows, |band, index| {
-                    draw_lines(band, &bins, index, width);
-                });
-                assert!(got == whole, "bands of {rows}, width {width}");
-            }
-        }
+            .collect()
     }
 
     #[test]

@@ -194,7 +194,7 @@ impl Rasterizer {
             frame,
             stats: _,
             clusters: _,
-            coarse: _,
+            coarse,
         } = self;
 
         // Vertex stage.
@@ -245,8 +245,10 @@ impl Rasterizer {
             );
         });
 
-        // Edge lines: set up and binned in chunks, as the triangles.
+        // Edge lines: set up and binned in chunks, as the triangles; a sample behind the
+        // coarse buffer is left out (it would fail the depth test).
         let line_w = line_width(settings);
+        let behind = coarse.behind();
         let nline_chunks = nlines.div_ceil(LINE_CHUNK);
         line_bins.resize_with(nline_chunks, LineBins::default);
         line_bins[..nline_chunks]
@@ -255,7 +257,9 @@ impl Rasterizer {
             .for_each(|(chunk, b)| {
                 let start = chunk * LINE_CHUNK;
                 let end = (start + LINE_CHUNK).min(nlines);
-                bin_lines(b, nbands, BAND_ROWS, &items, start, end, &vp, line_w);
+                bin_lines(
+                    b, nbands, BAND_ROWS, &items, start, end, &vp, line_w, behind,
+                );
             });
         let line_bins = &line_bins[..nline_chunks];
 
