@@ -300,13 +300,31 @@ impl Lighting {
         }
     }
 
-    /// Lambert: ambient plus every light's colour times `max(0, N·L)`.
+    /// Lambert: ambient plus every light's colour times `max(0, N·L)` ([`positive`]).
     #[inline]
     fn at(&self, p: Vec3A, n: Vec3A) -> Vec3A {
         let mut c = Vec3A::splat(self.ambient);
         for &(pos, radiance) in &self.lights {
             let l = (pos - p).normalize_or_zero();
-            c += radiance * n.dot(l).max(0.0);
+            c += radiance * positive(n.dot(l));
+        }
+        c
+    }
+
+    /// [`Lighting::at`] of four points and normals, one per lane (`p[axis]`,
+    /// `n[axis]`): per channel of the colour, the same operations as `at` in the same
+    /// order, so the same bits.
+    #[inline(always)]
+    fn at4(&self, p: &[Vec4; 3], n: &[Vec4; 3]) -> [Vec4; 3] {
+        let mut c = [Vec4::splat(self.ambient); 3];
+        for &(pos, radiance) in &self.lights {
+            let to = |a: usize| Vec4::splat(pos[a]) - p[a];
+            let l = normalize_or_zero4([to(0), to(1), to(2)]);
+            let d = (n[0] * l[0] + n[1] * l[1]) + n[2] * l[2];
+            let m = Vec4::select(d.cmpgt(Vec4::ZERO), d, Vec4::ZERO);
+            for (a, c) in c.iter_mut().enumerate() {
+                *c += Vec4::splat(radiance[a]) * m;
+            }
         }
         c
     }
@@ -317,6 +335,39 @@ impl Lighting {
         let c = self.at(p, n) * Vec3A::from(color);
         (c + (Vec3A::ONE - c) * item.lift).clamp(Vec3A::ZERO, Vec3A::ONE)
     }
+}
+
+/// `d` where it is greater than zero, else zero (NaN and −0 too): what a lane
+/// comparison and select give, so that [`Lighting::at4`] has `at`'s bits.
+#[inline(always)]
+fn positive(d: f32) -> f32 {
+    if d > 0.0 { d } else { 0.0 }
+}
+
+/// glam's `Vec3A::normalize_or_zero` of four vectors, one per lane (`v[axis]`): the
+/// squared length summed x, y, then z, the reciprocal of its square root, and zero
+/// where that is not finite and positive.
+#[inline(always)]
+fn normalize_or_zero4(v: [Vec4; 3]) -> [Vec4; 3] {
+    let rcp = Vec4::ONE / ((v[0] * v[0] + v[1] * v[1]) + v[2] * v[2]).sqrt();
+    let ok = rcp.is_finite_mask() & rcp.cmpgt(Vec4::ZERO);
+    v.map(|c| Vec4::select(ok, c * rcp, Vec4::ZERO))
+}
+
+/// Rows `0..N` of `m` applied to the four points `(x, y, z, 1)` given by lanes, as
+/// glam's `Mat4 * Vec4` sums them (x, y, z, then w): the last column times 1 is the
+/// column itself.
+#[inline(always)]
+fn rows4<const N: usize>(m: &Mat4, x: Vec4, y: Vec4, z: Vec4) -> [Vec4; N] {
+    let row = |r: usize| {
+        let (a, b, c, d) = (m.x_axis[r], m.y_axis[r], m.z_axis[r], m.w_axis[r]);
+        ((Vec4::splat(a) * x + Vec4::splat(b) * y) + Vec4::splat(c) * z) + Vec4::splat(d)
+    };
+    let mut out = [Vec4::ZERO; N];
+    for (r, o) in out.iter_mut().enumerate() {
+        *o = row(r);
+    }
+    out
 }
 
 /// Opaque parts first, in the scene's order, then translucent parts back to front,
@@ -481,9 +532,8 @@ pub(crate) fn vertex_job(
         start + vs.len(),
         Item::vertex_span,
         |item, lo, hi| {
-            for i in lo..hi {
+            let mut put = |i: usize, cv: ClipVertex| {
                 let g = item.first_vertex + i - start;
-                let cv = clip_vertex(item, lighting, item.vert_base + i, gouraud);
                 let code = vp.outcode(cv.pos);
                 cs[g] = code;
                 vs[g] = if code == 0 {
@@ -491,9 +541,81 @@ pub(crate) fn vertex_job(
                 } else {
                     ScreenVertex::default()
                 };
+            };
+            let mut i = lo;
+            while i + 4 <= hi {
+                clip_vertices4(item, lighting, item.vert_base + i, gouraud, |k, cv| {
+                    put(i + k, cv)
+                });
+                i += 4;
+            }
+            for i in i..hi {
+                put(i, clip_vertex(item, lighting, item.vert_base + i, gouraud));
             }
         },
     );
+}
+
+/// Calls `put(k, clip_vertex(item, lighting, i + k, gouraud))` for `k` in `0..4`,
+/// computing the four vertices one per lane: the same operations in the same order,
+/// so the same bits (glam's `Mat4 * Vec4` and `transform_point3a` sum x, y, z, then
+/// w; `Mat3A * Vec3A` x, y, then z; see [`Lighting::at4`] and [`normalize_or_zero4`]).
+#[inline(always)]
+fn clip_vertices4(
+    item: &Item<'_>,
+    lighting: &Lighting,
+    i: usize,
+    gouraud: bool,
+    mut put: impl FnMut(usize, ClipVertex),
+) {
+    let mesh = item.mesh;
+    let lanes = |v: &[Vec3]| {
+        let v = &v[i..i + 4];
+        let axis = |a: usize| Vec4::new(v[0][a], v[1][a], v[2][a], v[3][a]);
+        [axis(0), axis(1), axis(2)]
+    };
+    let [px, py, pz] = lanes(&mesh.positions);
+    let pos: [Vec4; 4] = rows4(&item.mvp, px, py, pz);
+    let rgb = if gouraud {
+        let world: [Vec4; 3] = rows4(&item.model, px, py, pz);
+        let [nx, ny, nz] = lanes(&mesh.normals);
+        let m = &item.normal;
+        let row = |r: usize| {
+            let (a, b, c) = (m.x_axis[r], m.y_axis[r], m.z_axis[r]);
+            (Vec4::splat(a) * nx + Vec4::splat(b) * ny) + Vec4::splat(c) * nz
+        };
+        let n = normalize_or_zero4([row(0), row(1), row(2)]);
+        let light = lighting.at4(&world, &n);
+        if item.tinted {
+            light
+        } else {
+            // `Lighting::shade`, channel by channel.
+            let lift = Vec4::splat(item.lift);
+            let shade = |ch: usize| {
+                let c = light[ch] * Vec4::splat(item.color[ch]);
+                (c + (Vec4::ONE - c) * lift).max(Vec4::ZERO).min(Vec4::ONE)
+            };
+            [shade(0), shade(1), shade(2)]
+        }
+    } else {
+        [Vec4::ZERO; 3]
+    };
+    let [r, g, b] = rgb.map(|c| c.to_array());
+    let [x, y, z, w] = pos.map(|c| c.to_array());
+    for k in 0..4 {
+        let uv = if mesh.has_uvs() {
+            mesh.uvs[i + k]
+        } else {
+            Vec2::ZERO
+        };
+        put(
+            k,
+            ClipVertex {
+                pos: Vec4::new(x[k], y[k], z[k], w[k]),
+                attrs: [r[k], g[k], b[k], uv.x, uv.y],
+            },
+        );
+    }
 }
 
 /// Vertex `i` of `item` in clip space, with its lit colour (Gouraud; the light alone,
@@ -559,6 +681,78 @@ const _: () = assert!(ATTRS == 5);
 mod tests {
     use super::*;
     use konstrukt_math::glam::Mat3;
+
+    /// The oracle for [`clip_vertices4`]: four vertices in lanes are, bit for bit,
+    /// [`clip_vertex`] of each (position, colour and UV), for random transforms,
+    /// lights, colours and lifts, tinted or not, with and without UVs, Gouraud or
+    /// flat, with zero-length, huge, infinite and NaN normals and points among them.
+    #[test]
+    fn four_vertices_in_lanes_are_four_vertices_one_by_one() {
+        let mut bits = crate::xorshift32(0x1f83_d9ab);
+        let mut next = || {
+            let seed = bits();
+            (seed % 2_000_000) as f32 / 1_000_000.0 - 1.0
+        };
+        let mut compared = 0;
+        for round in 0..400 {
+            let count = 4 + round % 7;
+            let mut v3 = |scale: f32, k: usize| match (round + k) % 23 {
+                0 => Vec3::ZERO,
+                1 => Vec3::splat(f32::NAN),
+                2 => Vec3::splat(3.0e38),
+                3 => Vec3::new(f32::INFINITY, 1.0, 0.0),
+                _ => Vec3::new(next(), next(), next()) * scale,
+            };
+            let mesh = Mesh {
+                positions: (0..count).map(|k| v3(50.0, k)).collect(),
+                normals: (0..count).map(|k| v3(1.0, k + 5)).collect(),
+                uvs: if round % 3 == 0 {
+                    Vec::new()
+                } else {
+                    (0..count).map(|_| Vec2::new(next(), next())).collect()
+                },
+                ..Mesh::default()
+            };
+            let transform = Transform::from_euler_degrees(
+                Vec3::new(next(), next(), next()) * 40.0,
+                Vec3::new(next(), next(), next()) * 180.0,
+                Vec3::new(next(), next(), next()) * 2.0,
+            );
+            // Any matrix will do: the lanes must follow the scalars whatever it is.
+            let view_proj = Mat4::from_cols_array(&std::array::from_fn(|_| next() * 3.0));
+            let color = Color(Vec3::new(next(), next(), next()).abs());
+            let blend = (round % 4 == 1).then(|| (0.5, next().abs() * 0.5));
+            let mut item = Item::new(&mesh, &transform, view_proj, color, None, 7, blend, true);
+            item.tinted = round % 5 == 2;
+            let lighting = Lighting {
+                ambient: next().abs(),
+                lights: (0..round % 3)
+                    .map(|_| {
+                        let p = Vec3A::new(next(), next(), next()) * 300.0;
+                        (p, Vec3A::new(next(), next(), next()).abs())
+                    })
+                    .collect(),
+            };
+            let gouraud = round % 7 != 3;
+            for i in 0..=count - 4 {
+                let mut lanes = Vec::new();
+                clip_vertices4(&item, &lighting, i, gouraud, |k, cv| lanes.push((k, cv)));
+                assert_eq!(lanes.len(), 4);
+                for (k, got) in lanes {
+                    let want = clip_vertex(&item, &lighting, i + k, gouraud);
+                    let bits = |c: &ClipVertex| {
+                        (
+                            c.pos.to_array().map(f32::to_bits),
+                            c.attrs.map(f32::to_bits),
+                        )
+                    };
+                    assert_eq!(bits(&got), bits(&want), "round {round}, vertex {}", i + k);
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared > 2000);
+    }
 
     /// The oracle for [`Lighting`] in `Vec3A` lanes: the same vertex light, bit for
     /// bit, as the same formula in `Vec3` (the transform of the point and the normal,
