@@ -140,6 +140,10 @@ impl Setup {
     pub fn spans(&self, mut visit: impl FnMut(i32, i32, i32)) {
         let [c0, c1] = self.cols;
         let last_col = (c1 - c0) as i64;
+        if let Some(edges) = self.block_edges() {
+            self.block_spans(edges, visit);
+            return;
+        }
         let mut e = self.edges;
         if last_col < NARROW {
             // A few columns: step through them.
@@ -192,6 +196,38 @@ impl Setup {
             }
             for edge in &mut e {
                 edge.row += edge.step_y;
+            }
+        }
+    }
+
+    /// [`Self::spans`] of a triangle at most [`BLOCK_COLS`] columns wide whose edge
+    /// functions are exact in `f32` (`edges`, [`Self::block_edges`]): each row's eight
+    /// columns tested at once, four lanes at a time. The same integers, the same test,
+    /// so the same samples; and a row's covered columns are one run (the triangle is
+    /// convex), from its first to its last.
+    #[inline(always)]
+    fn block_spans(&self, edges: [[f32; 3]; 3], mut visit: impl FnMut(i32, i32, i32)) {
+        let [c0, c1] = self.cols;
+        const _: () = assert!(BLOCK_COLS == 8);
+        let (lo, hi) = (Vec4::new(0.0, 1.0, 2.0, 3.0), Vec4::new(4.0, 5.0, 6.0, 7.0));
+        // Per edge, its values at the first row's eight columns: every value and
+        // partial sum is an integer below 2^24 (`block_edges`), so exact.
+        let mut at = edges.map(|[v, sx, _]| [Vec4::splat(v) + lo * sx, Vec4::splat(v) + hi * sx]);
+        let down = edges.map(|[_, _, sy]| Vec4::splat(sy));
+        let columns = (1u32 << (c1 - c0 + 1)) - 1;
+        for r in self.rows[0]..=self.rows[1] {
+            let zero = Vec4::ZERO;
+            let inside = |h: usize| {
+                (at[0][h].cmpge(zero) & at[1][h].cmpge(zero) & at[2][h].cmpge(zero)).bitmask()
+            };
+            let mask = (inside(0) | inside(1) << 4) & columns;
+            if mask != 0 {
+                let first = mask.trailing_zeros() as i32;
+                let last = 31 - mask.leading_zeros() as i32;
+                visit(r, c0 + first, c0 + last);
+            }
+            for (e, d) in at.iter_mut().zip(&down) {
+                *e = [e[0] + *d, e[1] + *d];
             }
         }
     }
