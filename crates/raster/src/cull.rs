@@ -329,31 +329,64 @@ impl FrontFaces {
     /// [`Self::bound`] at one point `(x, y)` of the screen (in samples).
     #[cfg(test)]
     fn bound_at(&self, near: f32, x: f64, y: f64, reach: Reach) -> f64 {
-        self.padded_max(near, reach, |_, _| (x, y))
+        self.padded(near, reach).max_at(|_, _| (x, y))
     }
 
     /// A depth that anything drawn from inside the box with `reach` at a sample centre
     /// in the columns `x0..=x1` and rows `y0..=y1` is at or behind; at least `near`.
+    #[cfg(test)]
+    fn bound(&self, near: f32, xs: [usize; 2], ys: [usize; 2], reach: Reach) -> f64 {
+        self.padded(near, reach).bound(xs, ys)
+    }
+
+    /// The planes lowered by what `reach` and the rounding pad them with, for bounds
+    /// of what has that reach: each pad found once, not at every sample tested.
     #[inline]
-    fn bound(&self, near: f32, [x0, x1]: [usize; 2], [y0, y1]: [usize; 2], reach: Reach) -> f64 {
+    fn padded(&self, near: f32, reach: Reach) -> PaddedFaces {
+        let (across, any) = (reach.across as f64, reach.any as f64);
+        let mut planes = self.planes;
+        for p in &mut planes[..self.len] {
+            let [c, a, b] = *p;
+            let pad = a.abs().max(b.abs()) * across + (a.abs() + b.abs()) * any;
+            *p = [c - pad - PLANE_MARGIN, a, b];
+        }
+        PaddedFaces {
+            near: near as f64,
+            len: self.len,
+            planes,
+        }
+    }
+}
+
+/// [`FrontFaces`] padded for one [`Reach`] ([`FrontFaces::padded`]): per face
+/// `[c − pad − PLANE_MARGIN, a, b]`, and the nearest corner's depth. The pads are
+/// some 10^-5 and more, far above the few units in the last place of `f64` by which
+/// subtracting them first differs from subtracting them last.
+#[derive(Clone, Copy, Debug)]
+struct PaddedFaces {
+    near: f64,
+    len: usize,
+    planes: [[f64; 3]; 3],
+}
+
+impl PaddedFaces {
+    /// [`FrontFaces::bound`].
+    #[inline]
+    fn bound(&self, [x0, x1]: [usize; 2], [y0, y1]: [usize; 2]) -> f64 {
         let (x0, x1) = (x0 as f64 + 0.5, x1 as f64 + 0.5);
         let (y0, y1) = (y0 as f64 + 0.5, y1 as f64 + 0.5);
         // An affine function's least value over a rectangle is at a corner.
-        self.padded_max(near, reach, |a, b| {
-            (if a > 0.0 { x0 } else { x1 }, if b > 0.0 { y0 } else { y1 })
-        })
+        self.max_at(|a, b| (if a > 0.0 { x0 } else { x1 }, if b > 0.0 { y0 } else { y1 }))
     }
 
     /// The largest over the planes of each one's padded depth at the point
     /// `at(a, b)` gives for its slopes, and at least `near`.
     #[inline]
-    fn padded_max(&self, near: f32, reach: Reach, at: impl Fn(f64, f64) -> (f64, f64)) -> f64 {
-        let (across, any) = (reach.across as f64, reach.any as f64);
-        let mut z = near as f64;
+    fn max_at(&self, at: impl Fn(f64, f64) -> (f64, f64)) -> f64 {
+        let mut z = self.near;
         for &[c, a, b] in &self.planes[..self.len] {
             let (x, y) = at(a, b);
-            let pad = a.abs().max(b.abs()) * across + (a.abs() + b.abs()) * any;
-            z = z.max(c + a * x + b * y - pad - PLANE_MARGIN);
+            z = z.max(c + a * x + b * y);
         }
         z
     }
@@ -615,9 +648,9 @@ impl Coarse {
             return true;
         }
         let extent = (sx1 - sx0).max(sy1 - sy0) as f64 + 1.0;
-        let faces = FrontFaces::new(sb.facing, &sb.corners, extent);
+        let faces = FrontFaces::new(sb.facing, &sb.corners, extent).padded(sb.near, reach);
         // Less the margin for the rounding of depths.
-        let limit = |xs, ys| (faces.bound(sb.near, xs, ys, reach) - OCCLUDED_MARGIN as f64) as f32;
+        let limit = |xs, ys| (faces.bound(xs, ys) - OCCLUDED_MARGIN as f64) as f32;
         // Where a box shows in part, it often does at its rim: nine samples across it
         // decide those before a scan of all of them.
         let probe = |x: usize, y: usize| self.samples[y * self.width + x] < limit([x, x], [y, y]);

@@ -309,7 +309,7 @@ impl LineBins {
             bins: self,
             width,
             vp,
-            behind,
+            behind: behind.map_or(&[], |b| b.samples),
             band_rows: band_rows as u32,
             band: 0,
             first: i32::MIN,
@@ -345,9 +345,10 @@ struct LineWriter<'b> {
     /// The lines' width in samples.
     width: u32,
     vp: &'b Viewport,
-    /// The frame's coarse buffer (`cull`): depths that the opaque parts, all drawn
-    /// before any line, are sure to have drawn at or in front of.
-    behind: Option<Behind<'b>>,
+    /// The frame's coarse buffer (`cull`), per sample: depths that the opaque parts,
+    /// all drawn before any line, are sure to have drawn at or in front of; empty if
+    /// there is none.
+    behind: &'b [f32],
     band_rows: u32,
     /// The band of the samples since `start`, and its first row.
     band: usize,
@@ -392,8 +393,10 @@ impl LineWriter<'_> {
         debug_assert!(c >= 0 && r >= 0 && (c as u32) < self.vp.width);
         let z = z - LINE_DEPTH_BIAS;
         // A sample at or behind what the opaque parts draw there fails the depth test.
-        if let Some(b) = self.behind
-            && z >= b.samples[(r as u32 * self.vp.width + c as u32) as usize]
+        if let Some(&far) = self
+            .behind
+            .get((r as u32 * self.vp.width + c as u32) as usize)
+            && z >= far
         {
             return;
         }
