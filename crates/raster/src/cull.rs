@@ -370,7 +370,9 @@ struct PaddedFaces {
 }
 
 impl PaddedFaces {
-    /// [`FrontFaces::bound`].
+    /// A depth that anything drawn from inside the box with this reach at a sample
+    /// centre in the columns `x0..=x1` and rows `y0..=y1` is at or behind; at least
+    /// the nearest corner's depth.
     #[inline]
     fn bound(&self, [x0, x1]: [usize; 2], [y0, y1]: [usize; 2]) -> f64 {
         let (x0, x1) = (x0 as f64 + 0.5, x1 as f64 + 0.5);
@@ -621,7 +623,7 @@ impl Coarse {
     /// the box is small, sample by sample. What is drawn from inside the box at a
     /// sample comes from near it ([`Reach`]), so only samples whose centres are that
     /// near the box's rectangle are tested, each against the bound of
-    /// [`FrontFaces::bound`].
+    /// [`PaddedFaces::bound`].
     fn hides(&self, sb: &ScreenBox, reach: Reach) -> bool {
         let margin = reach.across + reach.any;
         if !sb.near.is_finite() {
