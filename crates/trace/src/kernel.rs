@@ -12,11 +12,13 @@
 //! [`Avx512::detect`]), so code holding one may run the AVX2 (AVX-512) functions, and
 //! the work given to `dispatch` is compiled for that instruction set as a whole.
 
+use crate::shadow::Hits8;
 use crate::triangle::RtTri;
 #[cfg(target_arch = "x86_64")]
 mod packet;
 // `obvhs::traverse!` names `UVec2` at its call site.
 use konstrukt_math::glam::UVec2;
+use konstrukt_math::glam::Vec3A;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::ray::Ray;
@@ -90,6 +92,19 @@ pub(crate) trait Kernel: Copy {
                 });
             }
         }
+    }
+
+    /// [`crate::shadow::shadow_setup8`]: the shadow rays and `N·L` of the lanes
+    /// `hits.lanes`, the same bits however a kernel computes them.
+    #[inline(always)]
+    fn shadow_setup8(
+        self,
+        hits: &Hits8,
+        light: Vec3A,
+        shadows: &mut [Ray; 8],
+        n_dot_l: &mut [f32; 8],
+    ) {
+        crate::shadow::shadow_setup8(hits, light, shadows, n_dot_l);
     }
 
     /// [`Self::occluded`] for each ray `rays[i]` whose bit `i` is set in `active`: bit
@@ -307,6 +322,18 @@ impl Kernel for Avx2 {
     }
 
     #[inline(always)]
+    fn shadow_setup8(
+        self,
+        hits: &Hits8,
+        light: Vec3A,
+        shadows: &mut [Ray; 8],
+        n_dot_l: &mut [f32; 8],
+    ) {
+        // SAFETY: `self` exists, so the CPU has AVX2.
+        unsafe { crate::shadow::shadow_setup8_avx2(hits, light, shadows, n_dot_l) }
+    }
+
+    #[inline(always)]
     fn walk8(
         self,
         bvh: &CwBvh,
@@ -395,6 +422,19 @@ impl Kernel for Avx512 {
     fn occluded8(self, bvh: &CwBvh, tris: &[RtTri], rays: &[Ray; 8], active: u8) -> u8 {
         // SAFETY: as above.
         unsafe { packet::occluded8_avx512(&bvh.nodes, tris, rays, active) }
+    }
+
+    #[inline(always)]
+    fn shadow_setup8(
+        self,
+        hits: &Hits8,
+        light: Vec3A,
+        shadows: &mut [Ray; 8],
+        n_dot_l: &mut [f32; 8],
+    ) {
+        // SAFETY: `self` exists, so the CPU has AVX2 (the AVX2 form: compiled for
+        // AVX-512, the work around the walks is slower, see `run_avx512`).
+        unsafe { crate::shadow::shadow_setup8_avx2(hits, light, shadows, n_dot_l) }
     }
 
     #[inline(always)]

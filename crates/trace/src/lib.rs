@@ -85,6 +85,7 @@ mod kernel;
 mod protocol;
 mod render;
 mod shade;
+mod shadow;
 mod triangle;
 
 pub use accel::{

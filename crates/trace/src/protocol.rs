@@ -3,7 +3,7 @@
 
 use crate::blas::MeshBvh;
 use crate::kernel::{self, Kernel, KernelJob};
-use crate::shade::offset_scale;
+use crate::shadow::{Hit, Hits8, shadow_setup};
 use konstrukt_math::Camera;
 use konstrukt_math::glam::{Vec3, Vec3A};
 use obvhs::ray::Ray;
@@ -115,27 +115,52 @@ impl Frame<'_> {
     /// What a hit needs for its colour: the shadow ray, and `N·L` clamped at zero.
     #[inline(always)]
     fn at_hit(&self, ray: &Ray, slot: u32) -> (Ray, f32) {
-        let (bvh, mesh) = (self.bvh, self.bvh.mesh());
-        let tri = bvh.triangle(slot);
-        let uv = tri.barycentrics(ray);
-        let p = bvh.position(slot, uv);
-        let [a, b, c] = bvh.vertex_indices(slot);
-        let n = Vec3A::from(
-            mesh.normals[a as usize] * (1.0 - uv.x - uv.y)
-                + mesh.normals[b as usize] * uv.x
-                + mesh.normals[c as usize] * uv.y,
-        )
-        .normalize_or_zero();
-        // `ng` is minus the counter-clockwise normal; either way round, turn it to the
-        // side the ray came from.
-        let ng = tri.ng.normalize_or_zero();
-        let ng = if ng.dot(ray.direction) > 0.0 { -ng } else { ng };
-        let origin = p + ng * offset_scale(p);
-        let to_light = self.light - origin;
-        let dist = to_light.length();
-        let shadow = Ray::new(origin, to_light / dist, 0.0, dist);
-        let l = (self.light - p).normalize_or_zero();
-        (shadow, n.dot(l).max(0.0))
+        shadow_setup(&self.hit(ray, slot), self.light)
+    }
+
+    /// The hit of `ray` on the triangle in BVH slot `slot`, as the shadow set-up
+    /// wants it.
+    #[inline(always)]
+    fn hit<'r>(&'r self, ray: &'r Ray, slot: u32) -> Hit<'r> {
+        let normals = &self.bvh.mesh().normals;
+        Hit {
+            ray,
+            tri: self.bvh.triangle(slot),
+            normals: self.bvh.vertex_indices(slot).map(|k| normals[k as usize]),
+        }
+    }
+
+    /// [`Self::at_hit`] for the rays of a packet that hit, in one call of the
+    /// kernel's [`Kernel::shadow_setup8`] (the same bits): ray `i`'s shadow ray and
+    /// `N·L` into `shadows[i]` and `n_dot_l[i]` where it hit (the other lanes are left
+    /// as they are); returns the mask of those (bit `i` for `rays[i]`).
+    #[inline(always)]
+    fn at_hits<K: Kernel>(
+        &self,
+        kernel: K,
+        rays: &[Ray; 8],
+        hits: &[Option<(f32, u32)>; 8],
+        shadows: &mut [Ray; 8],
+        n_dot_l: &mut [f32; 8],
+    ) -> u8 {
+        let lanes = (0..8).fold(0u8, |m, i| m | u8::from(hits[i].is_some()) << i);
+        let Some(&(_, any)) = hits.iter().flatten().next() else {
+            return 0;
+        };
+        // Lanes without a hit take another lane's triangle: real numbers, not written.
+        let (bvh, normals) = (self.bvh, &self.bvh.mesh().normals);
+        let slot = |i: usize| hits[i].map_or(any, |h| h.1);
+        let mut wanted = Hits8 {
+            rays,
+            tris: std::array::from_fn(|i| bvh.triangle(slot(i))),
+            normals: [[Vec3::ZERO; 3]; 8],
+            lanes,
+        };
+        for (i, n) in wanted.normals.iter_mut().enumerate() {
+            *n = bvh.vertex_indices(slot(i)).map(|k| normals[k as usize]);
+        }
+        kernel.shadow_setup8(&wanted, self.light, shadows, n_dot_l);
+        lanes
     }
 
     /// The protocol's grey for a hit.
@@ -177,13 +202,7 @@ impl Frame<'_> {
                     let hits = bvh.closest8_with(kernel, &rays, active);
                     let mut shadows = [first; 8];
                     let mut n_dot_l = [0f32; 8];
-                    let mut hit = 0u8;
-                    for i in 0..8 {
-                        if let Some((_, slot)) = hits[i] {
-                            (shadows[i], n_dot_l[i]) = self.at_hit(&rays[i], slot);
-                            hit |= 1 << i;
-                        }
-                    }
+                    let hit = self.at_hits(kernel, &rays, &hits, &mut shadows, &mut n_dot_l);
                     shadow_rays += hit.count_ones() as u64;
                     let blocked = bvh.occluded8_with(kernel, &shadows, hit);
                     for (i, &n_dot_l) in n_dot_l.iter().enumerate() {
