@@ -148,17 +148,15 @@ impl Frame<'_> {
             return 0;
         };
         // Lanes without a hit take another lane's triangle: real numbers, not written.
-        let (bvh, normals) = (self.bvh, &self.bvh.mesh().normals);
+        let bvh = self.bvh;
         let slot = |i: usize| hits[i].map_or(any, |h| h.1);
-        let mut wanted = Hits8 {
+        let wanted = Hits8 {
             rays,
             tris: std::array::from_fn(|i| bvh.triangle(slot(i))),
-            normals: [[Vec3::ZERO; 3]; 8],
+            corners: std::array::from_fn(|i| bvh.vertex_indices(slot(i))),
+            normals: &bvh.mesh().normals,
             lanes,
         };
-        for (i, n) in wanted.normals.iter_mut().enumerate() {
-            *n = bvh.vertex_indices(slot(i)).map(|k| normals[k as usize]);
-        }
         kernel.shadow_setup8(&wanted, self.light, shadows, n_dot_l);
         lanes
     }

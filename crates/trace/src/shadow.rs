@@ -23,17 +23,23 @@ pub(crate) struct Hit<'a> {
     pub normals: [Vec3; 3],
 }
 
-/// Eight hits as [`shadow_setup8`] needs them, lane `i` from `rays[i]`, `tris[i]`
-/// and `normals[i]` as in [`Hit`]; the lanes in `lanes` (bit `i` for lane `i`) are
-/// the ones wanted.
+/// Eight hits as [`shadow_setup8`] needs them: lane `i` is ray `rays[i]` on
+/// triangle `tris[i]`, whose corners have the vertex normals `normals[k]` for `k` in
+/// `corners[i]`; the lanes in `lanes` (bit `i` for lane `i`) are the ones wanted.
+///
+/// (The normals are looked up where they are used: copied into an array of `Vec3`s
+/// first, each was written as 8- and 4-byte stores and read back wider, a stall of
+/// its own per lane that was a third of a protocol frame's per-pixel time.)
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Hits8<'a> {
     /// The rays.
     pub rays: &'a [Ray; 8],
     /// The triangles they hit.
     pub tris: [&'a RtTri; 8],
-    /// The triangles' vertex normals.
-    pub normals: [[Vec3; 3]; 8],
+    /// The triangles' vertex indices into `normals`.
+    pub corners: [[u32; 3]; 8],
+    /// The mesh's vertex normals.
+    pub normals: &'a [Vec3],
     /// The lanes whose answers are written.
     pub lanes: u8,
 }
@@ -45,7 +51,7 @@ impl<'a> Hits8<'a> {
         Hit {
             ray: &self.rays[i],
             tri: self.tris[i],
-            normals: self.normals[i],
+            normals: self.corners[i].map(|k| self.normals[k as usize]),
         }
     }
 }
@@ -225,12 +231,9 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     #[inline]
     pub(super) fn normals(hits: &Hits8, k: usize) -> V3 {
-        let comp = |c: usize| {
-            let f: [f32; 8] = std::array::from_fn(|i| hits.normals[i][k][c]);
-            // SAFETY: `f` holds 8 floats.
-            unsafe { _mm256_loadu_ps(f.as_ptr()) }
-        };
-        [comp(0), comp(1), comp(2)]
+        transpose(std::array::from_fn(|i| {
+            Vec3A::from(hits.normals[hits.corners[i][k] as usize]).into()
+        }))
     }
 
     /// `a + b`.
@@ -395,11 +398,13 @@ mod tests {
         for group in all.chunks(8) {
             let light = group[0].3;
             let rays: [Ray; 8] = std::array::from_fn(|i| group[i].0);
+            let normals: Vec<Vec3> = group.iter().flat_map(|c| c.2).collect();
             let lanes = (group.len() as u8).wrapping_mul(31); // most lanes, not all
             let hits = Hits8 {
                 rays: &rays,
                 tris: std::array::from_fn(|i| &group[i].1),
-                normals: std::array::from_fn(|i| group[i].2),
+                corners: std::array::from_fn(|i| [0, 1, 2].map(|k| (3 * i + k) as u32)),
+                normals: &normals,
                 lanes,
             };
             let fill = Ray::new(Vec3A::ONE, Vec3A::X, 0.5, 2.0);
