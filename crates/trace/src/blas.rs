@@ -125,10 +125,16 @@ impl MeshBvh {
             obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, true, false)
         };
         // The triangles in BVH order, computed again from the corners (the same bits
-        // as the boxes' triangles), and their vertex indices.
-        let order = || bvh.primitive_indices.par_iter().with_min_len(PAR_MIN);
-        let tris: Vec<RtTri> = order().map(|&i| tri(&mesh.indices[i as usize])).collect();
-        let indices = order().map(|&i| mesh.indices[i as usize]).collect();
+        // as the boxes' triangles), and their vertex indices, in one pass.
+        let (tris, indices): (Vec<RtTri>, Vec<[u32; 3]>) = bvh
+            .primitive_indices
+            .par_iter()
+            .with_min_len(PAR_MIN)
+            .map(|&i| {
+                let corners = mesh.indices[i as usize];
+                (tri(&corners), corners)
+            })
+            .unzip();
         // obvhs's own checks (bounds, every node and primitive reached, depth < 32),
         // as its builder runs them in debug builds.
         #[cfg(debug_assertions)]
