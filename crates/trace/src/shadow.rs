@@ -5,7 +5,7 @@
 //! The eight-wide form does glam's `Vec3A` operations (SSE) lane by lane, written out
 //! per component in the same order, with no fused multiply-add, and obvhs's
 //! `Ray::new` for the inverse direction, so each lane gives the bits of the one-hit
-//! form (unit-tested on random and degenerate inputs).
+//! form (unit-tested on random hits with zero, tiny and huge normals).
 
 use crate::shade::offset_scale;
 use crate::triangle::RtTri;
