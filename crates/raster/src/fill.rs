@@ -10,6 +10,51 @@ use crate::viewport::{SUB, ScreenVertex};
 use konstrukt_math::glam::{Vec2, Vec4};
 use konstrukt_mesh::Texture;
 
+#[cfg(target_arch = "x86_64")]
+mod span_avx2;
+#[cfg(target_arch = "x86_64")]
+use span_avx2::Avx2;
+
+/// Elsewhere there is no AVX2 kernel: no token is ever made.
+#[cfg(not(target_arch = "x86_64"))]
+#[derive(Clone, Copy)]
+enum Avx2 {}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl Avx2 {
+    fn detect() -> Option<Self> {
+        None
+    }
+
+    #[allow(clippy::too_many_arguments)] // reason: as the x86-64 kernel's
+    fn opaque_span<const FLAT: bool, const TINT: bool>(
+        self,
+        _: &mut [f32],
+        _: &mut [[u8; 4]],
+        _: &mut [u32],
+        _: &RowPlanes,
+        _: f32,
+        _: &Look<'_>,
+        _: u32,
+    ) {
+        match self {}
+    }
+
+    #[allow(clippy::too_many_arguments)] // reason: as the x86-64 kernel's
+    fn opaque_block<const FLAT: bool, const TINT: bool>(
+        self,
+        _: &mut Band<'_>,
+        _: &Setup,
+        _: [[f32; 3]; 3],
+        _: &Plane,
+        _: &Plane,
+        _: &Look<'_>,
+        _: u32,
+    ) {
+        match self {}
+    }
+}
+
 /// One band of rows of the sample buffers, owned by one worker.
 pub(crate) struct Band<'a> {
     /// Samples per row.
@@ -162,12 +207,16 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
     let alpha = paint.alpha.unwrap_or(1.0);
     let id = paint.id;
 
+    let avx2 = if BLEND || TEX { None } else { Avx2::detect() };
     if !BLEND
         && !TEX
         && blocks_allowed()
         && let Some(edges) = setup.block_edges()
     {
-        opaque_block::<FLAT, TINT>(band, &setup, edges, &lo, &hi, &look, id);
+        match avx2 {
+            Some(avx2) => avx2.opaque_block::<FLAT, TINT>(band, &setup, edges, &lo, &hi, &look, id),
+            None => opaque_block::<FLAT, TINT>(band, &setup, edges, &lo, &hi, &look, id),
+        }
         return;
     }
     let width = band.width;
@@ -198,6 +247,8 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
             let ids = &mut band.ids[a..a + n];
             if TEX {
                 textured_span::<FLAT, TINT>(depth, color, ids, &row, kx, &look, id);
+            } else if let Some(avx2) = avx2 {
+                avx2.opaque_span::<FLAT, TINT>(depth, color, ids, &row, kx, &look, id);
             } else {
                 opaque_span::<FLAT, TINT>(depth, color, ids, &row, kx, &look, id);
             }
@@ -427,7 +478,8 @@ fn store4(
 
 /// The hot loop of the design view and the benchmark for larger triangles: an
 /// opaque, untextured run of samples, four at a time ([`OpaqueLanes`]). `kx` is the
-/// run's first column relative to the plane origin.
+/// run's first column relative to the plane origin. On a CPU with AVX2 the fill takes
+/// `span_avx2`'s eight-lane loop instead, which writes the same bytes.
 #[inline]
 fn opaque_span<const FLAT: bool, const TINT: bool>(
     depth: &mut [f32],
@@ -612,6 +664,77 @@ mod tests {
         assert_eq!(quantize(0.8 * (0.15 + 0.5)), 133); // 132.6
     }
 
+    /// A random triangle about `size` samples across around `(cx, cy)`, with random
+    /// depth, `1/w` and colours; half of them have their corners on sample centres and
+    /// halves, so that samples lie exactly on edges (the fill rule).
+    fn random_triangle(
+        next: &mut impl FnMut() -> f32,
+        size: f32,
+        (cx, cy): (f32, f32),
+    ) -> [ScreenVertex; 3] {
+        let on_grid = next() < 0.5;
+        let at = |c: f32| match on_grid {
+            true => (c * 2.0).round() * 0.5,
+            false => c,
+        };
+        [0, 1, 2].map(|_| {
+            let q = 0.5 + next();
+            ScreenVertex {
+                x: to_fixed(at(cx + (next() - 0.5) * size)),
+                y: to_fixed(at(cy + (next() - 0.5) * size)),
+                z: next(),
+                q,
+                aq: [next() * q, next() * q, next() * q, 0.0, 0.0],
+            }
+        })
+    }
+
+    /// A random opaque, untextured look for round `round`: flat, tinted or plain,
+    /// with or without a polygon offset.
+    fn random_paint(next: &mut impl FnMut() -> f32, round: u32) -> Paint<'static> {
+        Paint {
+            flat: round.is_multiple_of(3).then(|| [next(), next(), next()]),
+            texture: None,
+            alpha: None,
+            phantom: false,
+            id: round,
+            tint: (round % 4 == 1).then(|| [next(), next(), next()]),
+            depth_offset: if round.is_multiple_of(2) { 0.0 } else { 1.5 },
+        }
+    }
+
+    /// `tris` drawn in order with `paint` (the `k`-th with id `64 · paint.id + k`) into
+    /// a band `w` samples wide of `rows` rows from row `y0`: its colour, depth bits and
+    /// ids.
+    fn draw_band(
+        tris: &[[ScreenVertex; 3]],
+        paint: &Paint<'_>,
+        (w, rows, y0): (usize, usize, usize),
+    ) -> (Vec<[u8; 4]>, Vec<u32>, Vec<u32>) {
+        let mut color = vec![[9u8; 4]; w * rows];
+        let mut depth = vec![0.9f32; w * rows];
+        let mut ids = vec![u32::MAX; w * rows];
+        let mut band = Band {
+            width: w,
+            y0,
+            rows,
+            color: &mut color,
+            depth: &mut depth,
+            ids: &mut ids,
+            tdepth: &mut [],
+            pdepth: &mut [],
+            pids: &mut [],
+        };
+        for (k, t) in tris.iter().enumerate() {
+            let paint = Paint {
+                id: paint.id * 64 + k as u32,
+                ..*paint
+            };
+            draw_triangle(&mut band, t, &paint);
+        }
+        (color, depth.iter().map(|d| d.to_bits()).collect(), ids)
+    }
+
     /// The oracle for [`opaque_block`]: random triangles, small and large, across the
     /// band's edges and the frame's, drawn into one band with and without it, in every
     /// opaque untextured variant, give the same colour, depth and id bytes.
@@ -628,24 +751,8 @@ mod tests {
             let tris: Vec<[ScreenVertex; 3]> = (0..40)
                 .map(|_| {
                     let size = if next() < 0.8 { 9.0 } else { 60.0 };
-                    let (cx, cy) = (next() * 55.0 - 5.0, y0 as f32 + next() * 44.0 - 6.0);
-                    // Half the triangles have their corners on sample centres and
-                    // halves, so that samples lie exactly on edges (the fill rule).
-                    let on_grid = next() < 0.5;
-                    let at = |c: f32| match on_grid {
-                        true => (c * 2.0).round() * 0.5,
-                        false => c,
-                    };
-                    [0, 1, 2].map(|_| {
-                        let q = 0.5 + next();
-                        ScreenVertex {
-                            x: to_fixed(at(cx + (next() - 0.5) * size)),
-                            y: to_fixed(at(cy + (next() - 0.5) * size)),
-                            z: next(),
-                            q,
-                            aq: [next() * q, next() * q, next() * q, 0.0, 0.0],
-                        }
-                    })
+                    let centre = (next() * 55.0 - 5.0, y0 as f32 + next() * 44.0 - 6.0);
+                    random_triangle(&mut next, size, centre)
                 })
                 .collect();
             blocks += tris
@@ -653,49 +760,56 @@ mod tests {
                 .filter_map(|t| Setup::new(t, w as u32, [y0 as i32, (y0 + rows) as i32 - 1]))
                 .filter(|s| s.block_edges().is_some())
                 .count();
-            let paint = Paint {
-                flat: (round % 3 == 0).then(|| [next(), next(), next()]),
-                texture: None,
-                alpha: None,
-                phantom: false,
-                id: round,
-                tint: (round % 4 == 1).then(|| [next(), next(), next()]),
-                depth_offset: if round % 2 == 0 { 0.0 } else { 1.5 },
-            };
+            let paint = random_paint(&mut next, round);
             let draw = |no_blocks: bool| {
                 NO_BLOCKS.set(no_blocks);
-                let mut color = vec![[9u8; 4]; w * rows];
-                let mut depth = vec![0.9f32; w * rows];
-                let mut ids = vec![u32::MAX; w * rows];
-                let mut band = Band {
-                    width: w,
-                    y0,
-                    rows,
-                    color: &mut color,
-                    depth: &mut depth,
-                    ids: &mut ids,
-                    tdepth: &mut [],
-                    pdepth: &mut [],
-                    pids: &mut [],
-                };
-                for (k, t) in tris.iter().enumerate() {
-                    let paint = Paint {
-                        id: paint.id * 64 + k as u32,
-                        ..paint
-                    };
-                    draw_triangle(&mut band, t, &paint);
-                }
+                let drawn = draw_band(&tris, &paint, (w, rows, y0));
                 NO_BLOCKS.set(false);
-                (
-                    color,
-                    depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
-                    ids,
-                )
+                drawn
             };
             let (by_runs, by_blocks) = (draw(true), draw(false));
             assert!(by_runs.2.iter().any(|&i| i != u32::MAX));
             assert!(by_runs == by_blocks, "round {round}");
         }
         assert!(blocks > 3000, "{blocks}");
+    }
+
+    /// The oracle for the AVX2 fills (`span_avx2`, runs and blocks): random triangles
+    /// from a few samples to a few hundred across, across the band's edges and the
+    /// frame's, drawn into one band with the AVX2 loops and with the four-lane ones, in
+    /// every opaque untextured variant, give the same colour, depth and id bytes.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_runs_fill_as_four_lane_runs_do() {
+        if Avx2::detect().is_none() {
+            eprintln!("no AVX2 on this CPU: only the four-lane loop runs");
+            return;
+        }
+        let mut bits = crate::xorshift32(0x0bad_cafe);
+        let mut next = || (bits() % 1_000_000) as f32 / 1_000_000.0;
+        let (w, rows, y0) = (203usize, 32usize, 64usize);
+        let mut covered = 0;
+        for round in 0..200 {
+            let tris: Vec<[ScreenVertex; 3]> = (0..30)
+                .map(|_| {
+                    let size = [6.0, 12.0, 40.0, 150.0, 500.0][(next() * 5.0) as usize];
+                    let centre = (next() * 223.0 - 10.0, y0 as f32 + next() * 52.0 - 10.0);
+                    random_triangle(&mut next, size, centre)
+                })
+                .collect();
+            let paint = random_paint(&mut next, round);
+            let draw = |no_avx2: bool| {
+                span_avx2::NO_AVX2.set(no_avx2);
+                let drawn = draw_band(&tris, &paint, (w, rows, y0));
+                span_avx2::NO_AVX2.set(false);
+                drawn
+            };
+            let (four, eight) = (draw(true), draw(false));
+            let drawn = four.2.iter().filter(|&&i| i != u32::MAX).count();
+            assert!(drawn > 0, "round {round}: nothing drawn");
+            covered += drawn;
+            assert!(four == eight, "round {round}");
+        }
+        assert!(covered > 200 * w * rows / 3, "{covered} samples drawn");
     }
 }

@@ -23,9 +23,12 @@
 //! - **Sort-middle parallelism with rayon.** Vertices are transformed in parallel jobs,
 //!   triangles are binned in parallel chunks into horizontal bands of 32 sample rows,
 //!   and each band is rasterized by one worker that owns its rows of every buffer
-//!   (`par_chunks_mut`-style splitting, no locks, no `unsafe`). Work units are fixed by
-//!   the scene and frame size and each band draws in submission order, so **the output
-//!   does not depend on the number of threads**: one core or sixteen give the same bytes.
+//!   (`par_chunks_mut`-style splitting, no locks, no `unsafe` in it). Work units are
+//!   fixed by the scene and frame size and each band draws in submission order, so
+//!   **the output does not depend on the number of threads**: one core or sixteen give
+//!   the same bytes. The one `unsafe` of the crate is the call into the AVX2 fill of
+//!   opaque triangles, made only after the CPU is found to have AVX2 (the SSE2 fill
+//!   serves the others); it writes the same bytes as the SSE2 fill.
 //! - **Lambert lighting**, ambient plus every point light in its colour, either per
 //!   vertex and interpolated ([`Shading::Gouraud`], the default) or per face
 //!   ([`Shading::Flat`]); a part's texture (bilinear, perspective-correct UVs) multiplies
