@@ -5,6 +5,7 @@
 //! `1/w` linearly in screen space, the other attributes as `a/w` divided by the
 //! interpolated `1/w` (perspective-correct).
 
+use crate::frame::{NO_PART, NO_PHANTOM};
 use crate::setup::Setup;
 use crate::viewport::{SUB, ScreenVertex};
 use konstrukt_math::glam::{Vec2, Vec4};
@@ -76,6 +77,32 @@ pub(crate) struct Band<'a> {
     pub pdepth: &'a mut [f32],
     /// Index of the nearest phantom (empty when there are no phantoms).
     pub pids: &'a mut [u32],
+}
+
+impl Band<'_> {
+    /// Clears the band for a new frame: the background colour, depth 1 (and the
+    /// translucent parts' and phantoms' depths), no part, no phantom.
+    pub(crate) fn clear(&mut self, background: [u8; 4]) {
+        fill_by_copies(self.color, background);
+        fill_by_copies(self.depth, 1.0);
+        self.ids.fill(NO_PART);
+        fill_by_copies(self.tdepth, 1.0);
+        fill_by_copies(self.pdepth, 1.0);
+        self.pids.fill(NO_PHANTOM);
+    }
+}
+
+/// Sets every element of `buf` to `value`, copying blocks of 8 KiB from one made on
+/// the stack. The same bytes as `buf.fill(value)`, which for a value whose bytes
+/// differ (the colour, depth 1) is a loop of 16-byte stores; the copy is the C
+/// library's, whose large-block path wrote a band's colour and depth some 20 % faster
+/// here (the part ids, all bytes 0xff, are a `memset` already).
+fn fill_by_copies<T: Copy>(buf: &mut [T], value: T) {
+    const BLOCK: usize = 2048;
+    let block = [value; BLOCK];
+    for chunk in buf.chunks_mut(BLOCK) {
+        chunk.copy_from_slice(&block[..chunk.len()]);
+    }
 }
 
 /// What a triangle is painted with, besides its vertices. Each option picks a variant
@@ -662,6 +689,41 @@ mod tests {
         }
         assert_eq!(quantize(f32::NAN), 0);
         assert_eq!(quantize(0.8 * (0.15 + 0.5)), 133); // 132.6
+    }
+
+    /// [`Band::clear`] sets every sample of every buffer, whatever the band's length
+    /// against the copied block's, and nothing else.
+    #[test]
+    fn a_cleared_band_holds_the_clear_values() {
+        for len in [1, 7, 2047, 2048, 2049, 6000] {
+            let mut color = vec![[9u8; 4]; len + 1];
+            let mut depth = vec![0.25f32; len + 1];
+            let mut ids = vec![3u32; len];
+            let (mut tdepth, mut pdepth) = (vec![0.5f32; len], vec![0.75f32; len]);
+            let mut pids = vec![5u32; len];
+            let mut band = Band {
+                width: 1,
+                y0: 0,
+                rows: len,
+                color: &mut color[..len],
+                depth: &mut depth[..len],
+                ids: &mut ids,
+                tdepth: &mut tdepth,
+                pdepth: &mut pdepth,
+                pids: &mut pids,
+            };
+            band.clear([1, 2, 3, 255]);
+            assert!(color[..len].iter().all(|&c| c == [1, 2, 3, 255]), "{len}");
+            assert!(depth[..len].iter().all(|&d| d == 1.0), "{len}");
+            assert_eq!(
+                (color[len], depth[len]),
+                ([9; 4], 0.25),
+                "{len}: past the band"
+            );
+            assert!(ids.iter().all(|&i| i == NO_PART), "{len}");
+            assert!(tdepth.iter().chain(&pdepth).all(|&d| d == 1.0), "{len}");
+            assert!(pids.iter().all(|&p| p == NO_PHANTOM), "{len}");
+        }
     }
 
     /// A random triangle about `size` samples across around `(cx, cy)`, with random

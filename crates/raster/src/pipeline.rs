@@ -283,12 +283,7 @@ impl Rasterizer {
             .into_par_iter()
             .enumerate()
             .for_each(|(index, mut band)| {
-                band.color.fill(background);
-                band.depth.fill(1.0);
-                band.ids.fill(NO_PART);
-                band.tdepth.fill(1.0);
-                band.pdepth.fill(1.0);
-                band.pids.fill(NO_PHANTOM);
+                band.clear(background);
                 let tris = |range| BandTriangles {
                     bins,
                     first_items: &first_items,
