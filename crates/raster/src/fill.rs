@@ -27,30 +27,11 @@ impl Avx2 {
         None
     }
 
-    #[allow(clippy::too_many_arguments)] // reason: as the x86-64 kernel's
-    fn opaque_span<const FLAT: bool, const TINT: bool>(
-        self,
-        _: &mut [f32],
-        _: &mut [[u8; 4]],
-        _: &mut [u32],
-        _: &RowPlanes,
-        _: f32,
-        _: &Look<'_>,
-        _: u32,
-    ) {
-        match self {}
-    }
-
-    #[allow(clippy::too_many_arguments)] // reason: as the x86-64 kernel's
-    fn opaque_block<const FLAT: bool, const TINT: bool>(
+    fn fill_opaque<const FLAT: bool, const TINT: bool>(
         self,
         _: &mut Band<'_>,
-        _: &Setup,
-        _: [[f32; 3]; 3],
-        _: &Plane,
-        _: &Plane,
-        _: &Look<'_>,
-        _: u32,
+        _: &[ScreenVertex; 3],
+        _: &Paint<'_>,
     ) {
         match self {}
     }
@@ -185,65 +166,30 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
     tri: &[ScreenVertex; 3],
     paint: &Paint<'_>,
 ) {
+    if !BLEND
+        && !TEX
+        && let Some(avx2) = Avx2::detect()
+    {
+        avx2.fill_opaque::<FLAT, TINT>(band, tri, paint);
+        return;
+    }
     let limit = [band.y0 as i32, (band.y0 + band.rows) as i32 - 1];
     let Some(setup) = Setup::new(tri, band.width as u32, limit) else {
         return;
     };
-    let v = &setup.v;
     let [c0, _] = setup.cols;
     let [r0, _] = setup.rows;
-
-    // Plane equations in sample units, origin at vertex 0, then moved to sample (c0, r0).
-    let s = 1.0 / SUB as f32;
-    let x0 = v[0].x as f32 * s;
-    let y0 = v[0].y as f32 * s;
-    let (d1x, d1y) = ((v[1].x - v[0].x) as f32 * s, (v[1].y - v[0].y) as f32 * s);
-    let (d2x, d2y) = ((v[2].x - v[0].x) as f32 * s, (v[2].y - v[0].y) as f32 * s);
-    let inv_area = 1.0 / (setup.area as f32 * s * s);
-    let lo = |p: &ScreenVertex| Vec4::new(p.z, p.q, p.aq[0], p.aq[1]);
-    let hi = |p: &ScreenVertex| Vec4::new(p.aq[2], p.aq[3], p.aq[4], 0.0);
-    let ox = c0 as f32 + 0.5 - x0;
-    let oy = r0 as f32 + 0.5 - y0;
-    let plane = |f0: Vec4, f1: Vec4, f2: Vec4| {
-        let (g1, g2) = (f1 - f0, f2 - f0);
-        let ddx = (g1 * d2y - g2 * d1y) * inv_area;
-        let ddy = (g2 * d1x - g1 * d2x) * inv_area;
-        Plane {
-            at: f0 + ddx * ox + ddy * oy,
-            ddx,
-            ddy,
-        }
-    };
-    let mut lo = plane(lo(&v[0]), lo(&v[1]), lo(&v[2]));
-    if paint.depth_offset > 0.0 {
-        lo.at.x += paint.depth_offset * lo.ddx.x.abs().max(lo.ddy.x.abs());
-    }
-    let hi = if FLAT && !TEX {
-        Plane::default()
-    } else {
-        plane(hi(&v[0]), hi(&v[1]), hi(&v[2]))
-    };
-    let look = Look {
-        flat: paint.flat.unwrap_or_default(),
-        tint: match paint.tint {
-            Some(t) if TINT => t,
-            _ => [1.0; 3],
-        },
-        texture: paint.texture,
-    };
+    let (lo, hi) = planes::<TEX, FLAT>(&setup, paint);
+    let look = Look::new::<TINT>(paint);
     let alpha = paint.alpha.unwrap_or(1.0);
     let id = paint.id;
 
-    let avx2 = if BLEND || TEX { None } else { Avx2::detect() };
     if !BLEND
         && !TEX
         && blocks_allowed()
         && let Some(edges) = setup.block_edges()
     {
-        match avx2 {
-            Some(avx2) => avx2.opaque_block::<FLAT, TINT>(band, &setup, edges, &lo, &hi, &look, id),
-            None => opaque_block::<FLAT, TINT>(band, &setup, edges, &lo, &hi, &look, id),
-        }
+        opaque_block::<FLAT, TINT>(band, &setup, edges, &lo, &hi, &look, id);
         return;
     }
     let width = band.width;
@@ -274,13 +220,52 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
             let ids = &mut band.ids[a..a + n];
             if TEX {
                 textured_span::<FLAT, TINT>(depth, color, ids, &row, kx, &look, id);
-            } else if let Some(avx2) = avx2 {
-                avx2.opaque_span::<FLAT, TINT>(depth, color, ids, &row, kx, &look, id);
             } else {
                 opaque_span::<FLAT, TINT>(depth, color, ids, &row, kx, &look, id);
             }
         }
     });
+}
+
+/// A set-up triangle's planes, in sample units from sample `(cols[0], rows[0])`:
+/// depth (pushed back by the polygon offset), `1/w` and the first two attributes over
+/// `1/w` (`lo`); the other three (`hi`, unused by an untextured flat fill).
+#[inline(always)]
+fn planes<const TEX: bool, const FLAT: bool>(setup: &Setup, paint: &Paint<'_>) -> (Plane, Plane) {
+    let v = &setup.v;
+    let [c0, _] = setup.cols;
+    let [r0, _] = setup.rows;
+    // Plane equations in sample units, origin at vertex 0, then moved to sample (c0, r0).
+    let s = 1.0 / SUB as f32;
+    let x0 = v[0].x as f32 * s;
+    let y0 = v[0].y as f32 * s;
+    let (d1x, d1y) = ((v[1].x - v[0].x) as f32 * s, (v[1].y - v[0].y) as f32 * s);
+    let (d2x, d2y) = ((v[2].x - v[0].x) as f32 * s, (v[2].y - v[0].y) as f32 * s);
+    let inv_area = 1.0 / (setup.area as f32 * s * s);
+    let lo = |p: &ScreenVertex| Vec4::new(p.z, p.q, p.aq[0], p.aq[1]);
+    let hi = |p: &ScreenVertex| Vec4::new(p.aq[2], p.aq[3], p.aq[4], 0.0);
+    let ox = c0 as f32 + 0.5 - x0;
+    let oy = r0 as f32 + 0.5 - y0;
+    let plane = |f0: Vec4, f1: Vec4, f2: Vec4| {
+        let (g1, g2) = (f1 - f0, f2 - f0);
+        let ddx = (g1 * d2y - g2 * d1y) * inv_area;
+        let ddy = (g2 * d1x - g1 * d2x) * inv_area;
+        Plane {
+            at: f0 + ddx * ox + ddy * oy,
+            ddx,
+            ddy,
+        }
+    };
+    let mut lo = plane(lo(&v[0]), lo(&v[1]), lo(&v[2]));
+    if paint.depth_offset > 0.0 {
+        lo.at.x += paint.depth_offset * lo.ddx.x.abs().max(lo.ddy.x.abs());
+    }
+    let hi = if FLAT && !TEX {
+        Plane::default()
+    } else {
+        plane(hi(&v[0]), hi(&v[1]), hi(&v[2]))
+    };
+    (lo, hi)
 }
 
 /// What a sample's colour is made of besides the interpolated planes.
@@ -291,6 +276,21 @@ struct Look<'a> {
     tint: [f32; 3],
     /// The texture, used when the loop is textured.
     texture: Option<&'a Texture>,
+}
+
+impl<'a> Look<'a> {
+    /// What `paint` gives the fill loop (the tint only where `TINT`).
+    #[inline(always)]
+    fn new<const TINT: bool>(paint: &Paint<'a>) -> Self {
+        Self {
+            flat: paint.flat.unwrap_or_default(),
+            tint: match paint.tint {
+                Some(t) if TINT => t,
+                _ => [1.0; 3],
+            },
+            texture: paint.texture,
+        }
+    }
 }
 
 /// One run of the buffers that keep the nearest blended thing (a translucent part's
@@ -505,8 +505,8 @@ fn store4(
 
 /// The hot loop of the design view and the benchmark for larger triangles: an
 /// opaque, untextured run of samples, four at a time ([`OpaqueLanes`]). `kx` is the
-/// run's first column relative to the plane origin. On a CPU with AVX2 the fill takes
-/// `span_avx2`'s eight-lane loop instead, which writes the same bytes.
+/// run's first column relative to the plane origin. On a CPU with AVX2 the fill of an
+/// opaque, untextured triangle is `span_avx2`'s instead, which writes the same bytes.
 #[inline]
 fn opaque_span<const FLAT: bool, const TINT: bool>(
     depth: &mut [f32],
@@ -849,9 +849,11 @@ mod tests {
         }
         let mut bits = crate::xorshift32(0x0bad_cafe);
         let mut next = || (bits() % 1_000_000) as f32 / 1_000_000.0;
-        let (w, rows, y0) = (203usize, 32usize, 64usize);
+        let (w, y0) = (203usize, 64usize);
         let mut covered = 0;
         for round in 0..200 {
+            // Every fourth band is taller than a batch of runs (`span_avx2`).
+            let rows = if round % 4 == 3 { 75 } else { 32 };
             let tris: Vec<[ScreenVertex; 3]> = (0..30)
                 .map(|_| {
                     let size = [6.0, 12.0, 40.0, 150.0, 500.0][(next() * 5.0) as usize];
@@ -872,6 +874,6 @@ mod tests {
             covered += drawn;
             assert!(four == eight, "round {round}");
         }
-        assert!(covered > 200 * w * rows / 3, "{covered} samples drawn");
+        assert!(covered > 200 * w * 32 / 3, "{covered} samples drawn");
     }
 }

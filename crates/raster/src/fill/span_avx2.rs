@@ -10,11 +10,13 @@
 //!
 //! The kernel is safe code: arithmetic intrinsics are safe inside a function compiled
 //! for AVX2, and memory is read and written through slices (via glam's `Vec4`), not
-//! raw pointers. The one `unsafe` is the call into it, made only with an [`Avx2`]
-//! token, which exists only on a CPU with AVX2.
+//! raw pointers. The `unsafe` is the calls into it, one per dispatch (a small
+//! triangle's block, a batch of a triangle's runs), made only with an [`Avx2`] token,
+//! which exists only on a CPU with AVX2 (the tests have one more, for a single run).
 
-use super::{Band, Look, Plane, QUANTIZE_BIAS, RowPlanes, quantize};
+use super::{Band, Look, Paint, Plane, QUANTIZE_BIAS, RowPlanes, blocks_allowed, planes, quantize};
 use crate::setup::{BLOCK_COLS, Setup};
+use crate::viewport::ScreenVertex;
 use konstrukt_math::glam::Vec4;
 use std::arch::x86_64::*;
 
@@ -41,11 +43,69 @@ impl Avx2 {
         std::arch::is_x86_feature_detected!("avx2").then_some(Self { _detected: () })
     }
 
-    /// [`super::opaque_span`], eight samples at a time: the same arguments, the same
-    /// bytes written.
+    /// [`super::fill`] of an opaque, untextured triangle: the same set-up, planes and
+    /// runs, then the runs eight samples a step, or a small triangle's block a row a
+    /// step. The same bytes written. The runs are found here, in code compiled for the
+    /// baseline, and drawn a batch at a time by code compiled for AVX2.
     #[inline(always)]
+    pub(super) fn fill_opaque<const FLAT: bool, const TINT: bool>(
+        self,
+        band: &mut Band<'_>,
+        tri: &[ScreenVertex; 3],
+        paint: &Paint<'_>,
+    ) {
+        let limit = [band.y0 as i32, (band.y0 + band.rows) as i32 - 1];
+        let Some(setup) = Setup::new(tri, band.width as u32, limit) else {
+            return;
+        };
+        let (lo, hi) = planes::<false, FLAT>(&setup, paint);
+        let look = Look::new::<TINT>(paint);
+        if blocks_allowed()
+            && let Some(edges) = setup.block_edges()
+        {
+            // SAFETY: `self` exists, so the CPU has AVX2 (`detect`).
+            unsafe {
+                opaque_block8::<FLAT, TINT>(band, &setup, edges, (&lo, &hi), &look, paint.id)
+            };
+            return;
+        }
+        let t = Triangle {
+            planes: (lo, hi),
+            look,
+            origin: [setup.cols[0], setup.rows[0]],
+            id: paint.id,
+        };
+        let mut batch = Batch {
+            runs: [[0; 3]; BATCH],
+            len: 0,
+        };
+        setup.spans(|r, first, last| {
+            if batch.len == BATCH {
+                self.draw::<FLAT, TINT>(band, &mut batch, &t);
+            }
+            batch.runs[batch.len] = [r, first, last];
+            batch.len += 1;
+        });
+        self.draw::<FLAT, TINT>(band, &mut batch, &t);
+    }
+
+    /// Draws the runs of `batch` and empties it.
+    #[inline(always)]
+    fn draw<const FLAT: bool, const TINT: bool>(
+        self,
+        band: &mut Band<'_>,
+        batch: &mut Batch,
+        t: &Triangle<'_>,
+    ) {
+        // SAFETY: `self` exists, so the CPU has AVX2 (`detect`).
+        unsafe { opaque_runs8::<FLAT, TINT>(band, &batch.runs[..batch.len], t) };
+        batch.len = 0;
+    }
+
+    /// [`super::opaque_span`] for the row tests: the same arguments, the same bytes.
+    #[cfg(test)]
     #[allow(clippy::too_many_arguments)] // reason: the span's arguments, as the four-lane loop's
-    pub(super) fn opaque_span<const FLAT: bool, const TINT: bool>(
+    fn opaque_span<const FLAT: bool, const TINT: bool>(
         self,
         depth: &mut [f32],
         color: &mut [[u8; 4]],
@@ -61,23 +121,45 @@ impl Avx2 {
     }
 }
 
-impl Avx2 {
-    /// [`super::opaque_block`], a row of the block's columns at a time: the same
-    /// arguments, the same bytes written.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)] // reason: the block's arguments, as the four-lane fill's
-    pub(super) fn opaque_block<const FLAT: bool, const TINT: bool>(
-        self,
-        band: &mut Band<'_>,
-        setup: &Setup,
-        edges: [[f32; 3]; 3],
-        lo: &Plane,
-        hi: &Plane,
-        look: &Look<'_>,
-        id: u32,
-    ) {
-        // SAFETY: `self` exists, so the CPU has AVX2 (`detect`).
-        unsafe { opaque_block8::<FLAT, TINT>(band, setup, edges, (lo, hi), look, id) }
+/// Runs of samples a batch holds: a band's rows (32), so most triangles draw in one.
+const BATCH: usize = 32;
+
+/// Runs of one triangle found and not yet drawn: `[row, first, last]` each.
+struct Batch {
+    runs: [[i32; 3]; BATCH],
+    len: usize,
+}
+
+/// What the runs of one triangle are drawn with.
+struct Triangle<'a> {
+    /// [`super::planes`]: `lo` and `hi`.
+    planes: (Plane, Plane),
+    look: Look<'a>,
+    /// The sample the planes start at: the first column and row.
+    origin: [i32; 2],
+    id: u32,
+}
+
+/// The runs `runs` (`[row, first, last]`) of the triangle `t`, each by
+/// [`opaque_span8`] with the planes of its row ([`RowPlanes::at`]).
+#[target_feature(enable = "avx2")]
+fn opaque_runs8<const FLAT: bool, const TINT: bool>(
+    band: &mut Band<'_>,
+    runs: &[[i32; 3]],
+    t: &Triangle<'_>,
+) {
+    let [c0, r0] = t.origin;
+    let (lo, hi) = &t.planes;
+    for &[r, first, last] in runs {
+        let row = Row::new::<FLAT>(&RowPlanes::at(lo, hi, (r - r0) as f32), &t.look);
+        let a = (r as usize - band.y0) * band.width + first as usize;
+        let n = (last - first + 1) as usize;
+        let run = (
+            &mut band.depth[a..a + n],
+            &mut band.color[a..a + n],
+            &mut band.ids[a..a + n],
+        );
+        opaque_span8::<FLAT, TINT>(run.0, run.1, run.2, &row, (first - c0) as f32, t.id);
     }
 }
 
