@@ -5,10 +5,37 @@
 //! `1/w` linearly in screen space, the other attributes as `a/w` divided by the
 //! interpolated `1/w` (perspective-correct).
 
+use crate::frame::{NO_PART, NO_PHANTOM};
 use crate::setup::Setup;
 use crate::viewport::{SUB, ScreenVertex};
 use konstrukt_math::glam::{Vec2, Vec4};
 use konstrukt_mesh::Texture;
+
+#[cfg(target_arch = "x86_64")]
+mod span_avx2;
+#[cfg(target_arch = "x86_64")]
+use span_avx2::Avx2;
+
+/// Elsewhere there is no AVX2 kernel: no token is ever made.
+#[cfg(not(target_arch = "x86_64"))]
+#[derive(Clone, Copy)]
+enum Avx2 {}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl Avx2 {
+    fn detect() -> Option<Self> {
+        None
+    }
+
+    fn fill_opaque<const FLAT: bool, const TINT: bool>(
+        self,
+        _: &mut Band<'_>,
+        _: &[ScreenVertex; 3],
+        _: &Paint<'_>,
+    ) {
+        match self {}
+    }
+}
 
 /// One band of rows of the sample buffers, owned by one worker.
 pub(crate) struct Band<'a> {
@@ -31,6 +58,32 @@ pub(crate) struct Band<'a> {
     pub pdepth: &'a mut [f32],
     /// Index of the nearest phantom (empty when there are no phantoms).
     pub pids: &'a mut [u32],
+}
+
+impl Band<'_> {
+    /// Clears the band for a new frame: the background colour, depth 1 (and the
+    /// translucent parts' and phantoms' depths), no part, no phantom.
+    pub(crate) fn clear(&mut self, background: [u8; 4]) {
+        fill_by_copies(self.color, background);
+        fill_by_copies(self.depth, 1.0);
+        self.ids.fill(NO_PART);
+        fill_by_copies(self.tdepth, 1.0);
+        fill_by_copies(self.pdepth, 1.0);
+        self.pids.fill(NO_PHANTOM);
+    }
+}
+
+/// Sets every element of `buf` to `value`, copying blocks of 8 KiB from one made on
+/// the stack. The same bytes as `buf.fill(value)`, which for a value whose bytes
+/// differ (the colour, depth 1) is a loop of 16-byte stores; the copy is the C
+/// library's, whose large-block path wrote a band's colour and depth some 20 % faster
+/// here (the part ids, all bytes 0xff, are a `memset` already).
+fn fill_by_copies<T: Copy>(buf: &mut [T], value: T) {
+    const BLOCK: usize = 2048;
+    let block = [value; BLOCK];
+    for chunk in buf.chunks_mut(BLOCK) {
+        chunk.copy_from_slice(&block[..chunk.len()]);
+    }
 }
 
 /// What a triangle is painted with, besides its vertices. Each option picks a variant
@@ -113,52 +166,21 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
     tri: &[ScreenVertex; 3],
     paint: &Paint<'_>,
 ) {
+    if !BLEND
+        && !TEX
+        && let Some(avx2) = Avx2::detect()
+    {
+        avx2.fill_opaque::<FLAT, TINT>(band, tri, paint);
+        return;
+    }
     let limit = [band.y0 as i32, (band.y0 + band.rows) as i32 - 1];
     let Some(setup) = Setup::new(tri, band.width as u32, limit) else {
         return;
     };
-    let v = &setup.v;
     let [c0, _] = setup.cols;
     let [r0, _] = setup.rows;
-
-    // Plane equations in sample units, origin at vertex 0, then moved to sample (c0, r0).
-    let s = 1.0 / SUB as f32;
-    let x0 = v[0].x as f32 * s;
-    let y0 = v[0].y as f32 * s;
-    let (d1x, d1y) = ((v[1].x - v[0].x) as f32 * s, (v[1].y - v[0].y) as f32 * s);
-    let (d2x, d2y) = ((v[2].x - v[0].x) as f32 * s, (v[2].y - v[0].y) as f32 * s);
-    let inv_area = 1.0 / (setup.area as f32 * s * s);
-    let lo = |p: &ScreenVertex| Vec4::new(p.z, p.q, p.aq[0], p.aq[1]);
-    let hi = |p: &ScreenVertex| Vec4::new(p.aq[2], p.aq[3], p.aq[4], 0.0);
-    let ox = c0 as f32 + 0.5 - x0;
-    let oy = r0 as f32 + 0.5 - y0;
-    let plane = |f0: Vec4, f1: Vec4, f2: Vec4| {
-        let (g1, g2) = (f1 - f0, f2 - f0);
-        let ddx = (g1 * d2y - g2 * d1y) * inv_area;
-        let ddy = (g2 * d1x - g1 * d2x) * inv_area;
-        Plane {
-            at: f0 + ddx * ox + ddy * oy,
-            ddx,
-            ddy,
-        }
-    };
-    let mut lo = plane(lo(&v[0]), lo(&v[1]), lo(&v[2]));
-    if paint.depth_offset > 0.0 {
-        lo.at.x += paint.depth_offset * lo.ddx.x.abs().max(lo.ddy.x.abs());
-    }
-    let hi = if FLAT && !TEX {
-        Plane::default()
-    } else {
-        plane(hi(&v[0]), hi(&v[1]), hi(&v[2]))
-    };
-    let look = Look {
-        flat: paint.flat.unwrap_or_default(),
-        tint: match paint.tint {
-            Some(t) if TINT => t,
-            _ => [1.0; 3],
-        },
-        texture: paint.texture,
-    };
+    let (lo, hi) = planes::<TEX, FLAT>(&setup, paint);
+    let look = Look::new::<TINT>(paint);
     let alpha = paint.alpha.unwrap_or(1.0);
     let id = paint.id;
 
@@ -205,6 +227,47 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
     });
 }
 
+/// A set-up triangle's planes, in sample units from sample `(cols[0], rows[0])`:
+/// depth (pushed back by the polygon offset), `1/w` and the first two attributes over
+/// `1/w` (`lo`); the other three (`hi`, unused by an untextured flat fill).
+#[inline(always)]
+fn planes<const TEX: bool, const FLAT: bool>(setup: &Setup, paint: &Paint<'_>) -> (Plane, Plane) {
+    let v = &setup.v;
+    let [c0, _] = setup.cols;
+    let [r0, _] = setup.rows;
+    // Plane equations in sample units, origin at vertex 0, then moved to sample (c0, r0).
+    let s = 1.0 / SUB as f32;
+    let x0 = v[0].x as f32 * s;
+    let y0 = v[0].y as f32 * s;
+    let (d1x, d1y) = ((v[1].x - v[0].x) as f32 * s, (v[1].y - v[0].y) as f32 * s);
+    let (d2x, d2y) = ((v[2].x - v[0].x) as f32 * s, (v[2].y - v[0].y) as f32 * s);
+    let inv_area = 1.0 / (setup.area as f32 * s * s);
+    let lo = |p: &ScreenVertex| Vec4::new(p.z, p.q, p.aq[0], p.aq[1]);
+    let hi = |p: &ScreenVertex| Vec4::new(p.aq[2], p.aq[3], p.aq[4], 0.0);
+    let ox = c0 as f32 + 0.5 - x0;
+    let oy = r0 as f32 + 0.5 - y0;
+    let plane = |f0: Vec4, f1: Vec4, f2: Vec4| {
+        let (g1, g2) = (f1 - f0, f2 - f0);
+        let ddx = (g1 * d2y - g2 * d1y) * inv_area;
+        let ddy = (g2 * d1x - g1 * d2x) * inv_area;
+        Plane {
+            at: f0 + ddx * ox + ddy * oy,
+            ddx,
+            ddy,
+        }
+    };
+    let mut lo = plane(lo(&v[0]), lo(&v[1]), lo(&v[2]));
+    if paint.depth_offset > 0.0 {
+        lo.at.x += paint.depth_offset * lo.ddx.x.abs().max(lo.ddy.x.abs());
+    }
+    let hi = if FLAT && !TEX {
+        Plane::default()
+    } else {
+        plane(hi(&v[0]), hi(&v[1]), hi(&v[2]))
+    };
+    (lo, hi)
+}
+
 /// What a sample's colour is made of besides the interpolated planes.
 struct Look<'a> {
     /// The face colour, used when the loop is flat-shaded.
@@ -213,6 +276,21 @@ struct Look<'a> {
     tint: [f32; 3],
     /// The texture, used when the loop is textured.
     texture: Option<&'a Texture>,
+}
+
+impl<'a> Look<'a> {
+    /// What `paint` gives the fill loop (the tint only where `TINT`).
+    #[inline(always)]
+    fn new<const TINT: bool>(paint: &Paint<'a>) -> Self {
+        Self {
+            flat: paint.flat.unwrap_or_default(),
+            tint: match paint.tint {
+                Some(t) if TINT => t,
+                _ => [1.0; 3],
+            },
+            texture: paint.texture,
+        }
+    }
 }
 
 /// One run of the buffers that keep the nearest blended thing (a translucent part's
@@ -427,7 +505,8 @@ fn store4(
 
 /// The hot loop of the design view and the benchmark for larger triangles: an
 /// opaque, untextured run of samples, four at a time ([`OpaqueLanes`]). `kx` is the
-/// run's first column relative to the plane origin.
+/// run's first column relative to the plane origin. On a CPU with AVX2 the fill of an
+/// opaque, untextured triangle is `span_avx2`'s instead, which writes the same bytes.
 #[inline]
 fn opaque_span<const FLAT: bool, const TINT: bool>(
     depth: &mut [f32],
@@ -612,6 +691,112 @@ mod tests {
         assert_eq!(quantize(0.8 * (0.15 + 0.5)), 133); // 132.6
     }
 
+    /// [`Band::clear`] sets every sample of every buffer, whatever the band's length
+    /// against the copied block's, and nothing else.
+    #[test]
+    fn a_cleared_band_holds_the_clear_values() {
+        for len in [1, 7, 2047, 2048, 2049, 6000] {
+            let mut color = vec![[9u8; 4]; len + 1];
+            let mut depth = vec![0.25f32; len + 1];
+            let mut ids = vec![3u32; len];
+            let (mut tdepth, mut pdepth) = (vec![0.5f32; len], vec![0.75f32; len]);
+            let mut pids = vec![5u32; len];
+            let mut band = Band {
+                width: 1,
+                y0: 0,
+                rows: len,
+                color: &mut color[..len],
+                depth: &mut depth[..len],
+                ids: &mut ids,
+                tdepth: &mut tdepth,
+                pdepth: &mut pdepth,
+                pids: &mut pids,
+            };
+            band.clear([1, 2, 3, 255]);
+            assert!(color[..len].iter().all(|&c| c == [1, 2, 3, 255]), "{len}");
+            assert!(depth[..len].iter().all(|&d| d == 1.0), "{len}");
+            assert_eq!(
+                (color[len], depth[len]),
+                ([9; 4], 0.25),
+                "{len}: past the band"
+            );
+            assert!(ids.iter().all(|&i| i == NO_PART), "{len}");
+            assert!(tdepth.iter().chain(&pdepth).all(|&d| d == 1.0), "{len}");
+            assert!(pids.iter().all(|&p| p == NO_PHANTOM), "{len}");
+        }
+    }
+
+    /// A random triangle about `size` samples across around `(cx, cy)`, with random
+    /// depth, `1/w` and colours; half of them have their corners on sample centres and
+    /// halves, so that samples lie exactly on edges (the fill rule).
+    fn random_triangle(
+        next: &mut impl FnMut() -> f32,
+        size: f32,
+        (cx, cy): (f32, f32),
+    ) -> [ScreenVertex; 3] {
+        let on_grid = next() < 0.5;
+        let at = |c: f32| match on_grid {
+            true => (c * 2.0).round() * 0.5,
+            false => c,
+        };
+        [0, 1, 2].map(|_| {
+            let q = 0.5 + next();
+            ScreenVertex {
+                x: to_fixed(at(cx + (next() - 0.5) * size)),
+                y: to_fixed(at(cy + (next() - 0.5) * size)),
+                z: next(),
+                q,
+                aq: [next() * q, next() * q, next() * q, 0.0, 0.0],
+            }
+        })
+    }
+
+    /// A random opaque, untextured look for round `round`: flat, tinted or plain,
+    /// with or without a polygon offset.
+    fn random_paint(next: &mut impl FnMut() -> f32, round: u32) -> Paint<'static> {
+        Paint {
+            flat: round.is_multiple_of(3).then(|| [next(), next(), next()]),
+            texture: None,
+            alpha: None,
+            phantom: false,
+            id: round,
+            tint: (round % 4 == 1).then(|| [next(), next(), next()]),
+            depth_offset: if round.is_multiple_of(2) { 0.0 } else { 1.5 },
+        }
+    }
+
+    /// `tris` drawn in order with `paint` (the `k`-th with id `64 · paint.id + k`) into
+    /// a band `w` samples wide of `rows` rows from row `y0`: its colour, depth bits and
+    /// ids.
+    fn draw_band(
+        tris: &[[ScreenVertex; 3]],
+        paint: &Paint<'_>,
+        (w, rows, y0): (usize, usize, usize),
+    ) -> (Vec<[u8; 4]>, Vec<u32>, Vec<u32>) {
+        let mut color = vec![[9u8; 4]; w * rows];
+        let mut depth = vec![0.9f32; w * rows];
+        let mut ids = vec![u32::MAX; w * rows];
+        let mut band = Band {
+            width: w,
+            y0,
+            rows,
+            color: &mut color,
+            depth: &mut depth,
+            ids: &mut ids,
+            tdepth: &mut [],
+            pdepth: &mut [],
+            pids: &mut [],
+        };
+        for (k, t) in tris.iter().enumerate() {
+            let paint = Paint {
+                id: paint.id * 64 + k as u32,
+                ..*paint
+            };
+            draw_triangle(&mut band, t, &paint);
+        }
+        (color, depth.iter().map(|d| d.to_bits()).collect(), ids)
+    }
+
     /// The oracle for [`opaque_block`]: random triangles, small and large, across the
     /// band's edges and the frame's, drawn into one band with and without it, in every
     /// opaque untextured variant, give the same colour, depth and id bytes.
@@ -628,24 +813,8 @@ mod tests {
             let tris: Vec<[ScreenVertex; 3]> = (0..40)
                 .map(|_| {
                     let size = if next() < 0.8 { 9.0 } else { 60.0 };
-                    let (cx, cy) = (next() * 55.0 - 5.0, y0 as f32 + next() * 44.0 - 6.0);
-                    // Half the triangles have their corners on sample centres and
-                    // halves, so that samples lie exactly on edges (the fill rule).
-                    let on_grid = next() < 0.5;
-                    let at = |c: f32| match on_grid {
-                        true => (c * 2.0).round() * 0.5,
-                        false => c,
-                    };
-                    [0, 1, 2].map(|_| {
-                        let q = 0.5 + next();
-                        ScreenVertex {
-                            x: to_fixed(at(cx + (next() - 0.5) * size)),
-                            y: to_fixed(at(cy + (next() - 0.5) * size)),
-                            z: next(),
-                            q,
-                            aq: [next() * q, next() * q, next() * q, 0.0, 0.0],
-                        }
-                    })
+                    let centre = (next() * 55.0 - 5.0, y0 as f32 + next() * 44.0 - 6.0);
+                    random_triangle(&mut next, size, centre)
                 })
                 .collect();
             blocks += tris
@@ -653,49 +822,58 @@ mod tests {
                 .filter_map(|t| Setup::new(t, w as u32, [y0 as i32, (y0 + rows) as i32 - 1]))
                 .filter(|s| s.block_edges().is_some())
                 .count();
-            let paint = Paint {
-                flat: (round % 3 == 0).then(|| [next(), next(), next()]),
-                texture: None,
-                alpha: None,
-                phantom: false,
-                id: round,
-                tint: (round % 4 == 1).then(|| [next(), next(), next()]),
-                depth_offset: if round % 2 == 0 { 0.0 } else { 1.5 },
-            };
+            let paint = random_paint(&mut next, round);
             let draw = |no_blocks: bool| {
                 NO_BLOCKS.set(no_blocks);
-                let mut color = vec![[9u8; 4]; w * rows];
-                let mut depth = vec![0.9f32; w * rows];
-                let mut ids = vec![u32::MAX; w * rows];
-                let mut band = Band {
-                    width: w,
-                    y0,
-                    rows,
-                    color: &mut color,
-                    depth: &mut depth,
-                    ids: &mut ids,
-                    tdepth: &mut [],
-                    pdepth: &mut [],
-                    pids: &mut [],
-                };
-                for (k, t) in tris.iter().enumerate() {
-                    let paint = Paint {
-                        id: paint.id * 64 + k as u32,
-                        ..paint
-                    };
-                    draw_triangle(&mut band, t, &paint);
-                }
+                let drawn = draw_band(&tris, &paint, (w, rows, y0));
                 NO_BLOCKS.set(false);
-                (
-                    color,
-                    depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
-                    ids,
-                )
+                drawn
             };
             let (by_runs, by_blocks) = (draw(true), draw(false));
             assert!(by_runs.2.iter().any(|&i| i != u32::MAX));
             assert!(by_runs == by_blocks, "round {round}");
         }
         assert!(blocks > 3000, "{blocks}");
+    }
+
+    /// The oracle for the AVX2 fills (`span_avx2`, runs and blocks): random triangles
+    /// from a few samples to a few hundred across, across the band's edges and the
+    /// frame's, drawn into one band with the AVX2 loops and with the four-lane ones, in
+    /// every opaque untextured variant, give the same colour, depth and id bytes.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_runs_fill_as_four_lane_runs_do() {
+        if Avx2::detect().is_none() {
+            eprintln!("no AVX2 on this CPU: only the four-lane loop runs");
+            return;
+        }
+        let mut bits = crate::xorshift32(0x0bad_cafe);
+        let mut next = || (bits() % 1_000_000) as f32 / 1_000_000.0;
+        let (w, y0) = (203usize, 64usize);
+        let mut covered = 0;
+        for round in 0..200 {
+            // Every fourth band is taller than a batch of runs (`span_avx2`).
+            let rows = if round % 4 == 3 { 75 } else { 32 };
+            let tris: Vec<[ScreenVertex; 3]> = (0..30)
+                .map(|_| {
+                    let size = [6.0, 12.0, 40.0, 150.0, 500.0][(next() * 5.0) as usize];
+                    let centre = (next() * 223.0 - 10.0, y0 as f32 + next() * 52.0 - 10.0);
+                    random_triangle(&mut next, size, centre)
+                })
+                .collect();
+            let paint = random_paint(&mut next, round);
+            let draw = |no_avx2: bool| {
+                span_avx2::NO_AVX2.set(no_avx2);
+                let drawn = draw_band(&tris, &paint, (w, rows, y0));
+                span_avx2::NO_AVX2.set(false);
+                drawn
+            };
+            let (four, eight) = (draw(true), draw(false));
+            let drawn = four.2.iter().filter(|&&i| i != u32::MAX).count();
+            assert!(drawn > 0, "round {round}: nothing drawn");
+            covered += drawn;
+            assert!(four == eight, "round {round}");
+        }
+        assert!(covered > 200 * w * 32 / 3, "{covered} samples drawn");
     }
 }
