@@ -26,9 +26,9 @@
 //!   (`par_chunks_mut`-style splitting, no locks, no `unsafe` in it). Work units are
 //!   fixed by the scene and frame size and each band draws in submission order, so
 //!   **the output does not depend on the number of threads**: one core or sixteen give
-//!   the same bytes. The one `unsafe` of the crate is the call into the AVX2 fill of
-//!   opaque triangles, made only after the CPU is found to have AVX2 (the SSE2 fill
-//!   serves the others); it writes the same bytes as the SSE2 fill.
+//!   the same bytes. The crate's only `unsafe` code is the calls into the AVX2 fill of
+//!   opaque triangles (one per dispatch), made only after the CPU is found to have AVX2
+//!   (the SSE2 fill serves the others); it writes the same bytes as the SSE2 fill.
 //! - **Lambert lighting**, ambient plus every point light in its colour, either per
 //!   vertex and interpolated ([`Shading::Gouraud`], the default) or per face
 //!   ([`Shading::Flat`]); a part's texture (bilinear, perspective-correct UVs) multiplies
