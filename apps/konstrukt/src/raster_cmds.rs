@@ -72,8 +72,10 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let tris = mesh.triangle_count();
     let scene = protocol_scene(&cam, Arc::new(mesh));
     // The protocol draws every triangle: no culling of any kind (the mesh of an OBJ is
-    // drawn two-sided in any case).
-    let settings = RenderSettings::new(cam.width, cam.height).with_culling(Culling::NONE);
+    // drawn two-sided in any case). It asks for colour and depth: no part ids.
+    let settings = RenderSettings::new(cam.width, cam.height)
+        .with_culling(Culling::NONE)
+        .with_part_ids(false);
     let (threads, (times, rgba, _)) = time_frames(args, &scene, &settings)?;
     let (median, min) = median_min(&times);
     // The protocol's keys in the protocol's order.

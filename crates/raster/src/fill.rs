@@ -61,6 +61,21 @@ pub(crate) struct Band<'a> {
 }
 
 impl Band<'_> {
+    /// The same band, borrowed again (to swap one of its buffers for a while).
+    pub(crate) fn reborrow(&mut self) -> Band<'_> {
+        Band {
+            width: self.width,
+            y0: self.y0,
+            rows: self.rows,
+            color: self.color,
+            depth: self.depth,
+            ids: self.ids,
+            tdepth: self.tdepth,
+            pdepth: self.pdepth,
+            pids: self.pids,
+        }
+    }
+
     /// Clears the band for a new frame: the background colour, depth 1 (and the
     /// translucent parts' and phantoms' depths), no part, no phantom.
     pub(crate) fn clear(&mut self, background: [u8; 4]) {

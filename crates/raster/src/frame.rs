@@ -72,6 +72,13 @@ pub struct RenderSettings {
     /// closed side of their free end, where the part's walls and top hide them. On by
     /// default (it does nothing while both are 0).
     pub skip_inner: bool,
+    /// Keep the part-id buffer ([`Frame::ids`], picking). On by default. Off, a frame
+    /// at 1× with no selection has no part ids: each band's fill writes its ids into
+    /// a scratch band of its worker, which stays in the cache, instead of the frame's
+    /// buffer, which is then neither cleared nor written (12 bytes a sample become 8).
+    /// The colour and depth are the same bytes. The benchmark protocol's frames, which
+    /// ask for colour and depth only, are drawn so.
+    pub part_ids: bool,
 }
 
 /// The design view's [`RenderSettings::stud_lod`]: studs below this many pixels across
@@ -111,7 +118,15 @@ impl RenderSettings {
             stud_lod: 0.0,
             stud_cap: 0.0,
             skip_inner: true,
+            part_ids: true,
         }
+    }
+
+    /// The same settings with the part-id buffer kept or not
+    /// ([`RenderSettings::part_ids`]).
+    pub fn with_part_ids(mut self, on: bool) -> Self {
+        self.part_ids = on;
+        self
     }
 
     /// The same settings with `n × n` supersampling.
@@ -242,7 +257,7 @@ impl Frame {
 
     /// Part id per pixel, row-major; [`NO_PART`] where no part was drawn. Where a
     /// translucent part covers the pixel, the nearest such part in front of the opaque
-    /// ones.
+    /// ones. Empty for a frame drawn without part ids ([`RenderSettings::part_ids`]).
     pub fn ids(&self) -> &[u32] {
         &self.ids
     }
@@ -270,7 +285,8 @@ impl Pick for Frame {
         if x >= self.width || y >= self.height {
             return None;
         }
-        let id = self.ids[self.index(x, y)];
+        // No part anywhere in a frame drawn without part ids.
+        let id = *self.ids.get(self.index(x, y))?;
         (id != NO_PART).then_some(id)
     }
 

@@ -266,7 +266,10 @@ impl Rasterizer {
         // Rasterization, band by band.
         let target = if n == 1 { &mut *frame } else { &mut *samples };
         let with_phantoms = !overlay.phantoms.is_empty();
-        resize_frame(target, sw, sh, with_phantoms);
+        // The part ids are kept unless the settings leave them out and nothing needs
+        // them: a selection's outline and the box filter read them.
+        let with_ids = settings.part_ids || n > 1 || overlay.selected.is_some();
+        resize_frame(target, sw, sh, with_phantoms, with_ids);
         pdepth.resize(if with_phantoms { target.color.len() } else { 0 }, 1.0);
         let with_translucent = items.iter().any(|it| it.alpha.is_some() && !it.phantom);
         tdepth.resize(
@@ -288,20 +291,36 @@ impl Rasterizer {
             .enumerate()
             .for_each(|(index, mut band)| {
                 band.clear(background);
-                let tris = |range| BandTriangles {
-                    bins,
-                    first_items: &first_items,
-                    items: &items,
-                    verts,
-                    faces,
-                    range,
+                let draw = |band: &mut Band<'_>| {
+                    let tris = |range| BandTriangles {
+                        bins,
+                        first_items: &first_items,
+                        items: &items,
+                        verts,
+                        faces,
+                        range,
+                    };
+                    raster_band(band, index, &tris(0..part_tris));
+                    for chunk in line_bins {
+                        draw_lines(band, chunk, index, line_w);
+                    }
+                    if part_tris < ntris {
+                        raster_band(band, index, &tris(part_tris..ntris));
+                    }
                 };
-                raster_band(&mut band, index, &tris(0..part_tris));
-                for chunk in line_bins {
-                    draw_lines(&mut band, chunk, index, line_w);
-                }
-                if part_tris < ntris {
-                    raster_band(&mut band, index, &tris(part_tris..ntris));
+                if with_ids {
+                    draw(&mut band);
+                } else {
+                    // Without part ids the band's ids go to its worker's scratch, which
+                    // is never read (so never cleared) and stays in the cache.
+                    SCRATCH_IDS.with_borrow_mut(|scratch| {
+                        let len = band.color.len();
+                        scratch.resize(scratch.len().max(len), NO_PART);
+                        draw(&mut Band {
+                            ids: &mut scratch[..len],
+                            ..band.reborrow()
+                        });
+                    });
                 }
             });
 
@@ -318,7 +337,7 @@ impl Rasterizer {
             post::light_markers(target, &markers, MARKER_RADIUS * n, n);
         }
         if n > 1 {
-            resize_frame(frame, settings.width, settings.height, with_phantoms);
+            resize_frame(frame, settings.width, settings.height, with_phantoms, true);
             post::downsample(samples, n, frame);
         }
         frame
@@ -494,18 +513,25 @@ fn raster_band<'i>(band: &mut Band<'_>, index: usize, tris: &BandTriangles<'_, '
     }
 }
 
-fn resize_frame(f: &mut Frame, width: u32, height: u32, with_phantoms: bool) {
+fn resize_frame(f: &mut Frame, width: u32, height: u32, with_phantoms: bool, with_ids: bool) {
     let len = width as usize * height as usize;
     f.width = width;
     f.height = height;
     f.color.resize(len, [0, 0, 0, 255]);
     f.depth.resize(len, 1.0);
-    f.ids.resize(len, NO_PART);
+    f.ids.resize(if with_ids { len } else { 0 }, NO_PART);
     f.phantoms
         .resize(if with_phantoms { len } else { 0 }, NO_PHANTOM);
 }
 
-/// Cuts the sample buffers into bands of [`BAND_ROWS`] rows.
+thread_local! {
+    /// A worker's scratch part ids for a band of a frame drawn without them
+    /// ([`RenderSettings::part_ids`]): written by the fill, never read.
+    static SCRATCH_IDS: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Cuts the sample buffers into bands of [`BAND_ROWS`] rows (the part ids too, unless
+/// the frame has none).
 fn split_bands<'a>(
     f: &'a mut Frame,
     tdepth: &'a mut [f32],
@@ -517,6 +543,7 @@ fn split_bands<'a>(
     let mut color = f.color.as_mut_slice();
     let mut depth = f.depth.as_mut_slice();
     let mut ids = f.ids.as_mut_slice();
+    let with_ids = !ids.is_empty();
     let mut td = tdepth;
     let with_translucent = !td.is_empty();
     let mut pd = pdepth;
@@ -535,7 +562,7 @@ fn split_bands<'a>(
                 rows,
                 color: take(&mut color, len),
                 depth: take(&mut depth, len),
-                ids: take(&mut ids, len),
+                ids: take(&mut ids, if with_ids { len } else { 0 }),
                 tdepth: take(&mut td, tlen),
                 pdepth: take(&mut pd, plen),
                 pids: take(&mut pids, plen),

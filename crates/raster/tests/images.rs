@@ -535,6 +535,47 @@ fn the_same_bytes_on_one_two_and_three_threads() {
 }
 
 #[test]
+fn a_frame_without_part_ids_has_the_same_colour_and_depth() {
+    // The busy scene (textures, mirrored parts, phantoms: the blended fill too), twice
+    // through one rasterizer: without part ids the colour and depth are the same
+    // bytes, the ids are gone and nothing is picked; a selection or supersampling
+    // keeps them, since the outline and the box filter read them.
+    let (s, mut overlay) = busy_scene();
+    overlay.selected = None;
+    let mut with = Rasterizer::new();
+    let mut without = Rasterizer::new();
+    for settings in [
+        RenderSettings::new(160, 120),
+        RenderSettings::new(97, 61).with_shading(Shading::Flat),
+    ] {
+        let want = with.render(&s, &overlay, &settings).clone();
+        for _ in 0..2 {
+            let got = without.render(&s, &overlay, &settings.with_part_ids(false));
+            assert_eq!(got.rgba(), want.rgba(), "{settings:?}");
+            let bits = |f: &Frame| f.depth().iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(got), bits(&want), "{settings:?}");
+            assert!(got.ids().is_empty());
+            let shown = want.ids().iter().position(|&id| id != NO_PART);
+            let i = shown.expect("some part drawn") as u32;
+            let (x, y) = (i % want.width(), i / want.width());
+            assert!(want.part_at(x, y).is_some());
+            assert_eq!(got.part_at(x, y), None);
+        }
+    }
+    let mut kept = |overlay: &Overlay, settings: RenderSettings| {
+        let got = without
+            .render(&s, overlay, &settings.with_part_ids(false))
+            .clone();
+        let want = with.render(&s, overlay, &settings).clone();
+        assert!(got == want, "{settings:?}");
+        assert!(!got.ids().is_empty());
+    };
+    kept(&overlay, RenderSettings::new(97, 61).with_ssaa(2));
+    overlay.selected = Some(7);
+    kept(&overlay, RenderSettings::new(160, 120));
+}
+
+#[test]
 fn golden_busy_overlapping_parts() {
     let (s, overlay) = busy_scene();
     check_golden("busy", &draw(&s, &overlay, RenderSettings::new(96, 72)));
