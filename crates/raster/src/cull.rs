@@ -509,20 +509,12 @@ pub(crate) struct CoarseStore {
 }
 
 impl CoarseStore {
-    /// The last frame's coarse buffer, if that frame was culled by occlusion.
-    pub(crate) fn behind(&self) -> Option<Behind<'_>> {
-        self.fresh.then_some(Behind {
-            samples: &self.samples,
-        })
+    /// The last frame's coarse buffer per sample, row by row, if that frame was culled
+    /// by occlusion (empty otherwise): depths that its opaque parts' finished depth
+    /// buffer is sure to be at or in front of (see the module docs).
+    pub(crate) fn behind(&self) -> &[f32] {
+        if self.fresh { &self.samples } else { &[] }
     }
-}
-
-/// A frame's coarse buffer, lent to the line stage: depths that the opaque parts'
-/// finished depth buffer is sure to be at or in front of (see the module docs).
-#[derive(Clone, Copy)]
-pub(crate) struct Behind<'a> {
-    /// Per sample of the frame, row by row.
-    pub samples: &'a [f32],
 }
 
 /// The rows of samples an occluder's corners span (floor of their y), unclamped.

@@ -28,7 +28,6 @@
 //! [`draw_line`] covers, at the same depths.
 
 use crate::clip::clip_line;
-use crate::cull::Behind;
 use crate::fill::{Band, quantize};
 use crate::frame::RenderSettings;
 use crate::items::{Item, for_items};
@@ -302,14 +301,14 @@ impl LineBins {
         width: u32,
         vp: &'b Viewport,
         band_rows: usize,
-        behind: Option<Behind<'b>>,
+        behind: &'b [f32],
     ) -> LineWriter<'b> {
         let start = self.samples.len() as u32;
         LineWriter {
             bins: self,
             width,
             vp,
-            behind: behind.map_or(&[], |b| b.samples),
+            behind,
             band_rows: band_rows as u32,
             band: 0,
             first: i32::MIN,
@@ -320,7 +319,7 @@ impl LineBins {
     /// Bins the one line `line` (see [`LineBins::writer`]).
     #[cfg(test)]
     fn push(&mut self, line: ScreenLine, width: u32, vp: &Viewport, band_rows: usize) {
-        let mut writer = self.writer(width, vp, band_rows, None);
+        let mut writer = self.writer(width, vp, band_rows, &[]);
         writer.push(line);
         writer.finish();
     }
@@ -432,7 +431,8 @@ impl LineWriter<'_> {
 
 /// Sets up the frame's lines `start..end` (each item's edges, then its conditional
 /// edges that are a silhouette from the eye) and bins them into bands of `band_rows`
-/// sample rows.
+/// sample rows, leaving out the samples at or behind `behind` (the frame's coarse
+/// buffer per sample, or empty).
 #[allow(clippy::too_many_arguments)] // reason: one stage's inputs, called from one place
 pub(crate) fn bin_lines(
     bins: &mut LineBins,
@@ -443,7 +443,7 @@ pub(crate) fn bin_lines(
     end: usize,
     vp: &Viewport,
     width: u32,
-    behind: Option<Behind<'_>>,
+    behind: &[f32],
 ) {
     bins.reset(nbands);
     let mut writer = bins.writer(width, vp, band_rows, behind);
@@ -767,7 +767,7 @@ mod tests {
             for rows in [1, 3, 16, 32, 80] {
                 let mut bins = LineBins::default();
                 bins.reset(h.div_ceil(rows));
-                let mut writer = bins.writer(width, &vp, rows, None);
+                let mut writer = bins.writer(width, &vp, rows, &[]);
                 for l in &lines {
                     writer.push(*l);
                 }
@@ -821,7 +821,7 @@ mod tests {
                 }
             });
             for rows in [1, 16, 80] {
-                let binned = |coarse: Option<Behind<'_>>| {
+                let binned = |coarse: &[f32]| {
                     let mut bins = LineBins::default();
                     bins.reset(h.div_ceil(rows));
                     let mut writer = bins.writer(width, &vp, rows, coarse);
@@ -831,7 +831,7 @@ mod tests {
                     writer.finish();
                     bins
                 };
-                let (all, fewer) = (binned(None), binned(Some(Behind { samples: &behind })));
+                let (all, fewer) = (binned(&[]), binned(&behind));
                 assert!(
                     fewer.samples.len() * 10 < all.samples.len() * 9,
                     "{} of {}",
