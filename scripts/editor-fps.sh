@@ -40,31 +40,29 @@ for _ in $(seq 600); do
   sleep 0.1
 done
 sleep 2
-read_layout() { python3 -c "import json; l=json.load(open('$work/layout.json')); print(l['frames'], l['frame_ms'], l['view'][2], l['view'][3], l['parts'])"; }
+# The view's size and the part count, read once before the camera moves: nothing but
+# the editor and Xvfb runs while it does (a Python started ten times a second to poll
+# the layout file took a tenth of this machine's two cores from the frames it timed).
+read -r vw vh parts <<<"$(python3 -c "import json; l=json.load(open('$work/layout.json')); print(l['view'][2], l['view'][3], l['parts'])")"
 xdotool keydown "$key"
 sleep 1
-read -r f0 _ vw vh parts <<<"$(read_layout)"
-t0=$(date +%s.%N)
 n0=$(wc -l <"$work/timings.jsonl")
-samples=()
-for _ in $(seq $((secs * 10))); do
-    sleep 0.1
-    read -r _ ms _ _ _ <<<"$(read_layout)"
-    samples+=("$ms")
-done
-read -r f1 _ _ _ _ <<<"$(read_layout)"
-t1=$(date +%s.%N)
+sleep "$secs"
 n1=$(wc -l <"$work/timings.jsonl")
 xdotool keyup "$key"
 sed -n "$((n0 + 1)),${n1}p" "$work/timings.jsonl" >"$work/moving.jsonl"
-python3 - "$work/moving.jsonl" "$f0" "$f1" "$t0" "$t1" "$vw" "$vh" "$parts" "${MOVE:-w}" "${samples[@]}" <<'PY'
+python3 - "$work/moving.jsonl" "$vw" "$vh" "$parts" "${MOVE:-w}" <<'PY'
 import json, statistics, sys
-timings = sys.argv[1]
-f0, f1, t0, t1, vw, vh, parts, move = int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), sys.argv[6], sys.argv[7], sys.argv[8], sys.argv[9]
-ms = [float(x) for x in sys.argv[10:]]
-# The frames drawn while the key was held: their stages' medians (none from a build
-# that does not write them).
-rows = [r for r in map(json.loads, open(timings)) if 'stages_ms' in r]
-stages = {k: round(statistics.median(r['stages_ms'][k] for r in rows), 2) for k in rows[0]['stages_ms']} if rows else {}
-print(f'{{"window":"1280x720","view":"{vw}x{vh}","parts":{parts},"move":"{move}","fps":{(f1 - f0) / (t1 - t0):.1f},"median_frame_ms":{statistics.median(ms):.2f},"stages_ms":{json.dumps(stages)}}}')
+timings, vw, vh, parts, move = sys.argv[1:6]
+# The frames drawn while the key was held (one line each): frames a second of wall
+# time between the first and the last, the median frame, and the stages' medians (none
+# from a build that does not write them).
+rows = [json.loads(l) for l in open(timings)]
+if len(rows) < 2:
+    sys.exit(f"editor-fps.sh: only {len(rows)} frames drawn while the key was held")
+fps = (len(rows) - 1) / ((rows[-1]['t_ms'] - rows[0]['t_ms']) / 1000)
+ms = statistics.median(r['frame_ms'] for r in rows)
+staged = [r for r in rows if 'stages_ms' in r]
+stages = {k: round(statistics.median(r['stages_ms'][k] for r in staged), 2) for k in staged[0]['stages_ms']} if staged else {}
+print(f'{{"window":"1280x720","view":"{vw}x{vh}","parts":{parts},"move":"{move}","fps":{fps:.1f},"median_frame_ms":{ms:.2f},"stages_ms":{json.dumps(stages)}}}')
 PY
