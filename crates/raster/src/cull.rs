@@ -504,8 +504,12 @@ pub(crate) struct CoarseStore {
     samples: Vec<f32>,
     /// Whether `samples` is this frame's (the last frame culled by occlusion).
     fresh: bool,
-    /// Per band of rows of the coarse pass, the occluders that reach it.
-    bins: Vec<Vec<u32>>,
+    /// Per band of rows of the coarse pass, the occluders that reach it (their job
+    /// and place in it).
+    bins: Vec<Vec<[u32; 2]>>,
+    /// The occluders, per job of `OCCLUDER_JOB` items: kept between frames, so that a
+    /// frame neither grows them anew nor copies them into one list.
+    occluders: Vec<Vec<Occluder>>,
 }
 
 impl CoarseStore {
@@ -543,14 +547,14 @@ const COARSE_BAND: usize = 8 * TILE;
 const FINE_SAMPLES: usize = 64 * 64;
 
 impl Coarse {
-    /// The coarse buffer of the drawn, unclipped triangles `tris`: each lowers the
+    /// The coarse buffer of the drawn, unclipped triangles `tris` (in jobs): each lowers the
     /// samples it covers (by the fill rule) to its bound there (its depth plane, padded,
     /// at most its farthest vertex, padded), and a tile takes the farthest of its
     /// samples. Bands of rows are drawn in parallel; each sample keeps the nearest
     /// bound, so the order of the triangles does not matter.
     /// `store` lends the buffers (kept between frames, so that a frame does not
     /// fault in fresh pages for them).
-    fn new(vp: &Viewport, tris: &[Occluder], store: &mut CoarseStore) -> Self {
+    fn new(vp: &Viewport, tris: &[Vec<Occluder>], store: &mut CoarseStore) -> Self {
         let (w, h) = (vp.width as usize, vp.height as usize);
         let cols = w.div_ceil(TILE);
         let rows = h.div_ceil(TILE);
@@ -565,14 +569,16 @@ impl Coarse {
         binned.resize_with(nbands, Vec::new);
         binned.truncate(nbands);
         binned.iter_mut().for_each(Vec::clear);
-        for (i, o) in tris.iter().enumerate() {
-            let [top, bottom] = occluder_rows(&o.v);
-            if bottom < 0 || top >= h as i32 {
-                continue;
-            }
-            let (top, bottom) = (top.max(0) as usize, (bottom as usize).min(h - 1));
-            for band in &mut binned[top / COARSE_BAND..=bottom / COARSE_BAND] {
-                band.push(i as u32);
+        for (j, job) in tris.iter().enumerate() {
+            for (k, o) in job.iter().enumerate() {
+                let [top, bottom] = occluder_rows(&o.v);
+                if bottom < 0 || top >= h as i32 {
+                    continue;
+                }
+                let (top, bottom) = (top.max(0) as usize, (bottom as usize).min(h - 1));
+                for band in &mut binned[top / COARSE_BAND..=bottom / COARSE_BAND] {
+                    band.push([j as u32, k as u32]);
+                }
             }
         }
         depth
@@ -585,7 +591,7 @@ impl Coarse {
                 let nrows = COARSE_BAND.min(h - y0);
                 let limit = [y0 as i32, (y0 + nrows) as i32 - 1];
                 samples.fill(1.0);
-                for o in binned.iter().map(|&i| &tris[i as usize]) {
+                for o in binned.iter().map(|&[j, k]| &tris[j as usize][k as usize]) {
                     let tri = &o.v;
                     let Some(setup) = Setup::new(tri, vp.width, limit) else {
                         continue;
@@ -908,24 +914,27 @@ pub(crate) fn cull<'a>(
         let occluders_of: Vec<usize> = (0..items.len())
             .filter(|&i| keep[i] && items[i].alpha.is_none() && items[i].slot.is_some())
             .collect();
-        let tris: Vec<Occluder> = occluders_of
-            .par_chunks(OCCLUDER_JOB)
-            .map(|job| {
-                let mut out = Vec::new();
+        let mut jobs = std::mem::take(&mut store.occluders);
+        let njobs = occluders_of.len().div_ceil(OCCLUDER_JOB);
+        jobs.resize_with(njobs, Vec::new);
+        jobs.truncate(njobs);
+        jobs.par_iter_mut()
+            .zip(occluders_of.par_chunks(OCCLUDER_JOB))
+            .for_each(|(out, job)| {
+                out.clear();
                 for &i in job {
                     let item = &items[i];
                     if let Some(slot) = item.slot {
                         // In the mesh's frame; NaN (no occluder) if the transform
                         // cannot be inverted.
                         let eye = eyes[i].filter(|_| item.cull);
-                        occluders(item, &shapes[slot].info.occluders, eye, vp, &mut out);
+                        occluders(item, &shapes[slot].info.occluders, eye, vp, out);
                     }
                 }
-                out
-            })
-            .flatten_iter()
-            .collect();
-        Coarse::new(vp, &tris, store)
+            });
+        let coarse = Coarse::new(vp, &jobs, store);
+        store.occluders = jobs;
+        coarse
     });
     if let Some(coarse) = &coarse {
         // A mesh with lines draws both.
@@ -1272,12 +1281,20 @@ fn split(
     let lines = if item.line_count > 0 {
         // A stud's runs of lines (its edges, its conditional lines) are tested once, as
         // one box around them all: they are few lines each, and a test costs about
-        // what drawing them does. Showing a run that a test of its own would have
-        // hidden changes no pixel.
+        // what drawing them does. Where one of the stud's clusters shows, its lines
+        // lie on what shows and are drawn untested. Showing a run that a test of its
+        // own would have hidden changes no pixel.
         let mut studs: Vec<Option<bool>> = vec![None; shape.studs.len()];
         let mut stud_shows = |s: usize| {
             *studs[s].get_or_insert_with(|| {
                 let stud = &shape.studs[s];
+                let [k0, k1] = stud.clusters.map(|c| c as usize);
+                if tris
+                    .as_ref()
+                    .is_none_or(|kept| kept[k0..k1].contains(&true))
+                {
+                    return true;
+                }
                 let [e0, e1] = stud.edge_runs.map(|r| r as usize);
                 let [c0, c1] = stud.cond_runs.map(|r| r as usize);
                 let runs = shape.line_runs[e0..e1]
@@ -1726,7 +1743,11 @@ mod tests {
                 cap: 1.0,
             });
         }
-        let coarse = Coarse::new(&vp, &tris, &mut CoarseStore::default());
+        let coarse = Coarse::new(
+            &vp,
+            std::slice::from_ref(&tris),
+            &mut CoarseStore::default(),
+        );
         let mut expected = vec![1.0f32; (w * h) as usize];
         for o in &tris {
             let setup = Setup::new(&o.v, w, [0, h as i32 - 1]).expect("covers samples");
