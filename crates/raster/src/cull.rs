@@ -1425,12 +1425,13 @@ mod tests {
         let settings = RenderSettings::new(160, 120);
         let vp = Viewport::new(160, 120);
         let overlay = Overlay::none();
-        let items = crate::items::build_items(
+        let draws = crate::items::build_draws(
             &scene,
             &overlay,
             &settings,
             camera.view_projection(160, 120),
         );
+        let items = crate::items::items_of(&draws);
         let item = &items[0];
         assert!(item.cull);
         let tris: Vec<[Vec3; 3]> = (0..item.mesh.triangle_count())
@@ -1555,7 +1556,8 @@ mod tests {
                 let vp = Viewport::new(200, 150);
                 let overlay = Overlay::none();
                 let vpm = camera.view_projection(200, 150);
-                let items = crate::items::build_items(&scene, &overlay, &settings, vpm);
+                let draws = crate::items::build_draws(&scene, &overlay, &settings, vpm);
+                let items = crate::items::items_of(&draws);
                 let empty = place(&items[0], &Aabb::EMPTY, &vp, 1.0, None);
                 assert!(matches!(empty, Place::Outside));
                 for _ in 0..2000 {
@@ -1649,7 +1651,8 @@ mod tests {
                 let settings = RenderSettings::new(w, h);
                 let vpm = camera.view_projection(w, h);
                 let overlay = Overlay::none();
-                let items = crate::items::build_items(&scene, &overlay, &settings, vpm);
+                let draws = crate::items::build_draws(&scene, &overlay, &settings, vpm);
+                let items = crate::items::items_of(&draws);
                 let item = &items[0];
                 let eye_m = item.model.inverse().transform_point3(eye);
                 for _ in 0..300 {

@@ -27,14 +27,15 @@ use konstrukt_math::{Color, Transform};
 use konstrukt_mesh::{Mesh, Paint as MeshPaint, Texture};
 use konstrukt_scene::{Instance, Overlay, RenderScene};
 
-/// One mesh to draw this frame, or a run of its clusters: a part or a phantom.
-///
-/// An item draws the mesh's triangles `tri_base..tri_base + tri_count` and transforms
-/// its vertices `vert_base..vert_base + vert_count`, which those triangles use (the
-/// whole mesh unless culling split it into runs of clusters, see `cull`).
-#[derive(Clone)]
-pub(crate) struct Item<'a> {
-    pub mesh: &'a Mesh,
+/// A part or a phantom to draw this frame: its transform, colours and how it is
+/// blended, shared by every [`Item`] culling cuts it into (an item derefs to it).
+pub(crate) struct Draw<'a> {
+    /// The instance's mesh, which its whole item draws.
+    source: &'a Mesh,
+    /// Which of the mesh's triangles its whole item draws.
+    all_faces: Faces,
+    /// How many lines its whole item draws (see [`Item::line_count`]).
+    all_lines: usize,
     /// The instance's transform.
     pub model: Mat4,
     mvp: Mat4,
@@ -64,13 +65,29 @@ pub(crate) struct Item<'a> {
     pub alpha: Option<f32>,
     /// A phantom (its nearest samples go to the phantom buffer), not a part.
     pub phantom: bool,
-    /// Which of the mesh's triangles it draws.
-    pub faces: Faces,
     /// Some of the mesh's faces have a translucent colour: a blended item takes each
     /// triangle's coverage from [`Item::face_alpha`].
     pub glazed: bool,
     /// Whether back faces are skipped.
     pub cull: bool,
+    /// Polygon offset of its faces, in samples of depth slope (`Paint::depth_offset`
+    /// of the fill loop): non-zero only when it draws lines.
+    pub depth_offset: f32,
+}
+
+/// One mesh to draw this frame, or a run of its clusters: of a part or a phantom (its
+/// [`Draw`], which it derefs to).
+///
+/// An item draws the mesh's triangles `tri_base..tri_base + tri_count` and transforms
+/// its vertices `vert_base..vert_base + vert_count`, which those triangles use (the
+/// whole mesh unless culling split it into runs of clusters, see `cull`). Items are
+/// small, so that culling's pieces and each stage's walk over them move little memory.
+#[derive(Clone)]
+pub(crate) struct Item<'a> {
+    draw: &'a Draw<'a>,
+    pub mesh: &'a Mesh,
+    /// Which of the mesh's triangles it draws.
+    pub faces: Faces,
     /// Its first vertex among all the frame's vertices.
     pub first_vertex: usize,
     /// Its first triangle among all the frame's triangles.
@@ -90,12 +107,18 @@ pub(crate) struct Item<'a> {
     pub line_base: usize,
     /// Its first line among all the frame's lines.
     pub first_line: usize,
-    /// Polygon offset of its faces, in samples of depth slope (`Paint::depth_offset`
-    /// of the fill loop): non-zero only when it draws lines.
-    pub depth_offset: f32,
 }
 
-impl<'a> Item<'a> {
+impl<'a> std::ops::Deref for Item<'a> {
+    type Target = Draw<'a>;
+
+    #[inline]
+    fn deref(&self) -> &Draw<'a> {
+        self.draw
+    }
+}
+
+impl<'a> Draw<'a> {
     #[allow(clippy::too_many_arguments)] // reason: a private constructor, every field named once
     fn new(
         mesh: &'a Mesh,
@@ -118,7 +141,9 @@ impl<'a> Item<'a> {
         );
         let model = transform.matrix();
         Self {
-            mesh,
+            source: mesh,
+            all_faces: Faces::All,
+            all_lines: 0,
             model,
             mvp: view_proj * model,
             normal: Mat3A::from(transform.normal_matrix()),
@@ -133,19 +158,29 @@ impl<'a> Item<'a> {
             slot: None,
             alpha: blend.map(|(alpha, _)| alpha),
             phantom: false,
-            faces: Faces::All,
             glazed: false,
             cull,
+            depth_offset: 0.0,
+        }
+    }
+}
+
+impl<'a> Item<'a> {
+    /// All of what `draw` draws: its mesh's triangles and vertices, and its lines.
+    pub fn whole(draw: &'a Draw<'a>) -> Self {
+        Self {
+            draw,
+            mesh: draw.source,
+            faces: draw.all_faces,
             first_vertex: 0,
             first_tri: 0,
             tri_base: 0,
-            tri_count: mesh.triangle_count(),
+            tri_count: draw.source.triangle_count(),
             vert_base: 0,
-            vert_count: mesh.vertex_count(),
-            line_count: 0,
+            vert_count: draw.source.vertex_count(),
+            line_count: draw.all_lines,
             line_base: 0,
             first_line: 0,
-            depth_offset: 0.0,
         }
     }
 
@@ -372,13 +407,13 @@ fn rows4<const N: usize>(m: &Mat4, x: Vec4, y: Vec4, z: Vec4) -> [Vec4; N] {
 
 /// Opaque parts first, in the scene's order, then translucent parts back to front,
 /// then phantoms: bands draw in this order, so translucent parts and phantoms blend
-/// over every opaque part. Not numbered yet ([`number_items`]).
-pub(crate) fn build_items<'a>(
+/// over every opaque part. Their items: [`items_of`].
+pub(crate) fn build_draws<'a>(
     scene: &'a RenderScene,
     overlay: &'a Overlay,
     settings: &RenderSettings,
     view_proj: Mat4,
-) -> Vec<Item<'a>> {
+) -> Vec<Draw<'a>> {
     let mut items = Vec::with_capacity(scene.instances.len() + overlay.phantoms.len());
     // Per distinct mesh, once a frame: whether it is tinted, whether some faces are
     // translucent.
@@ -391,7 +426,7 @@ pub(crate) fn build_items<'a>(
     let part = |inst: &'a Instance, blend: Option<(f32, f32)>, faces: Faces, lines: bool| {
         let texture = inst.texture.map(|t| &*scene.textures[t]);
         let mesh = &*scene.meshes[inst.mesh];
-        let mut item = Item::new(
+        let mut item = Draw::new(
             mesh,
             &inst.transform,
             view_proj,
@@ -401,14 +436,14 @@ pub(crate) fn build_items<'a>(
             blend,
             settings.cull_back_faces || (settings.culling.back_faces && mesh.cull_back_faces),
         );
-        item.faces = faces;
+        item.all_faces = faces;
         item.slot = Some(inst.mesh);
         item.glazed = glazed[inst.mesh];
         item.edge_color = inst.edge_color.0;
         item.tinted = tinted[inst.mesh];
         if lines && settings.edge_lines {
-            item.line_count = mesh.edges.len() + mesh.conditional_edges.len();
-            if item.line_count > 0 {
+            item.all_lines = mesh.edges.len() + mesh.conditional_edges.len();
+            if item.all_lines > 0 {
                 item.depth_offset = settings.face_depth_offset();
             }
             if !mesh.conditional_edges.is_empty() {
@@ -462,7 +497,7 @@ pub(crate) fn build_items<'a>(
         };
         // Back faces of a translucent part would blend twice; a phantom is a closed
         // part, so only its front is drawn.
-        let mut item = Item::new(
+        let mut item = Draw::new(
             &p.mesh,
             &p.transform,
             view_proj,
@@ -476,6 +511,11 @@ pub(crate) fn build_items<'a>(
         items.push(item);
     }
     items
+}
+
+/// The whole items of `draws`, in their order, not numbered yet ([`number_items`]).
+pub(crate) fn items_of<'a>(draws: &'a [Draw<'a>]) -> Vec<Item<'a>> {
+    draws.iter().map(Item::whole).collect()
 }
 
 /// Numbers the items' vertices, triangles and lines one after the other, in order.
@@ -722,8 +762,9 @@ mod tests {
             let view_proj = Mat4::from_cols_array(&std::array::from_fn(|_| next() * 3.0));
             let color = Color(Vec3::new(next(), next(), next()).abs());
             let blend = (round % 4 == 1).then(|| (0.5, next().abs() * 0.5));
-            let mut item = Item::new(&mesh, &transform, view_proj, color, None, 7, blend, true);
-            item.tinted = round % 5 == 2;
+            let mut draw = Draw::new(&mesh, &transform, view_proj, color, None, 7, blend, true);
+            draw.tinted = round % 5 == 2;
+            let item = Item::whole(&draw);
             let lighting = Lighting {
                 ambient: next().abs(),
                 lights: (0..round % 3)

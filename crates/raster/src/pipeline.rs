@@ -14,7 +14,7 @@ use crate::cull::{CoarseStore, RenderStats, cull};
 use crate::fill::{Band, Paint, draw_triangle};
 use crate::frame::{Frame, NO_PART, NO_PHANTOM, RenderSettings, Shading};
 use crate::items::{
-    Faces, Item, Lighting, build_items, clip_vertex, face_color, for_items, number_items,
+    Faces, Item, Lighting, build_draws, clip_vertex, face_color, for_items, items_of, number_items,
     vertex_job,
 };
 use crate::lines::{LINE_CHUNK, LineBins, bin_lines, draw_lines, line_width};
@@ -133,7 +133,8 @@ impl Rasterizer {
         } else {
             Vec::new()
         };
-        let mut items = build_items(scene, overlay, settings, view_proj);
+        let draws = build_draws(scene, overlay, settings, view_proj);
+        let mut items = items_of(&draws);
         let mut stats = RenderStats {
             meshes: items.len(),
             triangles: items.iter().map(|it| it.mesh.triangle_count()).sum(),
