@@ -72,7 +72,7 @@ impl ScreenLine {
     /// The line `ends` (in the mesh's frame) of `item` in `color`, clipped; `None` if
     /// none of it is in the frustum.
     #[inline]
-    fn new(item: &Item<'_>, ends: [Vec3; 2], color: [u8; 4], vp: &Viewport) -> Option<Self> {
+    fn new(item: &Item<'_>, ends: &[Vec3; 2], color: [u8; 4], vp: &Viewport) -> Option<Self> {
         let (p, q) = clip_line(item.to_clip(ends[0]), item.to_clip(ends[1]), vp)?;
         Some(Self {
             a: vp.project_unsnapped(p),
@@ -134,7 +134,7 @@ impl ScreenLine {
     /// Only a line whose ends are within [`SHORT_REACH`] samples of the frame's origin
     /// (every line the pipeline sets up: the guard band bounds them) is walked here;
     /// any other is left to [`draw_line`].
-    #[inline]
+    #[inline(always)]
     fn samples(&self, width: u32, vp: &Viewport, put: impl FnMut(i32, i32, f32)) -> bool {
         // Only x and y are rounded to samples; false for a NaN too.
         let (a, b) = (self.a, self.b);
@@ -357,7 +357,7 @@ struct LineWriter<'b> {
 
 impl LineWriter<'_> {
     /// Bins `line`; a line that covers no sample is left out.
-    #[inline]
+    #[inline(always)]
     fn push(&mut self, line: ScreenLine) {
         let index = self.bins.lines.len() as u32;
         let before = self.bins.samples.len();
@@ -461,18 +461,17 @@ pub(crate) fn bin_lines(
             MeshPaint::InheritEdge => edge,
             fixed => rgba(fixed),
         };
-        for k in item.line_base + lo..item.line_base + hi {
-            let (ends, paint) = match mesh.edges.get(k) {
-                Some(e) => (e.ends, e.paint),
-                None => {
-                    let c = &mesh.conditional_edges[k - plain];
-                    if !c.is_visible_from(item.eye) {
-                        continue;
-                    }
-                    (c.ends, c.paint)
-                }
-            };
-            if let Some(line) = ScreenLine::new(item, ends, color(paint), vp) {
+        // Edges, then conditional edges, each read where it lies (one copy of the
+        // ends merged from either list made every line's loads wait on its stores).
+        let [k0, k1] = [item.line_base + lo, item.line_base + hi];
+        for e in &mesh.edges[k0.min(plain)..k1.min(plain)] {
+            if let Some(line) = ScreenLine::new(item, &e.ends, color(e.paint), vp) {
+                writer.push(line);
+            }
+        }
+        let conditional = &mesh.conditional_edges[k0.max(plain) - plain..k1.max(plain) - plain];
+        for c in conditional.iter().filter(|c| c.is_visible_from(item.eye)) {
+            if let Some(line) = ScreenLine::new(item, &c.ends, color(c.paint), vp) {
                 writer.push(line);
             }
         }
