@@ -640,19 +640,24 @@ fn clip_vertices4(
     } else {
         [Vec4::ZERO; 3]
     };
-    let [r, g, b] = rgb.map(|c| c.to_array());
-    let [x, y, z, w] = pos.map(|c| c.to_array());
+    // One vertex a column, transposed in registers (through memory, the lanes' loads
+    // waited on the stores of whole vectors they straddle).
+    let [p0, p1, p2, p3] = pos;
+    let at = Mat4::from_cols(p0, p1, p2, p3).transpose();
+    let [r, g, b] = rgb;
+    let lit = Mat4::from_cols(r, g, b, Vec4::ZERO).transpose();
     for k in 0..4 {
         let uv = if mesh.has_uvs() {
             mesh.uvs[i + k]
         } else {
             Vec2::ZERO
         };
+        let c = lit.col(k);
         put(
             k,
             ClipVertex {
-                pos: Vec4::new(x[k], y[k], z[k], w[k]),
-                attrs: [r[k], g[k], b[k], uv.x, uv.y],
+                pos: at.col(k),
+                attrs: [c.x, c.y, c.z, uv.x, uv.y],
             },
         );
     }

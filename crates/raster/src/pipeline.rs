@@ -495,12 +495,6 @@ fn raster_band<'i>(band: &mut Band<'_>, index: usize, tris: &BandTriangles<'_, '
                 item = &items[cur];
                 paint = paint_of(item);
             }
-            let tri = match clipped {
-                Some(c) => c.v,
-                None => {
-                    item.mesh.indices[item.mesh_tri(global)].map(|i| verts[item.frame_vertex(i)])
-                }
-            };
             if flat {
                 paint.flat = Some(faces[global]);
             } else if item.tinted {
@@ -509,7 +503,16 @@ fn raster_band<'i>(band: &mut Band<'_>, index: usize, tris: &BandTriangles<'_, '
             if item.glazed && item.alpha.is_some() {
                 paint.alpha = Some(item.face_alpha(item.mesh_tri(global)));
             }
-            draw_triangle(band, &tri, &paint);
+            // Each corner read into place once: a triangle merged from the clipped list
+            // or the vertices was copied again, and its loads waited on the stores.
+            match clipped {
+                Some(c) => draw_triangle(band, &c.v, &paint),
+                None => {
+                    let [a, b, c] = item.mesh.indices[item.mesh_tri(global)];
+                    let corner = |i: u32| verts[item.frame_vertex(i)];
+                    draw_triangle(band, &[corner(a), corner(b), corner(c)], &paint);
+                }
+            }
         }
     }
 }
