@@ -431,7 +431,8 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32, eye: Option
         max: [f32::NEG_INFINITY; 2],
         near: f32::INFINITY,
         corners: [[0.0; 3]; 8],
-        facing: 0,
+        // Found first: set last, its one-byte store stalled the box's copy out.
+        facing: eye.map_or(0, |eye| FrontFaces::facing(bounds, eye)),
     };
     for h in 0..2 {
         let (x, y, z, w) = (
@@ -479,9 +480,6 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32, eye: Option
     if out.contains(&0xff) {
         Place::Outside
     } else {
-        if let (true, Some(eye)) = (front, eye) {
-            sb.facing = FrontFaces::facing(bounds, eye);
-        }
         Place::Inside(front.then_some(sb))
     }
 }
@@ -791,7 +789,10 @@ fn occluders(
         if clip.iter().any(|&c| vp.outcode(c) != 0) {
             continue; // clipped: left out, which is safe
         }
-        let mut v = clip.map(|c| vp.project(c, &[0.0; ATTRS]));
+        // Each corner projected in place (through `array::map` each came back through
+        // memory, and its loads waited on the stores).
+        let at = |k: usize| vp.project(clip[k], &[0.0; ATTRS]);
+        let mut v = [at(0), at(1), at(2)];
         let mut area = area2(&v);
         if !is_drawn(area, item.cull, item.mirrored) {
             continue;
