@@ -371,8 +371,12 @@ fn compose(buffer: &mut [u32], stride: usize, view: &ViewRect, rgba: &[u8]) {
             let (mid, right) = rest.split_at_mut(w);
             left.fill(WINDOW_BACKGROUND);
             right.fill(WINDOW_BACKGROUND);
-            for (d, s) in mid.iter_mut().zip(src.chunks_exact(4)) {
-                *d = (s[0] as u32) << 16 | (s[1] as u32) << 8 | s[2] as u32;
+            // RGBA bytes to 0RGB words, whole words at a time (a loop over the bytes
+            // was not vectorised: a tenth of the window thread's time).
+            let (pixels, _) = src.as_chunks::<4>();
+            for (d, s) in mid.iter_mut().zip(pixels) {
+                let p = u32::from_le_bytes(*s);
+                *d = ((p & 0xff) << 16) | (p & 0xff00) | ((p >> 16) & 0xff);
             }
         });
 }
