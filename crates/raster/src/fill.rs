@@ -12,6 +12,8 @@ use konstrukt_math::glam::{Vec2, Vec4};
 use konstrukt_mesh::Texture;
 
 #[cfg(target_arch = "x86_64")]
+mod row_edges;
+#[cfg(target_arch = "x86_64")]
 mod span_avx2;
 #[cfg(target_arch = "x86_64")]
 use span_avx2::Avx2;
@@ -32,7 +34,7 @@ impl Avx2 {
         _: &mut Band<'_>,
         _: &[ScreenVertex; 3],
         _: &Paint<'_>,
-    ) {
+    ) -> bool {
         match self {}
     }
 }
@@ -184,8 +186,8 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
     if !BLEND
         && !TEX
         && let Some(avx2) = Avx2::detect()
+        && avx2.fill_opaque::<FLAT, TINT>(band, tri, paint)
     {
-        avx2.fill_opaque::<FLAT, TINT>(band, tri, paint);
         return;
     }
     let limit = [band.y0 as i32, (band.y0 + band.rows) as i32 - 1];

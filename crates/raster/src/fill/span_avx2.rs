@@ -1,7 +1,8 @@
 //! The opaque, untextured run of samples ([`super::opaque_span`]) eight samples at a
 //! time with AVX2, and the small triangles' fill ([`super::opaque_block`]) one row of
 //! its eight columns at a time, for the CPUs that have it (chosen at run time,
-//! [`Avx2::detect`]).
+//! [`Avx2::detect`]). A larger triangle's rows find their runs here too, from its
+//! edge functions in `f64` lanes ([`RowEdges`]): the same runs as [`Setup::spans`].
 //!
 //! Every lane takes the operations of [`super::OpaqueLanes`] in the same order on the
 //! same `f32` values (no fused multiply-add; `max`, `min` and the depth test with the
@@ -11,9 +12,10 @@
 //! The kernel is safe code: arithmetic intrinsics are safe inside a function compiled
 //! for AVX2, and memory is read and written through slices (via glam's `Vec4`), not
 //! raw pointers. The `unsafe` is the calls into it, one per dispatch (a small
-//! triangle's block, a batch of a triangle's runs), made only with an [`Avx2`] token,
+//! triangle's block, a larger triangle's rows), made only with an [`Avx2`] token,
 //! which exists only on a CPU with AVX2 (the tests have one more, for a single run).
 
+use super::row_edges::RowEdges;
 use super::{Band, Look, Paint, Plane, QUANTIZE_BIAS, RowPlanes, blocks_allowed, planes, quantize};
 use crate::setup::{BLOCK_COLS, Setup};
 use crate::viewport::ScreenVertex;
@@ -43,20 +45,21 @@ impl Avx2 {
         std::arch::is_x86_feature_detected!("avx2").then_some(Self { _detected: () })
     }
 
-    /// [`super::fill`] of an opaque, untextured triangle: the same set-up, planes and
-    /// runs, then the runs eight samples a step, or a small triangle's block a row a
-    /// step. The same bytes written. The runs are found here, in code compiled for the
-    /// baseline, and drawn a batch at a time by code compiled for AVX2.
+    /// [`super::fill`] of an opaque, untextured triangle: the same set-up and planes,
+    /// then a small triangle's block a row a step, or each row's run (found by
+    /// [`RowEdges`]) eight samples a step. The same bytes written. `false` (nothing
+    /// drawn) for a triangle whose edge functions are too large for [`RowEdges`],
+    /// which the caller then draws by the four-lane loop.
     #[inline(always)]
     pub(super) fn fill_opaque<const FLAT: bool, const TINT: bool>(
         self,
         band: &mut Band<'_>,
         tri: &[ScreenVertex; 3],
         paint: &Paint<'_>,
-    ) {
+    ) -> bool {
         let limit = [band.y0 as i32, (band.y0 + band.rows) as i32 - 1];
         let Some(setup) = Setup::new(tri, band.width as u32, limit) else {
-            return;
+            return true;
         };
         let (lo, hi) = planes::<false, FLAT>(&setup, paint);
         let look = Look::new::<TINT>(paint);
@@ -67,39 +70,21 @@ impl Avx2 {
             unsafe {
                 opaque_block8::<FLAT, TINT>(band, &setup, edges, (&lo, &hi), &look, paint.id)
             };
-            return;
+            return true;
         }
+        let Some(edges) = RowEdges::new(&setup) else {
+            return false;
+        };
         let t = Triangle {
             planes: (lo, hi),
             look,
             origin: [setup.cols[0], setup.rows[0]],
+            last_row: setup.rows[1],
             id: paint.id,
         };
-        let mut batch = Batch {
-            runs: [[0; 3]; BATCH],
-            len: 0,
-        };
-        setup.spans(|r, first, last| {
-            if batch.len == BATCH {
-                self.draw::<FLAT, TINT>(band, &mut batch, &t);
-            }
-            batch.runs[batch.len] = [r, first, last];
-            batch.len += 1;
-        });
-        self.draw::<FLAT, TINT>(band, &mut batch, &t);
-    }
-
-    /// Draws the runs of `batch` and empties it.
-    #[inline(always)]
-    fn draw<const FLAT: bool, const TINT: bool>(
-        self,
-        band: &mut Band<'_>,
-        batch: &mut Batch,
-        t: &Triangle<'_>,
-    ) {
         // SAFETY: `self` exists, so the CPU has AVX2 (`detect`).
-        unsafe { opaque_runs8::<FLAT, TINT>(band, &batch.runs[..batch.len], t) };
-        batch.len = 0;
+        unsafe { opaque_rows8::<FLAT, TINT>(band, &edges, &t) };
+        true
     }
 
     /// [`super::opaque_span`] for the row tests: the same arguments, the same bytes.
@@ -121,15 +106,6 @@ impl Avx2 {
     }
 }
 
-/// Runs of samples a batch holds: a band's rows (32), so most triangles draw in one.
-const BATCH: usize = 32;
-
-/// Runs of one triangle found and not yet drawn: `[row, first, last]` each.
-struct Batch {
-    runs: [[i32; 3]; BATCH],
-    len: usize,
-}
-
 /// What the runs of one triangle are drawn with.
 struct Triangle<'a> {
     /// [`super::planes`]: `lo` and `hi`.
@@ -137,30 +113,127 @@ struct Triangle<'a> {
     look: Look<'a>,
     /// The sample the planes start at: the first column and row.
     origin: [i32; 2],
+    /// The triangle's last row in the band.
+    last_row: i32,
     id: u32,
 }
 
-/// The runs `runs` (`[row, first, last]`) of the triangle `t`, each by
-/// [`opaque_span8`] with the planes of its row ([`RowPlanes::at`]).
+/// The triangle `t` row by row: each row's run of covered samples from the edge
+/// functions `edges` ([`RowEdges`]), drawn by [`opaque_span8`] with the planes of its
+/// row ([`RowPlanes::at`]). The runs of up to [`BATCH`] rows are found first, in a
+/// loop without branches, so that their divisions overlap instead of each row's
+/// waiting for the end of the row before it.
 #[target_feature(enable = "avx2")]
-fn opaque_runs8<const FLAT: bool, const TINT: bool>(
+fn opaque_rows8<const FLAT: bool, const TINT: bool>(
     band: &mut Band<'_>,
-    runs: &[[i32; 3]],
+    edges: &RowEdges,
     t: &Triangle<'_>,
 ) {
     let [c0, r0] = t.origin;
     let (lo, hi) = &t.planes;
-    for &[r, first, last] in runs {
-        let row = Row::new::<FLAT>(&RowPlanes::at(lo, hi, (r - r0) as f32), &t.look);
-        let a = (r as usize - band.y0) * band.width + first as usize;
-        let n = (last - first + 1) as usize;
-        let run = (
-            &mut band.depth[a..a + n],
-            &mut band.color[a..a + n],
-            &mut band.ids[a..a + n],
-        );
-        opaque_span8::<FLAT, TINT>(run.0, run.1, run.2, &row, (first - c0) as f32, t.id);
+    let mut search = RunSearch::new(edges);
+    let mut runs = [[0; 2]; BATCH];
+    let mut r = r0;
+    while r <= t.last_row {
+        let n = ((t.last_row - r + 1) as usize).min(BATCH);
+        for run in &mut runs[..n] {
+            *run = search.next_run();
+        }
+        for (&[first, last], r) in runs[..n].iter().zip(r..) {
+            if first > last {
+                continue;
+            }
+            let (first, last) = (c0 + first, c0 + last);
+            let row = Row::new::<FLAT>(&RowPlanes::at(lo, hi, (r - r0) as f32), &t.look);
+            let a = (r as usize - band.y0) * band.width + first as usize;
+            let n = (last - first + 1) as usize;
+            let run = (
+                &mut band.depth[a..a + n],
+                &mut band.color[a..a + n],
+                &mut band.ids[a..a + n],
+            );
+            opaque_span8::<FLAT, TINT>(run.0, run.1, run.2, &row, (first - c0) as f32, t.id);
+        }
+        r += n as i32;
     }
+}
+
+/// Rows whose runs [`opaque_rows8`] finds before it draws them: a band's (32).
+const BATCH: usize = 32;
+
+/// [`RowEdges`] in lanes, walking down a triangle's rows.
+struct RunSearch {
+    /// The edges' values at the current row's first sample.
+    v: __m256d,
+    /// Their change per row.
+    down: __m256d,
+    /// Per edge, its change per column (a tiny positive number for none, [`TINY`]).
+    divisor: __m256d,
+    /// The edges that grow along a row (or stay): they bound its start.
+    rising: __m256d,
+    /// The last column, relative to the first.
+    last_col: __m128d,
+}
+
+impl RunSearch {
+    /// The search from the first row of `edges`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn new(edges: &RowEdges) -> Self {
+        let load = |a: &[f64; 4]| _mm256_setr_pd(a[0], a[1], a[2], a[3]);
+        let zero = _mm256_setzero_pd();
+        let step_x = load(&edges.step_x);
+        // An edge that stays along the row is divided by a tiny number instead of 0:
+        // its bound is then 0 or below where it is inside, and past the row where not.
+        let flat = _mm256_cmp_pd::<_CMP_EQ_OQ>(step_x, zero);
+        Self {
+            v: load(&edges.at),
+            down: load(&edges.step_y),
+            divisor: _mm256_blendv_pd(step_x, _mm256_set1_pd(TINY), flat),
+            rising: _mm256_cmp_pd::<_CMP_GE_OQ>(step_x, zero),
+            last_col: _mm_set_sd(edges.last_col),
+        }
+    }
+
+    /// The current row's run `[first, last]` (relative to the first column; empty
+    /// when `first > last`), and a step down to the next row.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn next_run(&mut self) -> [i32; 2] {
+        // Per edge, the column offset where it is 0: ceil for a start, floor for an end.
+        let k = _mm256_div_pd(_mm256_sub_pd(_mm256_setzero_pd(), self.v), self.divisor);
+        let ceil = _mm256_round_pd::<{ _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC }>(k);
+        let floor = _mm256_round_pd::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(k);
+        let starts = _mm256_blendv_pd(_mm256_set1_pd(f64::NEG_INFINITY), ceil, self.rising);
+        let ends = _mm256_blendv_pd(floor, _mm256_set1_pd(f64::INFINITY), self.rising);
+        self.v = _mm256_add_pd(self.v, self.down);
+        // Clamped to the row (-1 and the last column + 1 at most past it), so that the
+        // conversions are exact.
+        let past = _mm_add_sd(self.last_col, _mm_set_sd(1.0));
+        let first = _mm_min_sd(_mm_max_sd(max4(starts), _mm_setzero_pd()), past);
+        let end = _mm_max_sd(_mm_min_sd(min4(ends), self.last_col), _mm_set_sd(-1.0));
+        [_mm_cvttsd_si32(first), _mm_cvttsd_si32(end)]
+    }
+}
+
+/// The divisor of an edge that does not change along a row: a power of two, so that
+/// the quotient is exact, small enough that it is past any row where the edge is out.
+const TINY: f64 = 1.0 / (1u64 << 60) as f64;
+
+/// The largest of the four lanes, in the low lane.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn max4(x: __m256d) -> __m128d {
+    let halves = _mm_max_pd(_mm256_castpd256_pd128(x), _mm256_extractf128_pd::<1>(x));
+    _mm_max_sd(halves, _mm_unpackhi_pd(halves, halves))
+}
+
+/// The smallest of the four lanes, in the low lane.
+#[target_feature(enable = "avx2")]
+#[inline]
+fn min4(x: __m256d) -> __m128d {
+    let halves = _mm_min_pd(_mm256_castpd256_pd128(x), _mm256_extractf128_pd::<1>(x));
+    _mm_min_sd(halves, _mm_unpackhi_pd(halves, halves))
 }
 
 /// A row's values as the kernel takes them: per plane, its value at the row's origin
@@ -394,6 +467,58 @@ fn store8(
 mod tests {
     use super::*;
     use crate::fill::opaque_span;
+    use crate::viewport::to_fixed;
+
+    /// The runs [`RunSearch`] finds are [`RowEdges::run`]'s (integer division), on
+    /// random triangles from a sample to the guard band across, with corners on the
+    /// half-sample grid and edges along a row or a column.
+    #[test]
+    fn the_run_search_divides_as_integers_do() {
+        if Avx2::detect().is_none() {
+            eprintln!("no AVX2 on this CPU: the search is not used");
+            return;
+        }
+        let mut bits = crate::xorshift32(0x5eed_1234);
+        let mut next = || (bits() % 1_000_000) as f32 / 1_000_000.0;
+        let (mut runs, mut empty) = (0, 0);
+        for round in 0..20_000 {
+            let size = [2.0, 9.0, 30.0, 200.0, 2000.0, 30_000.0][round % 6];
+            let grid = round % 3 == 0;
+            let at = |c: f32| if grid { (c * 2.0).round() * 0.5 } else { c };
+            let (cx, cy) = (next() * 300.0 - 20.0, next() * 200.0);
+            let mut t = [0; 3].map(|_| ScreenVertex {
+                x: to_fixed(at(cx + (next() - 0.5) * size)),
+                y: to_fixed(at(cy + (next() - 0.5) * size)),
+                ..ScreenVertex::default()
+            });
+            match round % 5 {
+                1 => t[1].y = t[0].y,
+                2 => t[2].x = t[1].x,
+                _ => {}
+            }
+            let y0 = (next() * 150.0) as i32;
+            let Some(setup) = Setup::new(&t, 256, [y0, y0 + 31]) else {
+                continue;
+            };
+            let Some(edges) = RowEdges::new(&setup) else {
+                continue;
+            };
+            // SAFETY: the CPU has AVX2 (`detect` above).
+            let mut search = unsafe { RunSearch::new(&edges) };
+            for i in 0..=setup.rows[1] - setup.rows[0] {
+                // SAFETY: as above.
+                let [first, last] = unsafe { search.next_run() };
+                let got = (first <= last).then_some([first, last]);
+                assert_eq!(got, edges.run(i), "round {round}, row {i}: {t:?}");
+                runs += got.is_some() as u32;
+                empty += got.is_none() as u32;
+            }
+        }
+        assert!(
+            runs > 80_000 && empty > 10_000,
+            "{runs} runs, {empty} empty rows"
+        );
+    }
 
     /// The oracle: random rows (planes, looks, runs of 1 to 40 samples, depth buffers
     /// with ties, NaN-free and with ±0, colours out of `0..=1` that clamp), drawn by the
