@@ -39,18 +39,16 @@ impl RowEdges {
         let [c0, c1] = setup.cols;
         let [r0, r1] = setup.rows;
         let v = &setup.v;
-        let rows = (r1 - r0) as i128;
+        let rows = (r1 - r0) as u128;
         let mut edges = [[0.0; 3]; 4];
         for (i, out) in edges.iter_mut().take(3).enumerate() {
-            let [e, sx, sy] = edge(&v[i], &v[(i + 1) % 3], c0, r0);
+            let [e, sx, sy] = edge(&v[i], &v[(i + 1) % 3], c0, r0)?;
             // The largest value on the rows, and every partial sum on the way there.
-            if e.unsigned_abs() + rows.unsigned_abs() * sy.unsigned_abs() >= EXACT
-                || sx.unsigned_abs() >= EXACT
-            {
+            let reach = e.unsigned_abs() as u128 + rows * sy.unsigned_abs() as u128;
+            if reach >= EXACT || sx.unsigned_abs() as u128 >= EXACT {
                 return None;
             }
-            // Below 2^53, so an `i64`, converted exactly (and cheaply, unlike an `i128`).
-            *out = [e as i64 as f64, sx as i64 as f64, sy as i64 as f64];
+            *out = [e as f64, sx as f64, sy as f64];
         }
         edges[3] = edges[0];
         Some(Self {
@@ -83,18 +81,20 @@ impl RowEdges {
 }
 
 /// `setup`'s biased edge function from `a` to `b` (`Edge::new` in `setup`), at the
-/// centre of sample `(c, r)`: its value, change per column and per row.
-fn edge(a: &ScreenVertex, b: &ScreenVertex, c: i32, r: i32) -> [i128; 3] {
-    let (sub, half) = (SUB as i128, HALF as i128);
-    let dx = b.x as i128 - a.x as i128;
-    let dy = b.y as i128 - a.y as i128;
-    let px = c as i128 * sub + half;
-    let py = r as i128 * sub + half;
+/// centre of sample `(c, r)`: its value, change per column and per row; `None` if the
+/// value overflows `i64` (far outside the guard band).
+fn edge(a: &ScreenVertex, b: &ScreenVertex, c: i32, r: i32) -> Option<[i64; 3]> {
+    let dx = b.x as i64 - a.x as i64;
+    let dy = b.y as i64 - a.y as i64;
+    let px = c as i64 * SUB + HALF;
+    let py = r as i64 * SUB + HALF;
     // Top-left rule: centres on an edge belong to the triangle only on a left edge
     // (running upwards) or a top edge (running exactly rightwards).
     let top_left = dy < 0 || (dy == 0 && dx > 0);
-    let e = dx * (py - a.y as i128) - dy * (px - a.x as i128) - (!top_left) as i128;
-    [e, -dy * sub, dx * sub]
+    let along = dx.checked_mul(py - a.y as i64)?;
+    let across = dy.checked_mul(px - a.x as i64)?;
+    let e = along.checked_sub(across)?.checked_sub((!top_left) as i64)?;
+    Some([e, -dy * SUB, dx * SUB])
 }
 
 #[cfg(test)]
