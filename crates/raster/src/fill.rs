@@ -29,7 +29,7 @@ impl Avx2 {
         None
     }
 
-    fn fill_opaque<const FLAT: bool, const TINT: bool>(
+    fn fill_opaque<const FLAT: bool, const TINT: bool, const IDS: bool>(
         self,
         _: &mut Band<'_>,
         _: &[ScreenVertex; 3],
@@ -51,7 +51,9 @@ pub(crate) struct Band<'a> {
     pub color: &'a mut [[u8; 4]],
     /// Window depth.
     pub depth: &'a mut [f32],
-    /// Part ids.
+    /// Part ids; empty in a frame without them (see `RenderSettings::part_ids`), where
+    /// the opaque parts' AVX2 fill writes none (the other fills lend themselves a
+    /// scratch band; the lines need the pipeline to lend them one).
     pub ids: &'a mut [u32],
     /// Depth of the nearest translucent part in front of the opaque ones (empty when
     /// there are no translucent parts).
@@ -183,12 +185,29 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
     tri: &[ScreenVertex; 3],
     paint: &Paint<'_>,
 ) {
+    let ids = !band.ids.is_empty();
     if !BLEND
         && !TEX
         && let Some(avx2) = Avx2::detect()
-        && avx2.fill_opaque::<FLAT, TINT>(band, tri, paint)
+        && match ids {
+            true => avx2.fill_opaque::<FLAT, TINT, true>(band, tri, paint),
+            false => avx2.fill_opaque::<FLAT, TINT, false>(band, tri, paint),
+        }
     {
         return;
+    }
+    if !ids && !band.color.is_empty() {
+        // A frame without part ids: the loops below write them all the same, to a
+        // scratch band of this thread's that nobody reads.
+        return SCRATCH_IDS.with_borrow_mut(|scratch| {
+            let len = band.color.len();
+            scratch.resize(scratch.len().max(len), NO_PART);
+            let mut band = Band {
+                ids: &mut scratch[..len],
+                ..band.reborrow()
+            };
+            fill::<TEX, FLAT, BLEND, TINT>(&mut band, tri, paint);
+        });
     }
     let limit = [band.y0 as i32, (band.y0 + band.rows) as i32 - 1];
     let Some(setup) = Setup::new(tri, band.width as u32, limit) else {
@@ -242,6 +261,12 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
             }
         }
     });
+}
+
+thread_local! {
+    /// A thread's scratch part ids for [`fill`]'s loops that always write them, in a
+    /// band of a frame without them ([`Band::ids`] empty): written, never read.
+    static SCRATCH_IDS: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// A set-up triangle's planes, in sample units from sample `(cols[0], rows[0])`:
@@ -788,11 +813,22 @@ mod tests {
     fn draw_band(
         tris: &[[ScreenVertex; 3]],
         paint: &Paint<'_>,
+        dims: (usize, usize, usize),
+    ) -> (Vec<[u8; 4]>, Vec<u32>, Vec<u32>) {
+        draw_band_ids(tris, paint, dims, true)
+    }
+
+    /// [`draw_band`], with part ids or without (an empty [`Band::ids`]).
+    fn draw_band_ids(
+        tris: &[[ScreenVertex; 3]],
+        paint: &Paint<'_>,
         (w, rows, y0): (usize, usize, usize),
+        with_ids: bool,
     ) -> (Vec<[u8; 4]>, Vec<u32>, Vec<u32>) {
         let mut color = vec![[9u8; 4]; w * rows];
         let mut depth = vec![0.9f32; w * rows];
-        let mut ids = vec![u32::MAX; w * rows];
+        let mut ids = vec![u32::MAX; if with_ids { w * rows } else { 0 }];
+        let mut tdepth = vec![1.0f32; w * rows];
         let mut band = Band {
             width: w,
             y0,
@@ -800,7 +836,7 @@ mod tests {
             color: &mut color,
             depth: &mut depth,
             ids: &mut ids,
-            tdepth: &mut [],
+            tdepth: &mut tdepth,
             pdepth: &mut [],
             pids: &mut [],
         };
@@ -812,6 +848,51 @@ mod tests {
             draw_triangle(&mut band, t, &paint);
         }
         (color, depth.iter().map(|d| d.to_bits()).collect(), ids)
+    }
+
+    /// A band without part ids (an empty [`Band::ids`], a frame drawn without them)
+    /// gets the same colour and depth bytes as one with them, whichever loop draws it:
+    /// the AVX2 fill that writes no ids, or the four-lane runs and blocks and the
+    /// blended fill, which write them to a scratch band.
+    #[test]
+    fn a_band_without_ids_gets_the_same_colour_and_depth() {
+        let mut bits = crate::xorshift32(0x1d5_0ff);
+        let mut next = || (bits() % 1_000_000) as f32 / 1_000_000.0;
+        let dims = (77usize, 32usize, 32usize);
+        let y0 = dims.2;
+        for round in 0..150 {
+            let tris: Vec<[ScreenVertex; 3]> = (0..30)
+                .map(|_| {
+                    let size = [5.0, 12.0, 40.0, 150.0][(next() * 4.0) as usize];
+                    let centre = (next() * 90.0 - 6.0, y0 as f32 + next() * 44.0 - 6.0);
+                    random_triangle(&mut next, size, centre)
+                })
+                .collect();
+            let mut paint = random_paint(&mut next, round);
+            if round % 5 == 4 {
+                paint.alpha = Some(0.4);
+            }
+            // Four lanes, four lanes by runs alone, and (where the CPU has it) AVX2.
+            for lanes in [4, 40, 8] {
+                let draw = |with_ids: bool| {
+                    #[cfg(target_arch = "x86_64")]
+                    span_avx2::NO_AVX2.set(lanes != 8);
+                    NO_BLOCKS.set(lanes == 40);
+                    let drawn = draw_band_ids(&tris, &paint, dims, with_ids);
+                    #[cfg(target_arch = "x86_64")]
+                    span_avx2::NO_AVX2.set(false);
+                    NO_BLOCKS.set(false);
+                    drawn
+                };
+                let (with, without) = (draw(true), draw(false));
+                assert!(with.2.iter().any(|&i| i != u32::MAX), "round {round}");
+                assert!(without.2.is_empty());
+                assert!(
+                    with.0 == without.0 && with.1 == without.1,
+                    "round {round}, {lanes} lanes"
+                );
+            }
+        }
     }
 
     /// The oracle for [`opaque_block`]: random triangles, small and large, across the

@@ -308,10 +308,12 @@ impl Rasterizer {
                         raster_band(band, index, &tris(part_tris..ntris));
                     }
                 };
-                if with_ids {
+                if with_ids || line_bins.is_empty() {
+                    // Without part ids and lines the fill writes no ids (or to its own
+                    // scratch).
                     draw(&mut band);
                 } else {
-                    // Without part ids the band's ids go to its worker's scratch, which
+                    // Without part ids the lines' ids go to the worker's scratch, which
                     // is never read (so never cleared) and stays in the cache.
                     SCRATCH_IDS.with_borrow_mut(|scratch| {
                         let len = band.color.len();
@@ -526,7 +528,7 @@ fn resize_frame(f: &mut Frame, width: u32, height: u32, with_phantoms: bool, wit
 
 thread_local! {
     /// A worker's scratch part ids for a band of a frame drawn without them
-    /// ([`RenderSettings::part_ids`]): written by the fill, never read.
+    /// ([`RenderSettings::part_ids`]) that has edge lines: written by the lines, never read.
     static SCRATCH_IDS: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 

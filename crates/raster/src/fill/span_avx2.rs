@@ -51,7 +51,7 @@ impl Avx2 {
     /// drawn) for a triangle whose edge functions are too large for [`RowEdges`],
     /// which the caller then draws by the four-lane loop.
     #[inline(always)]
-    pub(super) fn fill_opaque<const FLAT: bool, const TINT: bool>(
+    pub(super) fn fill_opaque<const FLAT: bool, const TINT: bool, const IDS: bool>(
         self,
         band: &mut Band<'_>,
         tri: &[ScreenVertex; 3],
@@ -68,7 +68,7 @@ impl Avx2 {
         {
             // SAFETY: `self` exists, so the CPU has AVX2 (`detect`).
             unsafe {
-                opaque_block8::<FLAT, TINT>(band, &setup, edges, (&lo, &hi), &look, paint.id)
+                opaque_block8::<FLAT, TINT, IDS>(band, &setup, edges, (&lo, &hi), &look, paint.id)
             };
             return true;
         }
@@ -83,7 +83,7 @@ impl Avx2 {
             id: paint.id,
         };
         // SAFETY: `self` exists, so the CPU has AVX2 (`detect`).
-        unsafe { opaque_rows8::<FLAT, TINT>(band, &edges, &t) };
+        unsafe { opaque_rows8::<FLAT, TINT, IDS>(band, &edges, &t) };
         true
     }
 
@@ -102,7 +102,7 @@ impl Avx2 {
     ) {
         let row = Row::new::<FLAT>(p, look);
         // SAFETY: `self` exists, so the CPU has AVX2 (`detect`).
-        unsafe { opaque_span8::<FLAT, TINT>(depth, color, ids, &row, kx, id) }
+        unsafe { opaque_span8::<FLAT, TINT, true>(depth, color, ids, &row, kx, id) }
     }
 }
 
@@ -124,7 +124,7 @@ struct Triangle<'a> {
 /// loop without branches, so that their divisions overlap instead of each row's
 /// waiting for the end of the row before it.
 #[target_feature(enable = "avx2")]
-fn opaque_rows8<const FLAT: bool, const TINT: bool>(
+fn opaque_rows8<const FLAT: bool, const TINT: bool, const IDS: bool>(
     band: &mut Band<'_>,
     edges: &RowEdges,
     t: &Triangle<'_>,
@@ -147,12 +147,13 @@ fn opaque_rows8<const FLAT: bool, const TINT: bool>(
             let row = Row::new::<FLAT>(&RowPlanes::at(lo, hi, (r - r0) as f32), &t.look);
             let a = (r as usize - band.y0) * band.width + first as usize;
             let n = (last - first + 1) as usize;
-            let run = (
-                &mut band.depth[a..a + n],
-                &mut band.color[a..a + n],
-                &mut band.ids[a..a + n],
-            );
-            opaque_span8::<FLAT, TINT>(run.0, run.1, run.2, &row, (first - c0) as f32, t.id);
+            let ids: &mut [u32] = if IDS {
+                &mut band.ids[a..a + n]
+            } else {
+                &mut []
+            };
+            let (depth, color) = (&mut band.depth[a..a + n], &mut band.color[a..a + n]);
+            opaque_span8::<FLAT, TINT, IDS>(depth, color, ids, &row, (first - c0) as f32, t.id);
         }
         r += n as i32;
     }
@@ -270,11 +271,11 @@ impl Row {
     }
 }
 
-/// The run `depth`, `color`, `ids` (of equal length), starting `kx` columns right of
-/// the row's origin: each sample whose depth is below the buffer's gets its depth,
-/// colour and `id`.
+/// The run `depth`, `color`, `ids` (of equal length; `ids` empty unless `IDS`),
+/// starting `kx` columns right of the row's origin: each sample whose depth is below
+/// the buffer's gets its depth, colour and (where `IDS`) `id`.
 #[target_feature(enable = "avx2")]
-fn opaque_span8<const FLAT: bool, const TINT: bool>(
+fn opaque_span8<const FLAT: bool, const TINT: bool, const IDS: bool>(
     depth: &mut [f32],
     color: &mut [[u8; 4]],
     ids: &mut [u32],
@@ -300,7 +301,7 @@ fn opaque_span8<const FLAT: bool, const TINT: bool>(
             } else {
                 words(colors::<TINT>(row, k))
             };
-            store8(
+            store8::<IDS>(
                 (&mut *depth, &mut *color, &mut *ids),
                 j,
                 mask,
@@ -319,7 +320,7 @@ fn opaque_span8<const FLAT: bool, const TINT: bool>(
 /// are whole numbers below 2^24, exact in `f32`, so lane `l` holds exactly what the
 /// four-lane fill reaches in its own steps; the planes are those of [`RowPlanes::at`].
 #[target_feature(enable = "avx2")]
-fn opaque_block8<const FLAT: bool, const TINT: bool>(
+fn opaque_block8<const FLAT: bool, const TINT: bool, const IDS: bool>(
     band: &mut Band<'_>,
     setup: &Setup,
     edges: [[f32; 3]; 3],
@@ -352,7 +353,7 @@ fn opaque_block8<const FLAT: bool, const TINT: bool>(
                     words(colors::<TINT>(&row, lanes))
                 };
                 let buffers = (&mut *band.depth, &mut *band.color, &mut *band.ids);
-                store8(buffers, first, mask, &lanes_of(z), &px, id);
+                store8::<IDS>(buffers, first, mask, &lanes_of(z), &px, id);
             }
         }
         if r < r1 {
@@ -435,10 +436,11 @@ fn words(v: __m256i) -> [u32; 8] {
     lanes_of(_mm256_castsi256_ps(v)).map(f32::to_bits)
 }
 
-/// Writes the lanes of `mask` (bit `l` for lane `l`) from `at`: depth, colour, id.
+/// Writes the lanes of `mask` (bit `l` for lane `l`) from `at`: depth, colour, and
+/// where `IDS`, the id (a frame without part ids has none to write).
 /// Plain code on arrays (no intrinsics), so that it is always inlined.
 #[inline(always)]
-fn store8(
+fn store8<const IDS: bool>(
     (depth, color, ids): (&mut [f32], &mut [[u8; 4]], &mut [u32]),
     at: usize,
     mask: u32,
@@ -451,13 +453,17 @@ fn store8(
         for (c, &w) in color[at..at + 8].iter_mut().zip(px) {
             *c = w.to_le_bytes();
         }
-        ids[at..at + 8].fill(id);
+        if IDS {
+            ids[at..at + 8].fill(id);
+        }
     } else {
         for l in 0..8 {
             if mask & (1 << l) != 0 {
                 depth[at + l] = z[l];
                 color[at + l] = px[l].to_le_bytes();
-                ids[at + l] = id;
+                if IDS {
+                    ids[at + l] = id;
+                }
             }
         }
     }
