@@ -287,11 +287,12 @@ fn opaque_span8<const FLAT: bool, const TINT: bool, const IDS: bool>(
     let lanes = _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
     let (z0, dz) = (s(row.z[0]), s(row.z[1]));
     let n = depth.len();
+    // Column offsets: `kx + j` and the lane are whole numbers below 2^24, so their
+    // sums are exact and lane `4 + l` here is exactly lane `l` of the four-lane loop's
+    // next step.
+    let mut k = add(s(kx), lanes);
     let mut j = 0;
     while j < n {
-        // Column offsets: `kx + j` and the lane are whole numbers below 2^24, so lane
-        // `4 + l` here is exactly lane `l` of the four-lane loop's next step.
-        let k = add(s(kx + j as f32), lanes);
         let z = add(z0, mul(dz, k));
         // Lanes past the run are -∞: they fail the test.
         let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(z, load8(depth, j))) as u32;
@@ -311,6 +312,7 @@ fn opaque_span8<const FLAT: bool, const TINT: bool, const IDS: bool>(
             );
         }
         j += 8;
+        k = add(k, s(8.0));
     }
 }
 
@@ -376,16 +378,14 @@ fn colors<const TINT: bool>(row: &Row, k: __m256) -> __m256i {
     }
     let channel =
         |plane: [f32; 2], w: __m256| biased(mul(add(s(plane[0]), mul(s(plane[1]), k)), w));
-    let low = _mm256_set1_epi32(0xff);
-    let r = _mm256_and_si256(channel(row.r, w[0]), low);
-    let g = _mm256_and_si256(channel(row.g, w[1]), low);
-    let b = _mm256_and_si256(channel(row.b, w[2]), low);
-    let rg = _mm256_or_si256(r, _mm256_slli_epi32::<8>(g));
-    let ba = _mm256_or_si256(
-        _mm256_slli_epi32::<16>(b),
-        _mm256_set1_epi32(0xff00_0000_u32 as i32),
-    );
-    _mm256_or_si256(rg, ba)
+    // A biased channel's bits are 0x4b00_00nn (the byte `nn` in the low mantissa
+    // bits, the rest of the mantissa 0), so shifting green and blue into place drops
+    // their exponent bits, and alpha's 0xff covers red's.
+    let r = channel(row.r, w[0]);
+    let g = _mm256_slli_epi32::<8>(channel(row.g, w[1]));
+    let b = _mm256_slli_epi32::<16>(channel(row.b, w[2]));
+    let ra = _mm256_or_si256(r, _mm256_set1_epi32(0xff00_0000_u32 as i32));
+    _mm256_or_si256(ra, _mm256_or_si256(g, b))
 }
 
 /// The bits of `clamp(c, 0, 1) · 255 + 2^23` per lane ([`super::biased4`]).
