@@ -697,11 +697,19 @@ impl Coarse {
 /// most `cap`. Each sample's depth is taken from the run's first (no chain of sums).
 /// The counter is an `i32`, whose conversion to `f64` is cheaper than `usize`'s and
 /// the same (a run is shorter than 2^31 samples).
+///
+/// The `min`s are comparisons, which the compiler does without `f32::min`'s tests for
+/// NaN, and give its results: a NaN `cap` is taken as `∞` (`b.min(NaN)` is `b`), a NaN
+/// bound `b` then gives `cap` as `b.min(cap)` does, and no sample is NaN (each is 1 or
+/// a comparison's lesser number).
 #[inline]
 fn lower_run(run: &mut [f32], z0: f64, ddx: f64, pad: f32, cap: f32) {
+    let cap = if cap.is_nan() { f32::INFINITY } else { cap };
     for (k, d) in (0i32..).zip(run.iter_mut()) {
         let z = z0 + ddx * f64::from(k);
-        *d = d.min((z as f32 + pad).min(cap));
+        let b = z as f32 + pad;
+        let b = if b < cap { b } else { cap };
+        *d = if b < *d { b } else { *d };
     }
 }
 
@@ -1368,6 +1376,62 @@ mod tests {
     use super::*;
     use konstrukt_math::Transform;
     use konstrukt_mesh::StandardPart;
+
+    /// `lower_run`'s comparisons against `f32::min` on runs with NaN, infinite and
+    /// ordinary bounds and caps.
+    #[test]
+    fn lowering_a_run_by_comparisons_is_lowering_it_by_min() {
+        let odd = [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            0.25,
+            0.5,
+            0.75,
+            2.0,
+        ];
+        let mut next = crate::xorshift32(0x2545_f491);
+        let mut compared = 0;
+        for round in 0..4000 {
+            let pick = |r: u32| odd[r as usize % odd.len()];
+            let unit = |r: u32| r as f32 / u32::MAX as f32;
+            let z0 = if round % 5 == 0 {
+                pick(next()) as f64
+            } else {
+                unit(next()) as f64
+            };
+            let ddx = if round % 7 == 0 {
+                pick(next()) as f64
+            } else {
+                (unit(next()) - 0.5) as f64 * 0.1
+            };
+            let pad = if round % 11 == 0 {
+                pick(next())
+            } else {
+                unit(next()) * 1e-3
+            };
+            let cap = if round % 3 == 0 {
+                pick(next())
+            } else {
+                unit(next())
+            };
+            let start: Vec<f32> = (0..1 + next() % 9).map(|_| unit(next())).collect();
+            let mut got = start.clone();
+            lower_run(&mut got, z0, ddx, pad, cap);
+            let want: Vec<f32> = (0i32..)
+                .zip(&start)
+                .map(|(k, d)| d.min(((z0 + ddx * f64::from(k)) as f32 + pad).min(cap)))
+                .collect();
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(
+                bits(&got),
+                bits(&want),
+                "z0 {z0} ddx {ddx} pad {pad} cap {cap}"
+            );
+            compared += got.len();
+        }
+        assert!(compared > 10_000);
+    }
 
     #[test]
     fn largest_triangles_are_the_largest_opaque_ones() {
