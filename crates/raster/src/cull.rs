@@ -382,13 +382,17 @@ impl PaddedFaces {
     }
 
     /// The largest over the planes of each one's padded depth at the point
-    /// `at(a, b)` gives for its slopes, and at least `near`.
+    /// `at(a, b)` gives for its slopes, and at least `near`. By comparisons, which give
+    /// `f64::max`'s results without its tests for NaN while `near` is a number (as
+    /// [`Coarse::hides`] makes sure): a NaN depth is passed over, as `max` passes it.
     #[inline]
     fn max_at(&self, at: impl Fn(f64, f64) -> (f64, f64)) -> f64 {
+        debug_assert!(!self.near.is_nan());
         let mut z = self.near;
         for &[c, a, b] in &self.planes[..self.len] {
             let (x, y) = at(a, b);
-            z = z.max(c + a * x + b * y);
+            let d = c + a * x + b * y;
+            z = if d > z { d } else { z };
         }
         z
     }
@@ -461,15 +465,19 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32, eye: Option
                 front = false; // 0·∞ from a `w` too small to invert: not tested
                 continue;
             }
+            // No NaN here (tested above): comparisons give `min`'s and `max`'s results
+            // without their tests for NaN.
+            let less = |a: f32, b: f32| if b < a { b } else { a };
+            let more = |a: f32, b: f32| if b > a { b } else { a };
             sb.min = [
-                sb.min[0].min(px.min_element()),
-                sb.min[1].min(py.min_element()),
+                less(sb.min[0], px.min_element()),
+                less(sb.min[1], py.min_element()),
             ];
             sb.max = [
-                sb.max[0].max(px.max_element()),
-                sb.max[1].max(py.max_element()),
+                more(sb.max[0], px.max_element()),
+                more(sb.max[1], py.max_element()),
             ];
-            sb.near = sb.near.min(pz.min_element());
+            sb.near = less(sb.near, pz.min_element());
             for k in 0..4 {
                 sb.corners[4 * h + k] = [px[k], py[k], pz[k]];
             }
