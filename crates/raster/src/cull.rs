@@ -304,11 +304,12 @@ impl FrontFaces {
             let (dx1, dy1, dz1) = (q[1][0] - q[0][0], q[1][1] - q[0][1], q[1][2] - q[0][2]);
             let (dx2, dy2, dz2) = (q[2][0] - q[0][0], q[2][1] - q[0][1], q[2][2] - q[0][2]);
             let det = dx1 * dy2 - dx2 * dy1;
-            // The triangle's least height: twice its area over its longest side.
+            // The triangle's least height: twice its area over its longest side (the
+            // largest square by comparisons, which pass over a NaN as `f64::max` does).
             let longest = [(dx1, dy1), (dx2, dy2), (dx1 - dx2, dy1 - dy2)]
                 .map(|(x, y)| x * x + y * y)
                 .into_iter()
-                .fold(0.0, f64::max)
+                .fold(0.0, |m, s| if s > m { s } else { m })
                 .sqrt();
             let width = det.abs() / longest;
             // Narrow on screen (nearly edge-on): left out.
