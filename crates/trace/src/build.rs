@@ -14,7 +14,7 @@
 //! build are kept for the next ([`Scratch`]).
 
 use crate::convert::FlatBuffers;
-use konstrukt_math::glam::Vec3A;
+use konstrukt_math::glam::{DVec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
@@ -30,8 +30,12 @@ use std::sync::Mutex;
 pub(crate) const MIN_PART: usize = 16_384;
 /// At most `2^MAX_SPLITS` parts: four keep two cores busy while one part finishes.
 const MAX_SPLITS: u32 = 2;
-/// From this many triangles the split's keys and centres are computed in parallel.
-const PAR_SPLIT: usize = 1 << 18;
+/// From this many triangles the split's keys and centres are computed in parallel (in
+/// tasks of at least [`PAR_SPLIT_TASK`]): the first split is otherwise a serial phase
+/// of the build, with one core idle.
+const PAR_SPLIT: usize = 1 << 16;
+/// The fewest triangles a task of the split's parallel passes takes.
+const PAR_SPLIT_TASK: usize = 16_384;
 /// At most this many sets of buffers are kept for later builds (one for each build
 /// running at the same time, as the scene's parts are built).
 const MAX_KEPT: usize = 16;
@@ -187,6 +191,7 @@ fn split<'a>(
     let centre = |i: &u32| boxes[*i as usize].center();
     let centres = if ids.len() >= PAR_SPLIT {
         ids.par_iter()
+            .with_min_len(PAR_SPLIT_TASK)
             .fold(Aabb::empty, |mut a, i| *a.extend(centre(i)))
             .reduce(Aabb::empty, |a, b| a.union(&b))
     } else {
@@ -204,14 +209,23 @@ fn split<'a>(
         *k = (u64::from(ordered_bits(b.min[axis] + b.max[axis])) << 32) | u64::from(i);
     };
     if ids.len() >= PAR_SPLIT {
-        keys.par_iter_mut().zip(&*ids).for_each(key);
+        keys.par_iter_mut()
+            .zip(&*ids)
+            .with_min_len(PAR_SPLIT_TASK)
+            .for_each(key);
     } else {
         keys.iter_mut().zip(&*ids).for_each(key);
     }
     let mid = ids.len() / 2;
     keys.select_nth_unstable(mid);
-    for (id, key) in ids.iter_mut().zip(&*keys) {
-        *id = *key as u32;
+    let id = |(id, key): (&mut u32, &u64)| *id = *key as u32;
+    if ids.len() >= PAR_SPLIT {
+        ids.par_iter_mut()
+            .zip(&*keys)
+            .with_min_len(PAR_SPLIT_TASK)
+            .for_each(id);
+    } else {
+        ids.iter_mut().zip(&*keys).for_each(id);
     }
     let (left, right) = ids.split_at_mut(mid);
     let (left_keys, right_keys) = keys.split_at_mut(mid);
@@ -377,12 +391,7 @@ fn morton_order(ps: &mut PartScratch) {
     }
     let scale = 1.0 / total.diagonal().as_dvec3();
     let offset = -total.min.as_dvec3() * scale;
-    ps.sorted.clear();
-    ps.sorted
-        .extend(ps.boxes.iter().enumerate().map(|(i, b)| Morton {
-            code: morton_encode_u64_unorm(b.center().as_dvec3() * scale + offset),
-            index: i as u64,
-        }));
+    morton_codes(&ps.boxes, scale, offset, &mut ps.sorted);
     // Up to `HASHED` codes the test for equal ones is cheaper than a radix sort done
     // for nothing (models have equal codes); beyond, its table no longer fits in the
     // cache, and the sorted codes are looked at instead.
@@ -401,6 +410,108 @@ fn morton_order(ps: &mut PartScratch) {
         std::mem::swap(&mut ps.sorted, &mut ps.first);
         ps.sorted.par_sort_unstable_by_key(|m| m.code);
     }
+}
+
+/// The Morton codes of `boxes`' centres, scaled as obvhs scales them (`centre * scale
+/// + offset` in `f64`), each with its position, into `out`; in AVX2 vectors where the
+/// CPU has it ([`morton_code_avx2`], the same codes).
+fn morton_codes(boxes: &[Aabb], scale: DVec3, offset: DVec3, out: &mut Vec<Morton>) {
+    out.clear();
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx2) = crate::kernel::Avx2::detect() {
+        // SAFETY: the proof exists, so the CPU has AVX2.
+        unsafe { morton_codes_avx2(avx2, boxes, scale, offset, out) };
+        return;
+    }
+    out.extend(boxes.iter().enumerate().map(|(i, b)| Morton {
+        code: morton_code(b, scale, offset),
+        index: i as u64,
+    }));
+}
+
+/// obvhs's code of one box's centre (`morton_encode_u64_unorm`).
+#[inline(always)]
+fn morton_code(b: &Aabb, scale: DVec3, offset: DVec3) -> u64 {
+    morton_encode_u64_unorm(b.center().as_dvec3() * scale + offset)
+}
+
+/// [`morton_codes`] compiled for AVX2.
+///
+/// # Safety
+///
+/// The CPU must have AVX2; holding `proof` means it does.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn morton_codes_avx2(
+    proof: crate::kernel::Avx2,
+    boxes: &[Aabb],
+    scale: DVec3,
+    offset: DVec3,
+    out: &mut Vec<Morton>,
+) {
+    use std::arch::x86_64::_mm256_setr_pd;
+    let _ = proof;
+    let (scale, offset) = (
+        _mm256_setr_pd(scale.x, scale.y, scale.z, 0.0),
+        _mm256_setr_pd(offset.x, offset.y, offset.z, 0.0),
+    );
+    out.reserve(boxes.len());
+    for (i, b) in boxes.iter().enumerate() {
+        out.push(Morton {
+            code: morton_code_avx2(b, scale, offset),
+            index: i as u64,
+        });
+    }
+}
+
+/// [`morton_code`] with the axes in the lanes of one vector (`scale` and `offset` as
+/// `x, y, z, 0`): the centre in `f32`, the
+/// scaling in `f64` (a multiplication, then an addition, as `DVec3` does them),
+/// `as u32`'s saturation (NaN and negatives to 0, at most `u32::MAX`, truncated) and
+/// obvhs's `& 0x1fffff` as exact `f64` arithmetic on integers, then obvhs's spreading
+/// of the 21 bits with its masks, all three axes at once.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn morton_code_avx2(
+    b: &Aabb,
+    scale: std::arch::x86_64::__m256d,
+    offset: std::arch::x86_64::__m256d,
+) -> u64 {
+    use std::arch::x86_64::*;
+    let centre = _mm_mul_ps(_mm_add_ps(b.max.into(), b.min.into()), _mm_set1_ps(0.5));
+    let p = _mm256_add_pd(_mm256_mul_pd(_mm256_cvtps_pd(centre), scale), offset);
+    let p = _mm256_mul_pd(p, _mm256_set1_pd(f64::from(1u32 << 21)));
+    // `as u32`: `max` gives its second operand for NaN.
+    let p = _mm256_min_pd(
+        _mm256_max_pd(p, _mm256_setzero_pd()),
+        _mm256_set1_pd(f64::from(u32::MAX)),
+    );
+    let t = _mm256_round_pd::<{ _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC }>(p);
+    // `& 0x1fffff` of an integer below 2^32: its remainder by 2^21, exact in `f64`.
+    let period = _mm256_set1_pd(f64::from(1u32 << 21));
+    let high = _mm256_floor_pd(_mm256_mul_pd(
+        t,
+        _mm256_set1_pd(1.0 / f64::from(1u32 << 21)),
+    ));
+    let low = _mm256_sub_pd(t, _mm256_mul_pd(high, period));
+    let mut x = _mm256_cvtepu32_epi64(_mm256_cvttpd_epi32(low));
+    let spread = |x: __m256i, shift: __m128i, mask: u64| {
+        _mm256_and_si256(
+            _mm256_or_si256(x, _mm256_sll_epi64(x, shift)),
+            _mm256_set1_epi64x(mask as i64),
+        )
+    };
+    x = spread(x, _mm_cvtsi32_si128(32), 0x1f00000000ffff);
+    x = spread(x, _mm_cvtsi32_si128(16), 0x1f0000ff0000ff);
+    x = spread(x, _mm_cvtsi32_si128(8), 0x100f00f00f00f00f);
+    x = spread(x, _mm_cvtsi32_si128(4), 0x10c30c30c30c30c3);
+    x = spread(x, _mm_cvtsi32_si128(2), 0x1249249249249249);
+    // x | y << 1 | z << 2.
+    let x = _mm256_sllv_epi64(x, _mm256_setr_epi64x(0, 1, 2, 0));
+    let (lo, hi) = (_mm256_castsi256_si128(x), _mm256_extracti128_si256::<1>(x));
+    let xy = _mm_or_si128(lo, _mm_unpackhi_epi64(lo, lo));
+    _mm_cvtsi128_si64(_mm_or_si128(xy, hi)) as u64
 }
 
 /// From this many primitives obvhs's PLOC starts in parallel (`min_parallel`).
@@ -657,6 +768,74 @@ mod tests {
                 equal,
                 "{n} codes under {mask:x}"
             );
+        }
+    }
+
+    /// Oracle: obvhs's `morton_encode_u64_unorm`, on centres inside the unit box, on
+    /// its faces and corners (2^21, which obvhs's mask makes 0), just outside, far
+    /// outside (past 2^32, saturated), negative, and NaN (from an infinite scale).
+    #[test]
+    fn morton_codes_are_obvhs_codes() {
+        let mut s = 31u32;
+        let mut rnd = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s as f32 / u32::MAX as f32
+        };
+        let mut boxes = Vec::new();
+        for _ in 0..20_000 {
+            let c = Vec3::new(rnd(), rnd(), rnd()) * 1.2 - 0.1;
+            let d = Vec3::new(rnd(), rnd(), rnd()) * 0.01;
+            boxes.push(Aabb::new((c - d).into(), (c + d).into()));
+        }
+        for c in [
+            0.0f32,
+            1.0,
+            1.0 + f32::EPSILON,
+            0.5,
+            -1e-9,
+            1e-9,
+            3e3,
+            -3e3,
+            1e12,
+        ] {
+            let p = Vec3A::new(c, 1.0 - c, c * 0.5);
+            boxes.push(Aabb::new(p, p));
+        }
+        let scales = [
+            (DVec3::ONE, DVec3::ZERO),
+            (DVec3::new(0.1, 2.0, 1.0), DVec3::new(0.05, -0.5, 0.0)),
+            (DVec3::splat(1e-7), DVec3::splat(0.5)),
+            (
+                DVec3::new(f64::INFINITY, 1.0, 1.0),
+                DVec3::new(f64::NEG_INFINITY, 0.0, 0.0),
+            ),
+        ];
+        for (scale, offset) in scales {
+            let want: Vec<u64> = boxes
+                .iter()
+                .map(|b| morton_code(b, scale, offset))
+                .collect();
+            let mut got = Vec::new();
+            morton_codes(&boxes, scale, offset, &mut got);
+            assert_eq!(got.len(), boxes.len());
+            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!((g.code, g.index), (*w, i as u64), "box {i}: {:?}", boxes[i]);
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx2) = crate::kernel::Avx2::detect() {
+            // The vector form itself (which `morton_codes` takes on such a CPU).
+            let (scale, offset) = scales[1];
+            let mut got = Vec::new();
+            // SAFETY: the proof exists.
+            unsafe { morton_codes_avx2(avx2, &boxes, scale, offset, &mut got) };
+            let want: Vec<u64> = boxes
+                .iter()
+                .map(|b| morton_code(b, scale, offset))
+                .collect();
+            assert_eq!(got.iter().map(|m| m.code).collect::<Vec<_>>(), want);
         }
     }
 
