@@ -55,14 +55,33 @@ fn triangle_of(mesh: &Mesh, &[a, b, c]: &[u32; 3]) -> RtTri {
     RtTri::new(p(a), p(b), p(c))
 }
 
+/// The message of the assertion on the mesh a BVH is built over.
+const INCONSISTENT: &str = "mesh indices and attributes must agree";
+
 /// The CWBVH of a mesh with triangles (at least one) built in `scratch`'s buffers:
-/// in parts (`build.rs`), without the octant ordering of children.
+/// in parts (`build.rs`), without the octant ordering of children. Asserts that the
+/// mesh is consistent; the check runs beside the boxes' pass (alone, a serial pass
+/// over every index and vertex, about a fiftieth of a build, with the other core
+/// idle), and the boxes read the corners through `get`, so that an index out of range
+/// reaches the assertion.
 fn cwbvh_in(mesh: &Mesh, params: &BvhBuildParams, leaf: u32, scratch: &mut Scratch) -> CwBvh {
-    mesh.indices
-        .par_iter()
-        .with_min_len(PAR_MIN)
-        .map(|t| triangle_of(mesh, t).aabb())
-        .collect_into_vec(&mut scratch.boxes);
+    let corner = |i: u32| {
+        mesh.positions
+            .get(i as usize)
+            .copied()
+            .unwrap_or(Vec3::ZERO)
+    };
+    let (consistent, ()) = rayon::join(
+        || mesh.is_consistent(),
+        || {
+            mesh.indices
+                .par_iter()
+                .with_min_len(PAR_MIN)
+                .map(|&[a, b, c]| RtTri::new(corner(a), corner(b), corner(c)).aabb())
+                .collect_into_vec(&mut scratch.boxes)
+        },
+    );
+    assert!(consistent, "{INCONSISTENT}");
     scratch.build_cwbvh(params, leaf)
 }
 
@@ -74,15 +93,12 @@ impl MeshBvh {
 
     /// Builds with explicit obvhs settings (for benchmarks of the presets).
     pub fn build_with(mesh: Arc<Mesh>, params: BvhBuildParams) -> Self {
-        assert!(
-            mesh.is_consistent(),
-            "mesh indices and attributes must agree"
-        );
         let translucent_faces = mesh
             .face_colors
             .iter()
             .any(|p| matches!(p, Paint::Fixed(c) if c.alpha < 1.0));
         if mesh.indices.is_empty() {
+            assert!(mesh.is_consistent(), "{INCONSISTENT}");
             return Self {
                 bvh: CwBvh::default(),
                 tris: Vec::new(),
@@ -107,6 +123,7 @@ impl MeshBvh {
             scratch.give_back();
             bvh
         } else {
+            assert!(mesh.is_consistent(), "{INCONSISTENT}");
             // obvhs's `build_cwbvh`, children ordered for the baseline kernel's octant
             // traversal.
             let input: Vec<RtTri> = mesh.indices.iter().map(tri).collect();
@@ -389,6 +406,25 @@ mod tests {
 
     fn ray(o: Vec3, d: Vec3) -> Ray {
         Ray::new(o.into(), d.into(), 0.0, f32::INFINITY)
+    }
+
+    /// An index out of range, or a vertex that is not finite, is caught by the
+    /// assertion (the boxes' pass beside it does not stop on the index first).
+    #[test]
+    #[should_panic(expected = "mesh indices and attributes must agree")]
+    fn an_index_out_of_range_is_refused() {
+        let mut mesh = StandardPart::Sphere.generate();
+        let n = mesh.positions.len() as u32;
+        mesh.indices[7] = [0, n + 5, 1];
+        let _ = MeshBvh::build(Arc::new(mesh));
+    }
+
+    #[test]
+    #[should_panic(expected = "mesh indices and attributes must agree")]
+    fn a_vertex_at_infinity_is_refused() {
+        let mut mesh = StandardPart::Sphere.generate();
+        mesh.positions[3].x = f32::INFINITY;
+        let _ = MeshBvh::build(Arc::new(mesh));
     }
 
     #[test]
