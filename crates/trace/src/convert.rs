@@ -10,9 +10,8 @@
 //! are scattered in memory: on the benchmark meshes it took as long as the PLOC build
 //! itself, on one core. Here the tree is first laid out in depth-first order (a node's
 //! left child follows it, its subtree is a run of positions), so the cost table is one
-//! backward sweep with the costs on a stack, the choices kept are one byte per budget,
-//! and the emission walks memory almost in order. Where the CPU has AVX2 each node's
-//! costs are found in 8-wide vectors, all budgets at once ([`decide_avx2`]).
+//! backward sweep with the costs on a stack, the choices kept are 3 bytes per budget,
+//! and the emission walks memory almost in order.
 
 use crate::build::Tree;
 use konstrukt_math::glam::{UVec3, Vec3A};
@@ -31,9 +30,8 @@ const LEAF: u32 = 1 << 31;
 /// An unset child index in [`Choice`].
 const INVALID: u8 = u8::MAX;
 
-/// What the cost model chose for a node given a budget of `i + 1` wide-node slots
-/// (decoded from its byte in [`Choices`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// What the cost model chose for a node given a budget of `i + 1` wide-node slots.
+#[derive(Clone, Copy, Default)]
 struct Choice {
     kind: Kind,
     /// The budgets passed to the left and right child where the node distributes.
@@ -41,47 +39,12 @@ struct Choice {
     right: u8,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[repr(u8)]
+#[derive(Clone, Copy, Default, PartialEq, Eq)]
 enum Kind {
-    Leaf = 0,
-    Internal = 1,
-    Distribute = 2,
-}
-
-/// A node's choices, one byte for each budget `i + 1` (byte 7 repeats byte 6): the
-/// kind in bits 0–1, the left child's budget of the split in bits 2–4 (7 for
-/// [`INVALID`]), and in bits 5–7 the budget `w` whose split the choice takes. Budget
-/// 0's choice (kind leaf or internal) has `w = 0` and the split `(left, 6 - left)`; a
-/// larger budget either keeps the choice of the one below (the same byte) or
-/// distributes with the best split of its own budget `w`, `(left, w - 1 - left)`. A
-/// leaf of the binary tree has all bytes 0 (its splits are never read).
-type Choices = [u8; 8];
-
-/// The byte of a choice of kind `kind` taking budget `w`'s split with `left` for the
-/// left child (see [`Choices`]).
-#[inline(always)]
-fn encode(kind: Kind, left: u8, w: u8) -> u8 {
-    kind as u8 | (left & 7) << 2 | w << 5
-}
-
-/// The choice a byte of [`Choices`] stands for.
-#[inline(always)]
-fn decode(byte: u8) -> Choice {
-    let kind = match byte & 3 {
-        0 => Kind::Leaf,
-        1 => Kind::Internal,
-        _ => Kind::Distribute,
-    };
-    let (left, w) = ((byte >> 2) & 7, byte >> 5);
-    let (left, right) = if left == 7 {
-        (INVALID, INVALID)
-    } else if kind == Kind::Distribute {
-        (left, w.wrapping_sub(1).wrapping_sub(left))
-    } else {
-        (left, 6 - left)
-    };
-    Choice { kind, left, right }
+    Leaf,
+    Internal,
+    #[default]
+    Distribute,
 }
 
 /// The buffers of a [`Flat`], kept between builds (see [`crate::build::Scratch`]).
@@ -89,7 +52,7 @@ fn decode(byte: u8) -> Choice {
 pub(crate) struct FlatBuffers {
     aabbs: Vec<Aabb>,
     links: Vec<u32>,
-    choices: Vec<Choices>,
+    choices: Vec<[Choice; 7]>,
 }
 
 /// The binary tree in depth-first order: node `p`'s left child is `p + 1`, and a
@@ -100,7 +63,7 @@ struct Flat<'a> {
     /// For an inner node the position of its right child; for a leaf `LEAF` with its
     /// primitive index.
     links: &'a [u32],
-    choices: &'a [Choices],
+    choices: &'a [[Choice; 7]],
 }
 
 /// One subtree's share of a [`Flat`]: its runs of positions and of choices, and the
@@ -108,65 +71,29 @@ struct Flat<'a> {
 struct Span<'a> {
     aabbs: &'a mut [Aabb],
     links: &'a mut [u32],
-    choices: &'a mut [Choices],
+    choices: &'a mut [[Choice; 7]],
     base: u32,
 }
 
-/// A finished subtree's costs for each budget `i + 1` (`cost[7]` repeats `cost[6]`, so
-/// that the eight load as one vector) and its number of primitives.
-#[derive(Clone, Copy, Debug)]
-#[repr(C)]
-struct Costs {
-    cost: [f32; 8],
-    prims: u32,
-}
-
-impl Costs {
-    /// The first seven costs, one for each budget.
-    #[inline(always)]
-    fn budgets(&self) -> &[f32; 7] {
-        self.cost.first_chunk().expect("eight costs")
-    }
-}
-
-/// How [`decide`]'s work is done: one budget at a time, or in AVX2 vectors (the same
-/// costs and choices, bit for bit).
-#[derive(Clone, Copy, Debug)]
-pub(crate) enum Form {
-    /// Plain Rust, on any CPU.
-    Scalar,
-    /// [`decide_avx2`]; the value is the proof that the CPU has AVX2.
-    #[cfg(target_arch = "x86_64")]
-    Avx2(crate::kernel::Avx2),
-}
-
-impl Form {
-    /// The fastest form this CPU runs.
-    pub(crate) fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        if let Some(avx2) = crate::kernel::Avx2::detect() {
-            return Form::Avx2(avx2);
-        }
-        Form::Scalar
-    }
-}
+/// A finished subtree's costs for each budget and its number of primitives.
+type Costs = ([f32; 7], u32);
 
 impl<'a> Flat<'a> {
     /// Lays out `tree` (of `nodes` binary nodes) in `bufs` and fills in the cost
     /// model's choices; the parts of a split tree in parallel.
-    fn new(tree: &Tree, nodes: usize, model: Model, bufs: &'a mut FlatBuffers) -> Self {
+    fn new(tree: &Tree, nodes: usize, max_prims_per_leaf: u32, bufs: &'a mut FlatBuffers) -> Self {
         // `fill` writes every position (`lay_out` checks that it reaches each node
         // once), so what an earlier build left in kept buffers is never read.
         bufs.aabbs.resize(nodes, Aabb::empty());
         bufs.links.resize(nodes, 0);
-        bufs.choices.resize(nodes, [0; 8]);
+        bufs.choices.resize(nodes, [Choice::default(); 7]);
         let span = Span {
             aabbs: &mut bufs.aabbs,
             links: &mut bufs.links,
             choices: &mut bufs.choices,
             base: 0,
         };
-        fill(tree, span, model);
+        fill(tree, span, max_prims_per_leaf);
         Self {
             aabbs: &bufs.aabbs,
             links: &bufs.links,
@@ -191,11 +118,17 @@ impl<'a> Flat<'a> {
 }
 
 /// Lays out and chooses for `tree` in `span`; returns the tree's costs.
-fn fill(tree: &Tree, span: Span<'_>, model: Model) -> Costs {
+fn fill(tree: &Tree, span: Span<'_>, max_prims_per_leaf: u32) -> Costs {
     match tree {
         Tree::Part(bvh2) => {
             lay_out(bvh2, span.aabbs, span.links, span.base);
-            choose_split(span.aabbs, span.links, span.choices, span.base, model)
+            choose_split(
+                span.aabbs,
+                span.links,
+                span.choices,
+                span.base,
+                max_prims_per_leaf,
+            )
         }
         Tree::Split(aabb, left, right) => {
             let Span {
@@ -222,7 +155,7 @@ fn fill(tree: &Tree, span: Span<'_>, model: Model) -> Costs {
                         choices: l_choices,
                         base: base + 1,
                     };
-                    fill(left, span, model)
+                    fill(left, span, max_prims_per_leaf)
                 },
                 || {
                     let span = Span {
@@ -231,10 +164,10 @@ fn fill(tree: &Tree, span: Span<'_>, model: Model) -> Costs {
                         choices: r_choices,
                         base: root_link[0],
                     };
-                    fill(right, span, model)
+                    fill(right, span, max_prims_per_leaf)
                 },
             );
-            let (costs, choice) = model.decide(aabb.half_area(), &l, &r);
+            let (costs, choice) = decide(aabb.half_area(), l, r, max_prims_per_leaf);
             root_choice[0] = choice;
             costs
         }
@@ -278,24 +211,9 @@ fn lay_out(bvh2: &Bvh2, aabbs: &mut [Aabb], links: &mut [u32], base: u32) {
 /// single part this is obvhs's `bvh2_to_cwbvh(bvh2, max_prims_per_leaf, false, false)`,
 /// node for node.
 pub(crate) fn tree_to_cwbvh(tree: &Tree, max_prims_per_leaf: u32, bufs: &mut FlatBuffers) -> CwBvh {
-    tree_to_cwbvh_in(tree, max_prims_per_leaf, bufs, Form::detect())
-}
-
-/// [`tree_to_cwbvh`] with the cost table filled in the given form (the same tree in
-/// any).
-fn tree_to_cwbvh_in(
-    tree: &Tree,
-    max_prims_per_leaf: u32,
-    bufs: &mut FlatBuffers,
-    form: Form,
-) -> CwBvh {
     assert!((1..=3).contains(&max_prims_per_leaf));
     let (nodes, prims) = tree_size(tree);
-    let model = Model {
-        max_prims_per_leaf,
-        form,
-    };
-    let flat = Flat::new(tree, nodes, model, bufs);
+    let flat = Flat::new(tree, nodes, max_prims_per_leaf, bufs);
     let out = emit_tree(&flat, 0, (prims / PAR_EMIT_TASKS).max(PAR_EMIT));
     CwBvh {
         nodes: out.nodes,
@@ -330,28 +248,39 @@ const PAR_CHOOSE: usize = 1 << 16;
 fn choose_split(
     aabbs: &[Aabb],
     links: &[u32],
-    choices: &mut [Choices],
+    choices: &mut [[Choice; 7]],
     base: u32,
-    model: Model,
+    max_prims_per_leaf: u32,
 ) -> Costs {
     let n = aabbs.len();
     if n < PAR_CHOOSE || links[0] & LEAF != 0 {
-        return match model.form {
-            Form::Scalar => choose(aabbs, links, choices, model),
-            // SAFETY: the proof exists, so the CPU has AVX2.
-            #[cfg(target_arch = "x86_64")]
-            Form::Avx2(_) => unsafe { choose_avx2(aabbs, links, choices, model) },
-        };
+        return choose(aabbs, links, choices, max_prims_per_leaf);
     }
     let r = (links[0] - base) as usize;
     assert!(r > 1 && r < n, "the right child follows the left subtree");
     let (choices, root_choice) = choices.split_at_mut(n - 1);
     let (r_choices, l_choices) = choices.split_at_mut(n - r);
     let (left, right) = rayon::join(
-        || choose_split(&aabbs[1..r], &links[1..r], l_choices, base + 1, model),
-        || choose_split(&aabbs[r..], &links[r..], r_choices, links[0], model),
+        || {
+            choose_split(
+                &aabbs[1..r],
+                &links[1..r],
+                l_choices,
+                base + 1,
+                max_prims_per_leaf,
+            )
+        },
+        || {
+            choose_split(
+                &aabbs[r..],
+                &links[r..],
+                r_choices,
+                links[0],
+                max_prims_per_leaf,
+            )
+        },
     );
-    let (costs, choice) = model.decide(aabbs[0].half_area(), &left, &right);
+    let (costs, choice) = decide(aabbs[0].half_area(), left, right, max_prims_per_leaf);
     root_choice[0] = choice;
     costs
 }
@@ -359,8 +288,12 @@ fn choose_split(
 /// The cost table of the CWBVH paper over one laid-out part, swept from its last
 /// position to its first so that both children are done before their parent; the
 /// choices are written backwards (`choices[len - 1 - p]`). Returns the part's costs.
-#[inline(always)]
-fn choose(aabbs: &[Aabb], links: &[u32], choices: &mut [Choices], model: Model) -> Costs {
+fn choose(
+    aabbs: &[Aabb],
+    links: &[u32],
+    choices: &mut [[Choice; 7]],
+    max_prims_per_leaf: u32,
+) -> Costs {
     let n = aabbs.len();
     assert!(links.len() == n && choices.len() == n);
     // Costs of finished subtrees not yet claimed by their parent: the left child's on
@@ -369,59 +302,22 @@ fn choose(aabbs: &[Aabb], links: &[u32], choices: &mut [Choices], model: Model) 
     for (p, slot) in (0..n).rev().zip(choices.iter_mut()) {
         let half_area = aabbs[p].half_area();
         if links[p] & LEAF != 0 {
-            *slot = [0; 8];
-            stack.push(Costs {
-                cost: [half_area * 1.0 * PRIM_COST; 8],
-                prims: 1,
-            });
+            *slot = [Choice {
+                kind: Kind::Leaf,
+                left: 0,
+                right: 0,
+            }; 7];
+            stack.push(([half_area * 1.0 * PRIM_COST; 7], 1));
             continue;
         }
         let left = stack.pop().expect("left child's costs");
         let right = stack.pop().expect("right child's costs");
-        let (costs, choice) = model.decide(half_area, &left, &right);
+        let (costs, choice) = decide(half_area, left, right, max_prims_per_leaf);
         *slot = choice;
         stack.push(costs);
     }
     assert_eq!(stack.len(), 1, "one tree");
     stack[0]
-}
-
-/// [`choose`] compiled for AVX2, so that [`decide_avx2`] is inlined into its loop.
-///
-/// # Safety
-///
-/// The CPU must have AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn choose_avx2(
-    aabbs: &[Aabb],
-    links: &[u32],
-    choices: &mut [Choices],
-    model: Model,
-) -> Costs {
-    choose(aabbs, links, choices, model)
-}
-
-/// The cost model's settings for one conversion.
-#[derive(Clone, Copy, Debug)]
-struct Model {
-    max_prims_per_leaf: u32,
-    form: Form,
-}
-
-impl Model {
-    /// [`decide`] in this model's form.
-    #[inline(always)]
-    fn decide(self, half_area: f32, left: &Costs, right: &Costs) -> (Costs, Choices) {
-        match self.form {
-            Form::Scalar => decide(half_area, left, right, self.max_prims_per_leaf),
-            // SAFETY: the proof exists, so the CPU has AVX2.
-            #[cfg(target_arch = "x86_64")]
-            Form::Avx2(_) => unsafe {
-                decide_avx2(half_area, left, right, self.max_prims_per_leaf)
-            },
-        }
-    }
 }
 
 /// The best split of each budget `i + 1` between two children with costs `left` and
@@ -505,194 +401,44 @@ fn search_splits(left: &[f32; 7], right: &[f32; 7]) -> ([f32; 7], [u8; 7]) {
 #[inline(always)]
 fn decide(
     half_area: f32,
-    left: &Costs,
-    right: &Costs,
+    (left, nl): Costs,
+    (right, nr): Costs,
     max_prims_per_leaf: u32,
-) -> (Costs, Choices) {
-    let num = left.prims + right.prims;
+) -> (Costs, [Choice; 7]) {
+    let num = nl + nr;
+    let mut cost = [0f32; 7];
+    let mut choice = [Choice::default(); 7];
     let cost_leaf = if num <= max_prims_per_leaf {
         (num as f32) * half_area * PRIM_COST
     } else {
         f32::INFINITY
     };
-    let (m, best) = best_splits(left.budgets(), right.budgets());
+    let (m, best) = best_splits(&left, &right);
     let cost_internal = m[0] + half_area;
-    let mut cost = [0f32; 8];
-    let (kind, c0) = if cost_leaf < cost_internal {
+    (choice[0].kind, cost[0]) = if cost_leaf < cost_internal {
         (Kind::Leaf, cost_leaf)
     } else {
         (Kind::Internal, cost_internal)
     };
-    cost[0] = c0;
-    let mut choice = [0u8; 8];
-    choice[0] = encode(kind, best[0], 0);
+    (choice[0].left, choice[0].right) = if best[0] == INVALID {
+        (INVALID, INVALID)
+    } else {
+        (best[0], 6 - best[0])
+    };
     for i in 1..7 {
         if m[i] < cost[i - 1] {
             cost[i] = m[i];
-            choice[i] = encode(Kind::Distribute, best[i], i as u8);
+            choice[i] = Choice {
+                kind: Kind::Distribute,
+                left: best[i],
+                right: i as u8 - best[i] - 1,
+            };
         } else {
             cost[i] = cost[i - 1];
             choice[i] = choice[i - 1];
         }
     }
-    cost[7] = cost[6];
-    choice[7] = choice[6];
-    (Costs { cost, prims: num }, choice)
-}
-
-/// [`decide`] in 8-wide vectors, lane `i` for budget `i + 1`: the same costs and
-/// choices, bit for bit.
-///
-/// The search tries the seven shares `k` of every budget at once, in increasing `k`
-/// (lane `i` adds `left[k]` to the right child's cost that share leaves it, as
-/// [`search_splits`] does, and takes a strictly smaller sum). The budgets' running
-/// minimum, which `decide` takes one budget after another, is found in three steps:
-/// budget `i` takes its own split where that is strictly below the smallest cost of
-/// the budgets under it (a prefix minimum; the split costs are never NaN, since a NaN
-/// sum is never taken), and otherwise keeps the choice of the last budget below that
-/// took one (a prefix maximum of those budgets). Where budget 0's cost is NaN (a NaN
-/// box area), no later one is below it and all keep its choice, as in `decide`.
-///
-/// # Safety
-///
-/// The CPU must have AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn decide_avx2(
-    half_area: f32,
-    left: &Costs,
-    right: &Costs,
-    max_prims_per_leaf: u32,
-) -> (Costs, Choices) {
-    use std::arch::x86_64::*;
-    /// Lane `i` of share `k`'s right cost: `right[6 - k]` for budget 1 (lane 0),
-    /// `right[i - 1 - k]` for `k < i`; other lanes are masked off by [`VALID`].
-    const RIGHT: [[i32; 8]; 7] = {
-        let mut idx = [[0; 8]; 7];
-        let mut k = 0;
-        while k < 7 {
-            idx[k][0] = 6 - k as i32;
-            let mut i = k + 1;
-            while i < 7 {
-                idx[k][i] = (i - 1 - k) as i32;
-                i += 1;
-            }
-            k += 1;
-        }
-        idx
-    };
-    /// The lanes where share `k` is a split: lane 0, and lanes `k + 1` to 6.
-    const VALID: [[i32; 8]; 7] = {
-        let mut valid = [[0; 8]; 7];
-        let mut k = 0;
-        while k < 7 {
-            valid[k][0] = -1;
-            let mut i = k + 1;
-            while i < 7 {
-                valid[k][i] = -1;
-                i += 1;
-            }
-            k += 1;
-        }
-        valid
-    };
-    let num = left.prims + right.prims;
-    let cost_leaf = if num <= max_prims_per_leaf {
-        (num as f32) * half_area * PRIM_COST
-    } else {
-        f32::INFINITY
-    };
-    // SAFETY: `Costs::cost` is eight floats; `RIGHT` and `VALID` rows are eight ints.
-    let load_i = |a: &[i32; 8]| unsafe { _mm256_loadu_si256(a.as_ptr().cast()) };
-    let r = unsafe { _mm256_loadu_ps(right.cost.as_ptr()) };
-    let mut m = _mm256_set1_ps(f32::INFINITY);
-    let mut best = _mm256_set1_epi32(i32::from(INVALID));
-    for k in 0..7 {
-        let c = _mm256_add_ps(
-            _mm256_set1_ps(left.cost[k]),
-            _mm256_permutevar8x32_ps(r, load_i(&RIGHT[k])),
-        );
-        let valid = _mm256_castsi256_ps(load_i(&VALID[k]));
-        let better = _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(c, m), valid);
-        m = _mm256_blendv_ps(m, c, better);
-        best = _mm256_blendv_epi8(
-            best,
-            _mm256_set1_epi32(k as i32),
-            _mm256_castps_si256(better),
-        );
-    }
-    let cost_internal = _mm256_cvtss_f32(m) + half_area;
-    let (kind, c0) = if cost_leaf < cost_internal {
-        (Kind::Leaf, cost_leaf)
-    } else {
-        (Kind::Internal, cost_internal)
-    };
-    // The candidates: budget 0's cost, then each budget's best split.
-    let s = _mm256_blend_ps::<1>(m, _mm256_set1_ps(c0));
-    // Lanes moved up by 1, 2 and 4, lane 0 repeated below (harmless in a prefix
-    // minimum or maximum, which holds lane 0 already).
-    let up = |n: i32| {
-        _mm256_setr_epi32(
-            0,
-            (1 - n).max(0),
-            (2 - n).max(0),
-            (3 - n).max(0),
-            (4 - n).max(0),
-            (5 - n).max(0),
-            (6 - n).max(0),
-            7 - n,
-        )
-    };
-    let (up1, up2, up4) = (up(1), up(2), up(4));
-    let mut low = _mm256_min_ps(s, _mm256_permutevar8x32_ps(s, up1));
-    low = _mm256_min_ps(low, _mm256_permutevar8x32_ps(low, up2));
-    low = _mm256_min_ps(low, _mm256_permutevar8x32_ps(low, up4));
-    let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    let takes = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LT_OQ>(
-        s,
-        _mm256_permutevar8x32_ps(low, up1),
-    ));
-    // Budgets 1 to 6 may take their own split; none where budget 0's cost is NaN.
-    let own = if c0.is_nan() {
-        _mm256_setzero_si256()
-    } else {
-        _mm256_setr_epi32(0, -1, -1, -1, -1, -1, -1, 0)
-    };
-    let mut w = _mm256_and_si256(_mm256_and_si256(takes, own), lane);
-    w = _mm256_max_epi32(w, _mm256_permutevar8x32_epi32(w, up1));
-    w = _mm256_max_epi32(w, _mm256_permutevar8x32_epi32(w, up2));
-    w = _mm256_max_epi32(w, _mm256_permutevar8x32_epi32(w, up4));
-    let cost = _mm256_permutevar8x32_ps(s, w);
-    // The bytes: kind, the left share of budget `w`'s split, and `w`.
-    let first = _mm256_cmpeq_epi32(w, _mm256_setzero_si256());
-    let kinds = _mm256_blendv_epi8(
-        _mm256_set1_epi32(Kind::Distribute as i32),
-        _mm256_set1_epi32(kind as i32),
-        first,
-    );
-    let lefts = _mm256_and_si256(_mm256_permutevar8x32_epi32(best, w), _mm256_set1_epi32(7));
-    let bytes = _mm256_or_si256(
-        kinds,
-        _mm256_or_si256(_mm256_slli_epi32::<2>(lefts), _mm256_slli_epi32::<5>(w)),
-    );
-    // Byte 0 of each lane, the two halves' four next to each other.
-    let packed = _mm256_shuffle_epi8(
-        bytes,
-        _mm256_setr_epi8(
-            0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 4, 8, 12, -1, -1, -1,
-            -1, -1, -1, -1, -1, -1, -1, -1, -1,
-        ),
-    );
-    let packed = _mm256_permutevar8x32_epi32(packed, _mm256_setr_epi32(0, 4, 0, 0, 0, 0, 0, 0));
-    let choice = (_mm_cvtsi128_si64(_mm256_castsi256_si128(packed)) as u64).to_le_bytes();
-    let mut out = Costs {
-        cost: [0.0; 8],
-        prims: num,
-    };
-    // SAFETY: `out.cost` is eight floats.
-    unsafe { _mm256_storeu_ps(out.cost.as_mut_ptr(), cost) };
-    (out, choice)
+    ((cost, num), choice)
 }
 
 /// Below this many primitives a subtree's wide nodes are emitted on one thread.
@@ -882,7 +628,7 @@ impl Emitter<'_> {
     #[inline(always)]
     fn choice(&self, p: u32, budget: usize) -> Choice {
         let choices = &self.flat.choices;
-        decode(choices[choices.len() - 1 - p as usize][budget])
+        choices[choices.len() - 1 - p as usize][budget]
     }
 
     /// obvhs's `get_children`: the positions that become the wide node's children
@@ -991,168 +737,6 @@ mod tests {
         }
     }
 
-    /// The choices as `decide` made them before they were bytes: obvhs's
-    /// `calculate_cost_impl`, one budget at a time, with the search over every share.
-    fn old_decide(
-        half_area: f32,
-        left: &Costs,
-        right: &Costs,
-        max_prims_per_leaf: u32,
-    ) -> ([f32; 7], [Choice; 7]) {
-        let num = left.prims + right.prims;
-        let cost_leaf = if num <= max_prims_per_leaf {
-            (num as f32) * half_area * PRIM_COST
-        } else {
-            f32::INFINITY
-        };
-        let (m, best) = search_splits(left.budgets(), right.budgets());
-        let mut cost = [0f32; 7];
-        let mut choice = [Choice {
-            kind: Kind::Distribute,
-            left: 0,
-            right: 0,
-        }; 7];
-        let cost_internal = m[0] + half_area;
-        (choice[0].kind, cost[0]) = if cost_leaf < cost_internal {
-            (Kind::Leaf, cost_leaf)
-        } else {
-            (Kind::Internal, cost_internal)
-        };
-        (choice[0].left, choice[0].right) = if best[0] == INVALID {
-            (INVALID, INVALID)
-        } else {
-            (best[0], 6 - best[0])
-        };
-        for i in 1..7 {
-            if m[i] < cost[i - 1] {
-                cost[i] = m[i];
-                choice[i] = Choice {
-                    kind: Kind::Distribute,
-                    left: best[i],
-                    right: i as u8 - best[i] - 1,
-                };
-            } else {
-                cost[i] = cost[i - 1];
-                choice[i] = choice[i - 1];
-            }
-        }
-        (cost, choice)
-    }
-
-    /// Cost arrays as the cost model makes them (falling with the budget, with runs of
-    /// equal values, some infinite) and arbitrary ones, each with `cost[7] = cost[6]`.
-    fn cost_arrays() -> Vec<[f32; 8]> {
-        let mut s = 2024u32;
-        let mut rnd = move || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            s
-        };
-        let mut arrays: Vec<[f32; 7]> = vec![[1.5; 7], [f32::INFINITY; 7], [0.0; 7]];
-        for _ in 0..300 {
-            let mut c = [0f32; 7];
-            let mut x = (rnd() % 64) as f32 * 0.25 + 1e-3 * (rnd() % 7) as f32;
-            for v in c.iter_mut() {
-                *v = x;
-                if rnd() % 3 != 0 {
-                    x = (x - (rnd() % 4) as f32 * 0.125).max(0.0);
-                }
-            }
-            if rnd() % 5 == 0 {
-                c[0] = f32::INFINITY;
-            }
-            arrays.push(c);
-            arrays.push(std::array::from_fn(|_| (rnd() % 16) as f32 * 0.5));
-        }
-        arrays
-            .into_iter()
-            .map(|c| std::array::from_fn(|i| c[i.min(6)]))
-            .collect()
-    }
-
-    /// Oracle: the one-byte choices decode to the choices of the budget-at-a-time
-    /// model, with the same costs; the AVX2 form gives the scalar one's bits. Over
-    /// leaf sizes 1 to 3, leaf and inner children, box areas from zero to infinite
-    /// and NaN (whose costs are NaN at every budget).
-    #[test]
-    fn decide_is_the_cost_model_in_any_form() {
-        let arrays = cost_arrays();
-        let forms = [Form::Scalar, Form::detect()];
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            assert!(matches!(forms[1], Form::Avx2(_)), "the AVX2 form is tested");
-        }
-        let mut compared = 0;
-        for (a, l) in arrays.iter().enumerate() {
-            for (b, r) in arrays.iter().enumerate().skip(a % 5).step_by(5) {
-                let prims = [(1, 1), (1, 2), (2, 2), (3, 40)][(a + b) % 4];
-                let left = Costs {
-                    cost: *l,
-                    prims: prims.0,
-                };
-                let right = Costs {
-                    cost: *r,
-                    prims: prims.1,
-                };
-                let half_area = [0.0, 0.75, 3.0, 1e-30, 40.0, f32::INFINITY, f32::NAN][b % 7];
-                let leaf = 1 + (a % 3) as u32;
-                let (want_cost, want_choice) = old_decide(half_area, &left, &right, leaf);
-                for form in forms {
-                    let model = Model {
-                        max_prims_per_leaf: leaf,
-                        form,
-                    };
-                    let (costs, bytes) = model.decide(half_area, &left, &right);
-                    let bits = |c: &[f32]| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(
-                        bits(&costs.cost[..7]),
-                        bits(&want_cost),
-                        "{form:?} {l:?} {r:?}"
-                    );
-                    assert_eq!(costs.cost[7].to_bits(), costs.cost[6].to_bits());
-                    assert_eq!(costs.prims, prims.0 + prims.1);
-                    assert_eq!(bytes[7], bytes[6]);
-                    for (i, &byte) in bytes[..7].iter().enumerate() {
-                        assert_eq!(
-                            decode(byte),
-                            want_choice[i],
-                            "{form:?} budget {i} {l:?} {r:?}"
-                        );
-                    }
-                    compared += 1;
-                }
-            }
-        }
-        assert!(compared > 20_000, "{compared}");
-    }
-
-    /// A leaf of the binary tree's bytes are all 0: a leaf choice (its splits are
-    /// never read).
-    #[test]
-    fn a_zero_byte_is_a_leaf() {
-        assert_eq!(decode(0).kind, Kind::Leaf);
-        // Every valid byte comes back as it went in.
-        for kind in [Kind::Leaf, Kind::Internal, Kind::Distribute] {
-            for left in (0..7).chain([INVALID]) {
-                for w in 0..7u8 {
-                    let c = decode(encode(kind, left, w));
-                    assert_eq!((c.kind, c.left), (kind, left));
-                    if left != INVALID {
-                        let right = if kind == Kind::Distribute {
-                            w.wrapping_sub(1).wrapping_sub(left)
-                        } else {
-                            6 - left
-                        };
-                        assert_eq!(c.right, right);
-                    } else {
-                        assert_eq!(c.right, INVALID);
-                    }
-                }
-            }
-        }
-    }
-
     #[test]
     fn best_splits_equal_the_search() {
         let mut s = 99u32;
@@ -1242,10 +826,6 @@ mod tests {
                         obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, false, false);
                     let tree = Tree::Part(&bvh2);
                     same(&tree_to_cwbvh(&tree, leaf, &mut bufs), &want);
-                    same(
-                        &tree_to_cwbvh_in(&tree, leaf, &mut bufs, Form::Scalar),
-                        &want,
-                    );
                 }
             }
         }
