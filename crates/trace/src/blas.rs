@@ -58,12 +58,17 @@ fn triangle_of(mesh: &Mesh, &[a, b, c]: &[u32; 3]) -> RtTri {
 /// The message of the assertion on the mesh a BVH is built over.
 const INCONSISTENT: &str = "mesh indices and attributes must agree";
 
+/// From this many triangles the mesh's check runs beside the boxes' pass; below, a
+/// task handed to the other core cost more than the check (spheres:1, 7,080
+/// triangles, built 1.18x slower on two threads with it beside).
+const PAR_CHECK: usize = 1 << 16;
+
 /// The CWBVH of a mesh with triangles (at least one) built in `scratch`'s buffers:
 /// in parts (`build.rs`), without the octant ordering of children. Asserts that the
-/// mesh is consistent; the check runs beside the boxes' pass (alone, a serial pass
-/// over every index and vertex, about a fiftieth of a build, with the other core
-/// idle), and the boxes read the corners through `get`, so that an index out of range
-/// reaches the assertion.
+/// mesh is consistent; on a large mesh the check runs beside the boxes' pass (alone,
+/// a serial pass over every index and vertex, about a fiftieth of a build, with the
+/// other core idle), and the boxes read the corners through `get`, so that an index
+/// out of range reaches the assertion.
 fn cwbvh_in(mesh: &Mesh, params: &BvhBuildParams, leaf: u32, scratch: &mut Scratch) -> CwBvh {
     let corner = |i: u32| {
         mesh.positions
@@ -71,16 +76,22 @@ fn cwbvh_in(mesh: &Mesh, params: &BvhBuildParams, leaf: u32, scratch: &mut Scrat
             .copied()
             .unwrap_or(Vec3::ZERO)
     };
-    let (consistent, ()) = rayon::join(
-        || mesh.is_consistent(),
-        || {
-            mesh.indices
-                .par_iter()
-                .with_min_len(PAR_MIN)
-                .map(|&[a, b, c]| RtTri::new(corner(a), corner(b), corner(c)).aabb())
-                .collect_into_vec(&mut scratch.boxes)
-        },
-    );
+    let boxes = |out: &mut Vec<_>| {
+        mesh.indices
+            .par_iter()
+            .with_min_len(PAR_MIN)
+            .map(|&[a, b, c]| RtTri::new(corner(a), corner(b), corner(c)).aabb())
+            .collect_into_vec(out)
+    };
+    let consistent = if mesh.indices.len() >= PAR_CHECK {
+        rayon::join(|| mesh.is_consistent(), || boxes(&mut scratch.boxes)).0
+    } else {
+        let consistent = mesh.is_consistent();
+        if consistent {
+            boxes(&mut scratch.boxes);
+        }
+        consistent
+    };
     assert!(consistent, "{INCONSISTENT}");
     scratch.build_cwbvh(params, leaf)
 }
@@ -416,6 +427,32 @@ mod tests {
         let mut mesh = StandardPart::Sphere.generate();
         let n = mesh.positions.len() as u32;
         mesh.indices[7] = [0, n + 5, 1];
+        let _ = MeshBvh::build(Arc::new(mesh));
+    }
+
+    /// The same on a mesh large enough for the check to run beside the boxes.
+    #[test]
+    #[should_panic(expected = "mesh indices and attributes must agree")]
+    fn an_index_out_of_range_of_a_large_mesh_is_refused() {
+        let part = StandardPart::Sphere.generate();
+        let mut mesh = part.clone();
+        while mesh.indices.len() < PAR_CHECK {
+            let base = mesh.positions.len() as u32;
+            let shift = Vec3::X * base as f32;
+            mesh.positions
+                .extend(part.positions.iter().map(|p| *p + shift));
+            mesh.normals.extend_from_slice(&part.normals);
+            mesh.uvs.extend_from_slice(&part.uvs);
+            mesh.indices
+                .extend(part.indices.iter().map(|t| t.map(|i| i + base)));
+        }
+        mesh.face_colors.clear();
+        mesh.edges.clear();
+        mesh.conditional_edges.clear();
+        mesh.studs.clear();
+        assert!(mesh.is_consistent(), "the copies make a consistent mesh");
+        let n = mesh.positions.len() as u32;
+        mesh.indices[PAR_CHECK / 2] = [0, 1, n];
         let _ = MeshBvh::build(Arc::new(mesh));
     }
 
