@@ -982,73 +982,70 @@ pub(crate) fn cull<'a>(
     }
 
     // Clusters and lines of the meshes that stay, and which of their studs are drawn
-    // with less detail.
-    let plans: Vec<Option<Plan>> = items
-        .par_iter()
-        .zip(&keep)
-        .zip(&eyes)
-        .map(|((item, &kept), &eye_m)| {
-            let shape = &shapes[item.slot?];
-            if !kept || item.phantom {
-                return None;
-            }
-            let low = lod.filter(|_| !shape.studs.is_empty()).and_then(|view| {
-                let scale = largest_column(Mat3::from_mat4(item.model));
-                let low: Vec<Level> = (shape.studs.iter())
-                    .map(|s| view.level(s, &item.model, scale))
+    // with less detail: planned where the item is cut into its pieces, so that what a
+    // plan holds is freed at once (the allocator reuses it for the next).
+    let plan_of = |item: &Item<'a>, kept: bool, eye_m: Option<Vec3>| {
+        let shape = &shapes[item.slot?];
+        if !kept || item.phantom {
+            return None;
+        }
+        let low = lod.filter(|_| !shape.studs.is_empty()).and_then(|view| {
+            let scale = largest_column(Mat3::from_mat4(item.model));
+            let low: Vec<Level> = (shape.studs.iter())
+                .map(|s| view.level(s, &item.model, scale))
+                .collect();
+            low.iter().any(|l| *l != Level::Full).then_some(low)
+        });
+        // Tubes and posts are skipped only where the walls and top around them are
+        // opaque: not in a translucent part, nor in one with translucent faces.
+        let opaque = item.alpha.is_none() && !item.glazed;
+        let inner =
+            (lod.filter(|v| v.skip_inner && opaque && !shape.inner.is_empty())).and_then(|_| {
+                // The walls hide a tube from an eye outside the mesh's box only.
+                let eye = eye_m?;
+                let outside = !shape.info.bounds.contains(eye);
+                let hidden: Vec<bool> = (shape.inner.iter())
+                    .map(|s| outside && s.hidden_from(eye))
                     .collect();
-                low.iter().any(|l| *l != Level::Full).then_some(low)
+                hidden.iter().any(|h| *h).then_some(hidden)
             });
-            // Tubes and posts are skipped only where the walls and top around them are
-            // opaque: not in a translucent part, nor in one with translucent faces.
-            let opaque = item.alpha.is_none() && !item.glazed;
-            let inner = (lod.filter(|v| v.skip_inner && opaque && !shape.inner.is_empty()))
-                .and_then(|_| {
-                    // The walls hide a tube from an eye outside the mesh's box only.
-                    let eye = eye_m?;
-                    let outside = !shape.info.bounds.contains(eye);
-                    let hidden: Vec<bool> = (shape.inner.iter())
-                        .map(|s| outside && s.hidden_from(eye))
-                        .collect();
-                    hidden.iter().any(|h| *h).then_some(hidden)
-                });
-            // What is skipped as hidden inside is not tested.
-            let skipped = |s: u32| matches!(&inner, Some(h) if s != NO_STUD && h[s as usize]);
-            let many = shape.clusters.len() > 1 || shape.line_runs.len() > 1;
-            let split = many.then(|| {
-                let test = Tested {
-                    cluster: &|c| !skipped(shape.cluster_inner[c]),
-                    run: &|r| !skipped(shape.run_inner[r]),
-                };
-                let at = Where {
-                    vp,
-                    margin,
-                    reach,
-                    eye: eye_m,
-                };
-                split(item, shape, culling, coarse.as_ref(), &at, &test)
-            });
-            Some(Plan { split, low, inner })
-        })
-        .collect();
-    for s in plans.iter().flatten().filter_map(|p| p.split.as_ref()) {
-        stats.clusters += s.tested;
-        stats.clusters_culled += s.culled;
-    }
+        // What is skipped as hidden inside is not tested.
+        let skipped = |s: u32| matches!(&inner, Some(h) if s != NO_STUD && h[s as usize]);
+        let many = shape.clusters.len() > 1 || shape.line_runs.len() > 1;
+        let split = many.then(|| {
+            let test = Tested {
+                cluster: &|c| !skipped(shape.cluster_inner[c]),
+                run: &|r| !skipped(shape.run_inner[r]),
+            };
+            let at = Where {
+                vp,
+                margin,
+                reach,
+                eye: eye_m,
+            };
+            split(item, shape, culling, coarse.as_ref(), &at, &test)
+        });
+        Some(Plan { split, low, inner })
+    };
 
     // The items that stay, cut into their pieces: in jobs of consecutive items, joined
     // in order.
     let jobs: Vec<(Vec<Item<'a>>, RenderStats)> = (items.par_chunks(PIECES_JOB))
         .zip(keep.par_chunks(PIECES_JOB))
-        .zip(plans.par_chunks(PIECES_JOB))
-        .map(|((items, keep), plans)| {
+        .zip(eyes.par_chunks(PIECES_JOB))
+        .map(|((items, keep), eyes)| {
             let mut out = Vec::with_capacity(2 * items.len());
             let mut counts = RenderStats::default();
-            for ((item, &kept), plan) in items.iter().zip(keep).zip(plans) {
+            for ((item, &kept), &eye_m) in items.iter().zip(keep).zip(eyes) {
+                let plan = plan_of(item, kept, eye_m);
+                if let Some(s) = plan.as_ref().and_then(|p| p.split.as_ref()) {
+                    counts.clusters += s.tested;
+                    counts.clusters_culled += s.culled;
+                }
                 match (kept, item.slot, plan) {
                     (false, ..) => {}
                     (true, Some(slot), Some(plan)) => {
-                        pieces(item.clone(), &shapes[slot], plan, &mut out, &mut counts)
+                        pieces(item.clone(), &shapes[slot], &plan, &mut out, &mut counts)
                     }
                     _ => out.push(item.clone()), // whole, its own mesh
                 }
@@ -1060,6 +1057,8 @@ pub(crate) fn cull<'a>(
     items.reserve(jobs.iter().map(|(out, _)| out.len()).sum());
     for (out, counts) in jobs {
         items.extend(out);
+        stats.clusters += counts.clusters;
+        stats.clusters_culled += counts.clusters_culled;
         stats.studs_low += counts.studs_low;
         stats.studs_cap += counts.studs_cap;
         stats.inner_skipped += counts.inner_skipped;
