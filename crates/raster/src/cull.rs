@@ -436,7 +436,8 @@ fn place(item: &Item<'_>, bounds: &Aabb, vp: &Viewport, margin: f32, eye: Option
         max: [f32::NEG_INFINITY; 2],
         near: f32::INFINITY,
         corners: [[0.0; 3]; 8],
-        // Found first: set last, its one-byte store stalled the box's copy out.
+        // Set when the box is made: set last, its one-byte store stalled the copy of
+        // the box out of this function.
         facing: eye.map_or(0, |eye| FrontFaces::facing(bounds, eye)),
     };
     for h in 0..2 {
@@ -554,11 +555,11 @@ const COARSE_BAND: usize = 8 * TILE;
 const FINE_SAMPLES: usize = 64 * 64;
 
 impl Coarse {
-    /// The coarse buffer of the drawn, unclipped triangles `tris` (in jobs): each lowers the
-    /// samples it covers (by the fill rule) to its bound there (its depth plane, padded,
-    /// at most its farthest vertex, padded), and a tile takes the farthest of its
-    /// samples. Bands of rows are drawn in parallel; each sample keeps the nearest
-    /// bound, so the order of the triangles does not matter.
+    /// The coarse buffer of the drawn, unclipped triangles `tris` (in jobs): each
+    /// lowers the samples it covers (by the fill rule) to its bound there (its depth
+    /// plane, padded, at most its farthest vertex, padded), and a tile takes the
+    /// farthest of its samples. Bands of rows are drawn in parallel; each sample keeps
+    /// the nearest bound, so the order of the triangles does not matter.
     /// `store` lends the buffers (kept between frames, so that a frame does not
     /// fault in fresh pages for them).
     fn new(vp: &Viewport, tris: &[Vec<Occluder>], store: &mut CoarseStore) -> Self {

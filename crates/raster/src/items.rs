@@ -414,7 +414,7 @@ pub(crate) fn build_draws<'a>(
     settings: &RenderSettings,
     view_proj: Mat4,
 ) -> Vec<Draw<'a>> {
-    let mut items = Vec::with_capacity(scene.instances.len() + overlay.phantoms.len());
+    let mut draws = Vec::with_capacity(scene.instances.len() + overlay.phantoms.len());
     // Per distinct mesh, once a frame: whether it is tinted, whether some faces are
     // translucent.
     let tinted: Vec<bool> = scene.meshes.iter().map(|m| m.has_face_colors()).collect();
@@ -426,7 +426,7 @@ pub(crate) fn build_draws<'a>(
     let part = |inst: &'a Instance, blend: Option<(f32, f32)>, faces: Faces, lines: bool| {
         let texture = inst.texture.map(|t| &*scene.textures[t]);
         let mesh = &*scene.meshes[inst.mesh];
-        let mut item = Draw::new(
+        let mut draw = Draw::new(
             mesh,
             &inst.transform,
             view_proj,
@@ -436,22 +436,22 @@ pub(crate) fn build_draws<'a>(
             blend,
             settings.cull_back_faces || (settings.culling.back_faces && mesh.cull_back_faces),
         );
-        item.all_faces = faces;
-        item.slot = Some(inst.mesh);
-        item.glazed = glazed[inst.mesh];
-        item.edge_color = inst.edge_color.0;
-        item.tinted = tinted[inst.mesh];
+        draw.all_faces = faces;
+        draw.slot = Some(inst.mesh);
+        draw.glazed = glazed[inst.mesh];
+        draw.edge_color = inst.edge_color.0;
+        draw.tinted = tinted[inst.mesh];
         if lines && settings.edge_lines {
-            item.all_lines = mesh.edges.len() + mesh.conditional_edges.len();
-            if item.all_lines > 0 {
-                item.depth_offset = settings.face_depth_offset();
+            draw.all_lines = mesh.edges.len() + mesh.conditional_edges.len();
+            if draw.all_lines > 0 {
+                draw.depth_offset = settings.face_depth_offset();
             }
             if !mesh.conditional_edges.is_empty() {
                 // A full affine inverse: right for mirrored and non-uniform transforms.
-                item.eye = item.model.inverse().transform_point3(scene.camera.position);
+                draw.eye = draw.model.inverse().transform_point3(scene.camera.position);
             }
         }
-        item
+        draw
     };
     // Translucent instances, and those with translucent faces, are drawn (again)
     // after the opaque ones.
@@ -468,26 +468,26 @@ pub(crate) fn build_draws<'a>(
             } else {
                 Faces::All
             };
-            items.push(part(inst, None, faces, true));
+            draws.push(part(inst, None, faces, true));
         }
     }
     // Far to near; a stable sort keeps the scene's order between equals.
     later.sort_by(|a, b| b.0.total_cmp(&a.0));
     for &(_, k) in &later {
         let inst = &scene.instances[k];
-        let item = if inst.material.transparency > 0.0 {
+        let draw = if inst.material.transparency > 0.0 {
             let alpha = 1.0 - inst.material.transparency.min(1.0);
-            let mut item = part(inst, Some((alpha, 0.0)), Faces::All, true);
+            let mut draw = part(inst, Some((alpha, 0.0)), Faces::All, true);
             // Back faces of a translucent part would blend twice; as a phantom, it is
             // taken for a closed part and only its front is drawn.
-            item.cull = true;
-            item
+            draw.cull = true;
+            draw
         } else {
             // Its opaque faces and lines were drawn with the opaque parts; its panes are
             // culled as the rest of the mesh (a pane is often one-sided geometry).
             part(inst, Some((1.0, 0.0)), Faces::Translucent, false)
         };
-        items.push(item);
+        draws.push(draw);
     }
     for (index, p) in overlay.phantoms.iter().enumerate() {
         let (alpha, lift) = if p.highlighted {
@@ -497,7 +497,7 @@ pub(crate) fn build_draws<'a>(
         };
         // Back faces of a translucent part would blend twice; a phantom is a closed
         // part, so only its front is drawn.
-        let mut item = Draw::new(
+        let mut draw = Draw::new(
             &p.mesh,
             &p.transform,
             view_proj,
@@ -507,10 +507,10 @@ pub(crate) fn build_draws<'a>(
             Some((alpha, lift)),
             true,
         );
-        item.phantom = true;
-        items.push(item);
+        draw.phantom = true;
+        draws.push(draw);
     }
-    items
+    draws
 }
 
 /// The whole items of `draws`, in their order, not numbered yet ([`number_items`]).
