@@ -80,6 +80,21 @@ impl Band<'_> {
         }
     }
 
+    /// `draw` of this band with its part ids swapped for this thread's scratch ids:
+    /// for a band of a frame without them ([`Band::ids`] empty), whose loops write ids
+    /// all the same. The scratch is written, never read (so never cleared), and stays
+    /// in the cache. Not re-entered: inside it, the band has ids.
+    pub(crate) fn with_scratch_ids<R>(&mut self, draw: impl FnOnce(&mut Band<'_>) -> R) -> R {
+        SCRATCH_IDS.with_borrow_mut(|scratch| {
+            let len = self.color.len();
+            scratch.resize(scratch.len().max(len), NO_PART);
+            draw(&mut Band {
+                ids: &mut scratch[..len],
+                ..self.reborrow()
+            })
+        })
+    }
+
     /// Clears the band for a new frame: the background colour, depth 1 (and the
     /// translucent parts' and phantoms' depths), no part, no phantom.
     pub(crate) fn clear(&mut self, background: [u8; 4]) {
@@ -197,17 +212,8 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
         return;
     }
     if !ids && !band.color.is_empty() {
-        // A frame without part ids: the loops below write them all the same, to a
-        // scratch band of this thread's that nobody reads.
-        return SCRATCH_IDS.with_borrow_mut(|scratch| {
-            let len = band.color.len();
-            scratch.resize(scratch.len().max(len), NO_PART);
-            let mut band = Band {
-                ids: &mut scratch[..len],
-                ..band.reborrow()
-            };
-            fill::<TEX, FLAT, BLEND, TINT>(&mut band, tri, paint);
-        });
+        // A frame without part ids: the loops below write them all the same.
+        return band.with_scratch_ids(|band| fill::<TEX, FLAT, BLEND, TINT>(band, tri, paint));
     }
     let limit = [band.y0 as i32, (band.y0 + band.rows) as i32 - 1];
     let Some(setup) = Setup::new(tri, band.width as u32, limit) else {
@@ -264,8 +270,7 @@ fn fill<const TEX: bool, const FLAT: bool, const BLEND: bool, const TINT: bool>(
 }
 
 thread_local! {
-    /// A thread's scratch part ids for [`fill`]'s loops that always write them, in a
-    /// band of a frame without them ([`Band::ids`] empty): written, never read.
+    /// A thread's scratch part ids ([`Band::with_scratch_ids`]): written, never read.
     static SCRATCH_IDS: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 

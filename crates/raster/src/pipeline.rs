@@ -314,16 +314,8 @@ impl Rasterizer {
                     // scratch).
                     draw(&mut band);
                 } else {
-                    // Without part ids the lines' ids go to the worker's scratch, which
-                    // is never read (so never cleared) and stays in the cache.
-                    SCRATCH_IDS.with_borrow_mut(|scratch| {
-                        let len = band.color.len();
-                        scratch.resize(scratch.len().max(len), NO_PART);
-                        draw(&mut Band {
-                            ids: &mut scratch[..len],
-                            ..band.reborrow()
-                        });
-                    });
+                    // Without part ids the lines' ids go to the worker's scratch.
+                    band.with_scratch_ids(draw);
                 }
             });
 
@@ -528,12 +520,6 @@ fn resize_frame(f: &mut Frame, width: u32, height: u32, with_phantoms: bool, wit
     f.ids.resize(if with_ids { len } else { 0 }, NO_PART);
     f.phantoms
         .resize(if with_phantoms { len } else { 0 }, NO_PHANTOM);
-}
-
-thread_local! {
-    /// A worker's scratch part ids for a band of a frame drawn without them
-    /// ([`RenderSettings::part_ids`]) that has edge lines: written by the lines, never read.
-    static SCRATCH_IDS: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Cuts the sample buffers into bands of [`BAND_ROWS`] rows (the part ids too, unless
