@@ -627,13 +627,7 @@ mod tests {
     /// Random triangles (a few of them copies, whose Morton codes tie) and the
     /// standard parts' triangles (whose codes tie where faces share a centre).
     fn meshes() -> Vec<Vec<Aabb>> {
-        let mut s = 777u32;
-        let mut rnd = move || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            s as f32 / u32::MAX as f32
-        };
+        let mut rnd = crate::unit_f32(777);
         let mut out = Vec::new();
         for (n, copies) in [
             (1, false),
@@ -776,13 +770,7 @@ mod tests {
     /// outside (past 2^32, saturated), negative, and NaN (from an infinite scale).
     #[test]
     fn morton_codes_are_obvhs_codes() {
-        let mut s = 31u32;
-        let mut rnd = move || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            s as f32 / u32::MAX as f32
-        };
+        let mut rnd = crate::unit_f32(31);
         let mut boxes = Vec::new();
         for _ in 0..20_000 {
             let c = Vec3::new(rnd(), rnd(), rnd()) * 1.2 - 0.1;

@@ -739,13 +739,7 @@ mod tests {
 
     #[test]
     fn best_splits_equal_the_search() {
-        let mut s = 99u32;
-        let mut rnd = move || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            s
-        };
+        let mut rnd = crate::xorshift32(99);
         let mut arrays: Vec<[f32; 7]> = vec![[1.5; 7], [f32::INFINITY; 7], [0.0; 7]];
         for _ in 0..400 {
             // Falling, with runs of equal values and values that tie when added.
@@ -753,12 +747,12 @@ mod tests {
             let mut x = (rnd() % 64) as f32 * 0.25 + 1e-3 * (rnd() % 7) as f32;
             for v in c.iter_mut() {
                 *v = x;
-                if rnd() % 3 != 0 {
+                if !rnd().is_multiple_of(3) {
                     x -= (rnd() % 4) as f32 * 0.125;
                     x = x.max(0.0);
                 }
             }
-            if rnd() % 5 == 0 {
+            if rnd().is_multiple_of(5) {
                 c[0] = f32::INFINITY;
             }
             arrays.push(c);
@@ -798,13 +792,7 @@ mod tests {
             );
         }
         // Random triangles, including slivers and duplicates.
-        let mut s = 12345u32;
-        let mut rnd = || {
-            s ^= s << 13;
-            s ^= s >> 17;
-            s ^= s << 5;
-            s as f32 / u32::MAX as f32
-        };
+        let mut rnd = crate::unit_f32(12345);
         // 40,000 triangles: cost tables and wide nodes of large subtrees in parallel.
         for n in [1usize, 2, 3, 5, 17, 1000, 40_000] {
             let mut tris = Vec::new();

@@ -99,3 +99,22 @@ pub use triangle::{EDGE_TOLERANCE, RtTri};
 
 #[doc(no_inline)]
 pub use konstrukt_scene::RenderScene;
+
+/// For tests: Marsaglia's xorshift32 from `seed` (not 0); each call steps the state and
+/// returns it. Random inputs for the oracle tests, the same on every run.
+#[cfg(test)]
+pub(crate) fn xorshift32(mut seed: u32) -> impl FnMut() -> u32 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed
+    }
+}
+
+/// For tests: [`xorshift32`]'s states as numbers in `0..=1`.
+#[cfg(test)]
+pub(crate) fn unit_f32(seed: u32) -> impl FnMut() -> f32 {
+    let mut bits = xorshift32(seed);
+    move || bits() as f32 / u32::MAX as f32
+}
