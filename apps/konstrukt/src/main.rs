@@ -8,6 +8,7 @@ mod demo;
 mod inspect;
 mod instructions;
 mod library;
+mod memory;
 mod output;
 mod parts;
 mod raster_cmds;

@@ -129,6 +129,7 @@ fn time_frames(
 /// timed as the protocol times its task. One JSON line, with what was drawn of the
 /// scene.
 fn bench_scene(args: &BenchArgs, model: &Path) -> Result<()> {
+    crate::memory::keep_freed_memory(); // as the editor does
     for path in [&args.out, &args.save_camera].into_iter().flatten() {
         check_writable(path)?;
     }

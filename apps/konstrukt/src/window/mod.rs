@@ -37,6 +37,7 @@ pub struct Startup {
 /// Opens the editor and runs until the user quits. Without a display it prints one
 /// line naming `konstrukt render` and exits with code 2.
 pub fn run(startup: Startup) -> Result<ExitCode> {
+    crate::memory::keep_freed_memory();
     let no_display = || {
         eprintln!(
             "konstrukt: no display (neither DISPLAY nor WAYLAND_DISPLAY is set, or the window \
