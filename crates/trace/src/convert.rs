@@ -211,10 +211,20 @@ fn lay_out(bvh2: &Bvh2, aabbs: &mut [Aabb], links: &mut [u32], base: u32) {
 /// single part this is obvhs's `bvh2_to_cwbvh(bvh2, max_prims_per_leaf, false, false)`,
 /// node for node.
 pub(crate) fn tree_to_cwbvh(tree: &Tree, max_prims_per_leaf: u32, bufs: &mut FlatBuffers) -> CwBvh {
+    tree_to_cwbvh_with(tree, max_prims_per_leaf, bufs, detect_simd())
+}
+
+/// [`tree_to_cwbvh`] with the emission's vector path `simd` (none for the scalar one).
+fn tree_to_cwbvh_with(
+    tree: &Tree,
+    max_prims_per_leaf: u32,
+    bufs: &mut FlatBuffers,
+    simd: Simd,
+) -> CwBvh {
     assert!((1..=3).contains(&max_prims_per_leaf));
     let (nodes, prims) = tree_size(tree);
     let flat = Flat::new(tree, nodes, max_prims_per_leaf, bufs);
-    let out = emit_tree(&flat, 0, (prims / PAR_EMIT_TASKS).max(PAR_EMIT));
+    let out = emit_tree(&flat, 0, (prims / PAR_EMIT_TASKS).max(PAR_EMIT), simd);
     CwBvh {
         nodes: out.nodes,
         primitive_indices: out.prims,
@@ -488,17 +498,59 @@ fn library_scale(x: f32) -> f32 {
     Vec3A::splat(x).log2().ceil().exp2().x
 }
 
+/// A child's box `b` quantised to its wide node's grid (origin `node_p`, cell sizes
+/// `1 / rcp_e`), as obvhs quantises it: the low planes rounded down, the high ones up,
+/// each clamped to `0..=255`; in the order x, y, z low, then x, y, z high.
+#[inline(always)]
+fn planes(b: &Aabb, node_p: Vec3A, rcp_e: Vec3A) -> [u8; 6] {
+    let lo = ((b.min - node_p) * rcp_e)
+        .floor()
+        .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
+    let hi = ((b.max - node_p) * rcp_e)
+        .ceil()
+        .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
+    [lo.x, lo.y, lo.z, hi.x, hi.y, hi.z].map(|v| v as u8)
+}
+
+/// [`planes`] with SSE4.1's rounding and one pack instead of glam's SSE2 emulation of
+/// `floor` and `ceil` and six conversions. The same bytes: both roundings are exact
+/// (they differ only in the sign of a zero, which the clamp's `max` against `+0.0`
+/// makes `+0.0`); values of 2^23 or more, infinities and NaN are kept by both; the
+/// clamp is glam's (`max` with `0`, which takes `0` for NaN, then `min` with 255);
+/// and a clamped value is an integer in `0..=255`, which truncation and the packs keep.
+///
+/// # Safety
+///
+/// The CPU must have SSE4.1 (every CPU with AVX2 has).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse4.1")]
+#[inline]
+fn planes_sse41(b: &Aabb, node_p: Vec3A, rcp_e: Vec3A) -> [u8; 6] {
+    use std::arch::x86_64::*;
+    let (origin, rcp) = (node_p.into(), rcp_e.into());
+    let lo = _mm_floor_ps(_mm_mul_ps(_mm_sub_ps(b.min.into(), origin), rcp));
+    let hi = _mm_ceil_ps(_mm_mul_ps(_mm_sub_ps(b.max.into(), origin), rcp));
+    let clamp = |v| _mm_min_ps(_mm_max_ps(v, _mm_setzero_ps()), _mm_set1_ps(255.0));
+    let (lo, hi) = (_mm_cvttps_epi32(clamp(lo)), _mm_cvttps_epi32(clamp(hi)));
+    let words = _mm_packus_epi32(lo, hi);
+    // Bytes: x, y, z, w low, then x, y, z, w high.
+    let [x0, y0, z0, _, x1, y1, z1, _] =
+        (_mm_cvtsi128_si64(_mm_packus_epi16(words, words)) as u64).to_le_bytes();
+    [x0, y0, z0, x1, y1, z1]
+}
+
 /// The wide subtree over position `p`: as [`Emitter::emit`] writes it, with the
 /// subtrees of one of `serial_below` primitives or more emitted in parallel and joined in
 /// order (each subtree's nodes but its root, and its primitives, are a run of
 /// obvhs's lists, so joining only shifts their indices).
-fn emit_tree(flat: &Flat, p: u32, serial_below: usize) -> Emitted {
+fn emit_tree(flat: &Flat, p: u32, serial_below: usize, simd: Simd) -> Emitted {
     let prims = flat.prims_under(p) as usize;
     let serial = prims < serial_below;
     let mut top = Emitter {
         flat,
         nodes: Vec::with_capacity(if serial { prims / 2 + 1 } else { 9 }),
         primitive_indices: Vec::with_capacity(prims),
+        simd,
     };
     top.nodes.push(CwBvhNode::default());
     if serial {
@@ -511,7 +563,7 @@ fn emit_tree(flat: &Flat, p: u32, serial_below: usize) -> Emitted {
     let (internal, count) = top.node(0, p);
     let subs: Vec<Emitted> = internal[..count]
         .par_iter()
-        .map(|&child| emit_tree(flat, child, serial_below))
+        .map(|&child| emit_tree(flat, child, serial_below, simd))
         .collect();
     let Emitter {
         mut nodes,
@@ -548,21 +600,78 @@ struct Emitter<'a> {
     flat: &'a Flat<'a>,
     nodes: Vec<CwBvhNode>,
     primitive_indices: Vec<u32>,
+    /// Where the CPU has AVX2, the children's planes are quantised with SSE4.1's
+    /// rounding ([`planes_sse41`], the same bytes as [`planes`]).
+    simd: Simd,
+}
+
+/// The proof that the emission may use AVX2 (and so SSE4.1), or none.
+#[cfg(target_arch = "x86_64")]
+type Simd = Option<crate::kernel::Avx2>;
+/// No vector path off x86-64.
+#[cfg(not(target_arch = "x86_64"))]
+type Simd = Option<()>;
+
+/// The vector path of this CPU, if it has one.
+fn detect_simd() -> Simd {
+    #[cfg(target_arch = "x86_64")]
+    {
+        crate::kernel::Avx2::detect()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        None
+    }
 }
 
 impl Emitter<'_> {
     /// obvhs's `convert_to_cwbvh_impl` for the wide node `wide` over position `p`.
     fn emit(&mut self, wide: usize, p: u32) {
-        let (internal, count) = self.node(wide, p);
+        #[cfg(target_arch = "x86_64")]
+        if self.simd.is_some() {
+            // SAFETY: the proof exists, so the CPU has AVX2.
+            unsafe { self.emit_avx2(wide, p) };
+            return;
+        }
+        let (internal, count) = self.node_with(wide, p, planes);
         let base = self.nodes[wide].child_base_idx as usize;
         for (offset, &child) in internal[..count].iter().enumerate() {
             self.emit(base + offset, child);
         }
     }
 
+    /// [`Self::emit`] compiled for AVX2, the planes by [`planes_sse41`].
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2 (`self.simd` holds the proof that it has).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn emit_avx2(&mut self, wide: usize, p: u32) {
+        // The closure is compiled for AVX2 too, so it may call `planes_sse41`.
+        let (internal, count) = self.node_with(wide, p, |b, o, r| planes_sse41(b, o, r));
+        let base = self.nodes[wide].child_base_idx as usize;
+        for (offset, &child) in internal[..count].iter().enumerate() {
+            // SAFETY: as for this call.
+            unsafe { self.emit_avx2(base + offset, child) };
+        }
+    }
+
     /// Writes the wide node `wide` over position `p`, appends its leaves' primitives
     /// and room for its internal children, and returns their positions in order.
     fn node(&mut self, wide: usize, p: u32) -> ([u32; 8], usize) {
+        self.node_with(wide, p, planes)
+    }
+
+    /// [`Self::node`] with the children's planes quantised by `planes` (inlined, so
+    /// that [`Self::emit_avx2`] compiles it for AVX2).
+    #[inline(always)]
+    fn node_with(
+        &mut self,
+        wide: usize,
+        p: u32,
+        planes: impl Fn(&Aabb, Vec3A, Vec3A) -> [u8; 6],
+    ) -> ([u32; 8], usize) {
         let aabb = self.flat.aabbs[p as usize];
         let mut node = self.nodes[wide];
         let node_p = aabb.min;
@@ -588,19 +697,13 @@ impl Emitter<'_> {
             if child == u32::MAX {
                 continue;
             }
-            let b = self.flat.aabbs[child as usize];
-            let lo = ((b.min - node_p) * rcp_e)
-                .floor()
-                .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
-            let hi = ((b.max - node_p) * rcp_e)
-                .ceil()
-                .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
-            node.child_min_x[i] = lo.x as u8;
-            node.child_min_y[i] = lo.y as u8;
-            node.child_min_z[i] = lo.z as u8;
-            node.child_max_x[i] = hi.x as u8;
-            node.child_max_y[i] = hi.y as u8;
-            node.child_max_z[i] = hi.z as u8;
+            let [x0, y0, z0, x1, y1, z1] = planes(&self.flat.aabbs[child as usize], node_p, rcp_e);
+            node.child_min_x[i] = x0;
+            node.child_min_y[i] = y0;
+            node.child_min_z[i] = z0;
+            node.child_max_x[i] = x1;
+            node.child_max_y[i] = y1;
+            node.child_max_z[i] = z1;
             if self.choice(child, 0).kind == Kind::Internal {
                 node.imask |= 1 << i;
                 node.child_meta[i] = (24 + i as u8) | 0b0010_0000;
@@ -814,8 +917,65 @@ mod tests {
                         obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, false, false);
                     let tree = Tree::Part(&bvh2);
                     same(&tree_to_cwbvh(&tree, leaf, &mut bufs), &want);
+                    // The scalar emission too, where the CPU has the vector one.
+                    same(&tree_to_cwbvh_with(&tree, leaf, &mut bufs, None), &want);
                 }
             }
         }
+    }
+    /// Oracle: the scalar quantisation, on child boxes inside, on and outside their
+    /// node's grid (negative, past 255, past 2^23, infinite, NaN, signed zeros).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn planes_sse41_are_planes() {
+        if crate::kernel::Avx2::detect().is_none() {
+            return;
+        }
+        let mut rnd = crate::unit_f32(4711);
+        let specials = [
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            254.99998,
+            255.0,
+            255.00002,
+            256.0,
+            -1e-30,
+            1e-30,
+            8_388_607.5,
+            8_388_608.0,
+            -8_388_609.0,
+            1e30,
+            -1e30,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        let mut cases = Vec::new();
+        for _ in 0..50_000 {
+            let v = |r: &mut dyn FnMut() -> f32| Vec3A::new(r(), r(), r()) * 300.0 - 20.0;
+            let (a, b) = (v(&mut rnd), v(&mut rnd));
+            cases.push((Aabb::new(a.min(b), a.max(b)), Vec3A::ONE));
+        }
+        for (i, &x) in specials.iter().enumerate() {
+            for &y in &specials {
+                let y2 = specials[(i + 3) % specials.len()];
+                let b = Aabb::new(Vec3A::new(x, y, y2), Vec3A::new(y, x, -y2));
+                cases.push((b, Vec3A::ONE));
+                cases.push((b, Vec3A::new(0.25, 4.0, 1e-3)));
+            }
+        }
+        let mut checked = 0;
+        for (b, rcp) in cases {
+            for origin in [Vec3A::ZERO, Vec3A::new(-3.0, 7.5, 0.1)] {
+                // SAFETY: the CPU has AVX2, so SSE4.1.
+                let got = unsafe { planes_sse41(&b, origin, rcp) };
+                assert_eq!(got, planes(&b, origin, rcp), "{b:?} from {origin} by {rcp}");
+                checked += 1;
+            }
+        }
+        assert!(checked > 100_000);
     }
 }
