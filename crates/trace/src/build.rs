@@ -552,15 +552,49 @@ fn has_equal_codes(codes: &[Morton], table: &mut Vec<u64>) -> bool {
 
 /// Bits of a radix sort digit: six passes cover the 63 bits of a code.
 const DIGIT: u32 = 11;
+/// The bits of a Morton code (21 an axis).
+const CODE_BITS: u32 = 63;
+/// How many more leading bits than the keys' count has the first try of
+/// [`radix_sort`] sorts by: about 256 times as many values of them as keys, so that
+/// few keys share them.
+const LEAD_SPARE: u32 = 8;
+/// The most moves a key, on average, the insertion pass after the leading digits may
+/// make before [`radix_sort`] gives it up and sorts by every digit.
+const INSERTION_MOVES: usize = 2;
 
-/// Sorts `keys` by code with `tmp` as room: least significant digit first, skipping
-/// the digits that all codes share.
+/// Sorts `keys` by code with `tmp` as room, stably (equal codes keep their order).
+///
+/// First by the leading digits only (least significant of them first, skipping those
+/// that all codes share), enough of them that keys sharing them are few, then by an
+/// insertion pass, which moves a key only back past the few with the same leading
+/// digits; on spheres:1 two passes instead of six. Where the insertion pass would move
+/// keys more than [`INSERTION_MOVES`] times each on average (codes crowded together) it
+/// stops, and every digit is sorted by from the order it left, which both steps kept
+/// stable: the same order as sorting by every digit at once.
 fn radix_sort(keys: &mut Vec<Morton>, tmp: &mut Vec<Morton>) {
-    const BUCKETS: usize = 1 << DIGIT;
-    const PASSES: usize = 64usize.div_ceil(DIGIT as usize);
     let n = keys.len();
-    let digit = |code: u64, d: usize| (code >> (DIGIT as usize * d)) as usize & (BUCKETS - 1);
-    let mut counts = vec![[0u32; BUCKETS]; PASSES];
+    let lead = (usize::BITS - n.leading_zeros() + LEAD_SPARE).next_multiple_of(DIGIT);
+    if lead < CODE_BITS {
+        radix_passes(keys, tmp, CODE_BITS - lead);
+        if insertion_sort(keys, INSERTION_MOVES.saturating_mul(n)) {
+            return;
+        }
+    }
+    radix_passes(keys, tmp, 0);
+}
+
+/// Sorts `keys` stably by the bits of their codes from `low` up, least significant
+/// digit first, skipping the digits that all codes share.
+fn radix_passes(keys: &mut Vec<Morton>, tmp: &mut Vec<Morton>, low: u32) {
+    const BUCKETS: usize = 1 << DIGIT;
+    // Six passes from bit 0 reach past bit 63; from a digit above, the insertion pass
+    // after them sorts by every bit.
+    let passes = (CODE_BITS - low).div_ceil(DIGIT) as usize;
+    let n = keys.len();
+    let digit = |code: u64, d: usize| {
+        (code >> (low as usize + DIGIT as usize * d)) as usize & (BUCKETS - 1)
+    };
+    let mut counts = vec![[0u32; BUCKETS]; passes];
     for m in keys.iter() {
         for (d, c) in counts.iter_mut().enumerate() {
             c[digit(m.code, d)] += 1;
@@ -582,6 +616,30 @@ fn radix_sort(keys: &mut Vec<Morton>, tmp: &mut Vec<Morton>) {
         }
         std::mem::swap(keys, tmp);
     }
+}
+
+/// Sorts `keys` by code by insertion (stably), unless that takes more than `budget`
+/// moves; returns whether it finished. Unfinished, the keys are in a stable
+/// rearrangement of their order.
+fn insertion_sort(keys: &mut [Morton], budget: usize) -> bool {
+    let mut moves = 0usize;
+    for i in 1..keys.len() {
+        let key = keys[i];
+        if keys[i - 1].code <= key.code {
+            continue;
+        }
+        let mut j = i;
+        while j > 0 && keys[j - 1].code > key.code {
+            keys[j] = keys[j - 1];
+            j -= 1;
+        }
+        keys[j] = key;
+        moves += i - j;
+        if moves > budget {
+            return false;
+        }
+    }
+    true
 }
 
 /// obvhs's own builder, for settings that [`ploc`] does not reproduce.
@@ -743,13 +801,23 @@ mod tests {
             (3000, u64::MAX >> 1),
             (3000, 0xffff),
             (20_000, (1 << 40) - 1),
+            // Sorted by the leading digits, then by insertion.
+            (7080, u64::MAX >> 1),
+            (100_000, u64::MAX >> 1),
+            // Leading digits shared by about 80 keys each: the insertion pass gives
+            // up, and every digit is sorted by.
+            (20_000, 0xff << 55 | ((1 << 30) - 1)),
         ] {
-            let keys: Vec<Morton> = (0..n)
+            let mut keys: Vec<Morton> = (0..n)
                 .map(|i| Morton {
                     code: rnd() & mask,
                     index: i as u64,
                 })
                 .collect();
+            // Equal codes, which must keep their order.
+            for i in (0..n / 2).step_by(97) {
+                keys[2 * i].code = keys[i].code;
+            }
             let mut want = keys.clone();
             want.sort_by_key(|m| m.code);
             let mut got = keys.clone();
@@ -763,6 +831,32 @@ mod tests {
                 "{n} codes under {mask:x}"
             );
         }
+    }
+
+    /// The insertion pass sorts stably, and gives up past its budget of moves.
+    #[test]
+    fn insertion_sort_sorts_or_gives_up() {
+        let keys = |codes: &[u64]| -> Vec<Morton> {
+            let index = |i: usize| i as u64;
+            codes
+                .iter()
+                .enumerate()
+                .map(|(i, &code)| Morton {
+                    code,
+                    index: index(i),
+                })
+                .collect()
+        };
+        let mut k = keys(&[5, 1, 4, 1, 0, 5]);
+        assert!(insertion_sort(&mut k, 100));
+        let got: Vec<_> = k.iter().map(|m| (m.code, m.index)).collect();
+        assert_eq!(got, [(0, 4), (1, 1), (1, 3), (4, 2), (5, 0), (5, 5)]);
+        // Reversed: 45 moves in all, refused at a budget of 20.
+        let mut k = keys(&(0..10).rev().collect::<Vec<_>>());
+        assert!(!insertion_sort(&mut k, 20));
+        let mut k = keys(&(0..10).rev().collect::<Vec<_>>());
+        assert!(insertion_sort(&mut k, 45));
+        assert!(k.windows(2).all(|w| w[0].code < w[1].code));
     }
 
     /// Oracle: obvhs's `morton_encode_u64_unorm`, on centres inside the unit box, on
