@@ -153,16 +153,22 @@ impl MeshBvh {
             obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, leaf, true, false)
         };
         // The triangles in BVH order, computed again from the corners (the same bits
-        // as the boxes' triangles), and their vertex indices, in one pass.
-        let (tris, indices): (Vec<RtTri>, Vec<[u32; 3]>) = bvh
-            .primitive_indices
-            .par_iter()
-            .with_min_len(PAR_MIN)
-            .map(|&i| {
-                let corners = mesh.indices[i as usize];
-                (tri(&corners), corners)
-            })
-            .unzip();
+        // as the boxes' triangles), and their vertex indices, in one pass; below a
+        // task's worth in a plain loop, without rayon's collecting.
+        let gather = |&i: &u32| {
+            let corners = mesh.indices[i as usize];
+            (tri(&corners), corners)
+        };
+        let (tris, indices): (Vec<RtTri>, Vec<[u32; 3]>) = if bvh.primitive_indices.len() < PAR_MIN
+        {
+            bvh.primitive_indices.iter().map(gather).unzip()
+        } else {
+            bvh.primitive_indices
+                .par_iter()
+                .with_min_len(PAR_MIN)
+                .map(gather)
+                .unzip()
+        };
         // obvhs's own checks (bounds, every node and primitive reached, depth < 32),
         // as its builder runs them in debug builds.
         #[cfg(debug_assertions)]

@@ -179,15 +179,13 @@ fn fill(tree: &Tree, span: Span<'_>, max_prims_per_leaf: u32) -> Costs {
 fn lay_out(bvh2: &Bvh2, aabbs: &mut [Aabb], links: &mut [u32], base: u32) {
     assert_eq!(aabbs.len(), bvh2.nodes.len());
     let mut next = 0usize;
-    // (binary node, the local position whose right link it is, or u32::MAX).
+    // Down the left children, with the right ones kept: (binary node, the local
+    // position whose right link it is).
     let mut stack: Vec<(u32, u32)> = Vec::with_capacity(64);
-    stack.push((0, u32::MAX));
-    while let Some((index, parent)) = stack.pop() {
+    let mut index = 0u32;
+    loop {
         let p = next;
         next += 1;
-        if parent != u32::MAX {
-            links[parent as usize] = base + p as u32;
-        }
         let node = &bvh2.nodes[index as usize];
         aabbs[p] = *node.aabb();
         if node.is_leaf() {
@@ -198,9 +196,14 @@ fn lay_out(bvh2: &Bvh2, aabbs: &mut [Aabb], links: &mut [u32], base: u32) {
             let prim = bvh2.primitive_indices[node.first_index as usize];
             assert!(prim < LEAF, "primitive index out of range");
             links[p] = LEAF | prim;
+            let Some((right, parent)) = stack.pop() else {
+                break;
+            };
+            links[parent as usize] = base + next as u32;
+            index = right;
         } else {
             stack.push((node.first_index + 1, p as u32));
-            stack.push((node.first_index, u32::MAX));
+            index = node.first_index;
         }
     }
     assert_eq!(next, aabbs.len(), "every binary node is reached once");
