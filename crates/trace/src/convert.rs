@@ -346,7 +346,9 @@ fn choose(
 /// splits follow without the search: float addition keeps the order of its operands.
 #[inline(always)]
 fn best_splits(left: &[f32; 7], right: &[f32; 7]) -> ([f32; 7], [u8; 7]) {
-    let flat = |c: &[f32; 7]| c.iter().all(|&x| x == c[0]);
+    // Equal from budget 2 on, as bits (so that a sum with one of them is a sum with
+    // any); a leaf's costs are, and those of a node over two leaves.
+    let flat = |c: &[f32; 7]| c[2..].iter().all(|&x| x.to_bits() == c[1].to_bits());
     let falling = |c: &[f32; 7]| c.windows(2).all(|w| w[0] >= w[1]);
     // Budget `i + 1` splits as `(k, i - 1 - k)` for `k < i`, budget 1 as `(k, 6 - k)`;
     // a cost that is not below infinity is no split.
@@ -357,20 +359,28 @@ fn best_splits(left: &[f32; 7], right: &[f32; 7]) -> ([f32; 7], [u8; 7]) {
             (f32::INFINITY, INVALID)
         }
     };
+    // The search's step: a later share is taken where it is strictly cheaper.
+    let then = |(m, best): (f32, u8), c: f32, k: u8| if c < m { (c, k) } else { (m, best) };
     let mut m = [f32::INFINITY; 7];
     let mut best = [INVALID; 7];
     if flat(left) && falling(right) {
-        // Every share costs at least the one that gives the right child the most.
-        (m[0], best[0]) = split(left[0] + right[6], 0);
-        for i in 1..7 {
-            (m[i], best[i]) = split(left[0] + right[i - 1], 0);
+        // Every share `k >= 1` costs at least share 1 (float addition keeps the order
+        // of its operands): only shares 0 and 1 are candidates.
+        let (l0, l1) = (left[0], left[1]);
+        (m[0], best[0]) = then(split(l0 + right[6], 0), l1 + right[5], 1);
+        (m[1], best[1]) = split(l0 + right[0], 0);
+        for i in 2..7 {
+            (m[i], best[i]) = then(split(l0 + right[i - 1], 0), l1 + right[i - 2], 1);
         }
         return (m, best);
     }
     if flat(right) && falling(left) {
-        // The costs fall with the left child's share: the cheapest is the largest
-        // share allowed, first reached at the start of its run of equal costs.
-        let c: [f32; 7] = std::array::from_fn(|k| left[k] + right[0]);
+        // The shares that leave the right child two slots or more cost `left[k] +
+        // right[1]`, falling with `k`: the cheapest is the largest such share, first
+        // reached at the start of its run of equal costs; then the share that leaves
+        // the right child one slot.
+        let (r0, r1) = (right[0], right[1]);
+        let c: [f32; 7] = std::array::from_fn(|k| left[k] + r1);
         let mut first = [0u8; 7];
         for k in 1..7 {
             first[k] = if c[k] < c[k - 1] {
@@ -379,9 +389,11 @@ fn best_splits(left: &[f32; 7], right: &[f32; 7]) -> ([f32; 7], [u8; 7]) {
                 first[k - 1]
             };
         }
-        (m[0], best[0]) = split(c[6], first[6]);
-        for i in 1..7 {
-            (m[i], best[i]) = split(c[i - 1], first[i - 1]);
+        (m[0], best[0]) = then(split(c[5], first[5]), left[6] + r0, 6);
+        (m[1], best[1]) = split(left[0] + r0, 0);
+        for i in 2..7 {
+            let k = i - 1;
+            (m[i], best[i]) = then(split(c[k - 1], first[k - 1]), left[k] + r0, k as u8);
         }
         return (m, best);
     }
@@ -864,6 +876,16 @@ mod tests {
             arrays.push(c);
             // And not falling: the search must be taken.
             arrays.push(std::array::from_fn(|_| (rnd() % 16) as f32 * 0.5));
+            // Equal from budget 2 on, the first above, equal or infinite.
+            let rest = (rnd() % 64) as f32 * 0.125 + 1e-3 * (rnd() % 5) as f32;
+            let first = match rnd() % 4 {
+                0 => rest,
+                1 => f32::INFINITY,
+                _ => rest + (rnd() % 16) as f32 * 0.0625,
+            };
+            let mut c = [rest; 7];
+            c[0] = first;
+            arrays.push(c);
         }
         for l in &arrays {
             for r in arrays.iter().step_by(7) {
