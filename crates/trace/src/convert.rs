@@ -772,13 +772,28 @@ impl Emitter<'_> {
 
     /// Appends the primitives under `p`, left to right (its leaves in position order),
     /// and returns their number.
+    ///
+    /// The subtree is the run of positions from `p` in depth-first order, its leaves
+    /// in that order: a scan, not a recursion, which ends where every inner node's
+    /// two children have been met (an inner node opens one more place, a leaf fills
+    /// one).
     fn leaf_primitives(&mut self, p: u32) -> u32 {
-        let link = self.flat.links[p as usize];
-        if link & LEAF != 0 {
+        let mut open = 1u32;
+        let mut count = 0;
+        for &link in &self.flat.links[p as usize..] {
+            if link & LEAF == 0 {
+                open += 1;
+                continue;
+            }
             self.primitive_indices.push(link & !LEAF);
-            return 1;
+            count += 1;
+            open -= 1;
+            if open == 0 {
+                break;
+            }
         }
-        self.leaf_primitives(p + 1) + self.leaf_primitives(link)
+        debug_assert_eq!(open, 0, "the subtree ends within the layout");
+        count
     }
 }
 
