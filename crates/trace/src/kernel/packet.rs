@@ -518,6 +518,33 @@ fn shared_octant(packet: &Packet, lanes: u32) -> Option<[usize; 3]> {
     Some(out)
 }
 
+/// Asks for the cache lines of the triangles of `node`'s leaf children (one line a
+/// triangle, [`RtTri`] being a line long and aligned), so that they arrive while the
+/// node test runs: on a million triangles the first load of a leaf's triangle was the
+/// closest-hit walk's hottest instruction.
+#[inline(always)]
+fn prefetch_leaf_tris(node: &CwBvhNode, tris: &[RtTri]) {
+    let start = node.primitive_base_idx as usize;
+    if let Some(block) = tris.get(start..start + leaf_tri_count(node) as usize) {
+        for t in block {
+            // SAFETY: SSE is part of x86-64, and a prefetch reads nothing the
+            // program sees.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(t as *const RtTri as *const i8) };
+        }
+    }
+}
+
+/// How many triangles the leaf children of `node` hold together (they lie from
+/// `primitive_base_idx` on). A leaf child's meta byte holds its count in unary in the
+/// top three bits; an interior child's top bits are `001`, one for each bit of `imask`.
+#[inline(always)]
+fn leaf_tri_count(node: &CwBvhNode) -> u32 {
+    let meta = u64::from_le_bytes(node.child_meta);
+    (meta & 0xe0e0_e0e0_e0e0_e0e0)
+        .count_ones()
+        .saturating_sub(node.imask.count_ones())
+}
+
 /// The node index of interior child `c` of `node` (`Ok`), or the triangle slots of a
 /// leaf child (`Err`).
 #[inline(always)]
@@ -594,6 +621,7 @@ fn closest8<T: NodeTest>(
     let (mut idx, mut lanes) = (0u32, active as u32);
     'walk: loop {
         let node = &nodes[idx as usize];
+        prefetch_leaf_tris(node, tris);
         // Nodes are culled a margin beyond the nearest hit, so that a tie is met even
         // where a node's entry distance rounds past the hit on its face.
         let mut far = [0f32; 8];
@@ -977,6 +1005,36 @@ mod tests {
         check(&flat, &rays);
         check(&line, &rays);
         assert!(hits > 5000, "{hits}");
+    }
+
+    /// The count of a node's leaf triangles that the closest-hit walk prefetches is
+    /// the sum of its leaf children's counts, and they are the slots from
+    /// `primitive_base_idx` on, on every node of the teapot and of a big grid.
+    #[test]
+    fn the_prefetched_block_is_the_nodes_leaf_triangles() {
+        for mesh in [teapot(), Arc::new(konstrukt_mesh::uv_sphere(1.0, 90, 90))] {
+            let bvh = MeshBvh::build(mesh);
+            let mut leaves = 0;
+            for node in bvh.nodes() {
+                let mut count = 0;
+                let mut ends = node.primitive_base_idx;
+                for c in 0..8 {
+                    if node.child_meta[c] == 0 {
+                        continue;
+                    }
+                    if let Err(slots) = child(node, c) {
+                        count += slots.len() as u32;
+                        ends = ends.max(slots.end);
+                        leaves += 1;
+                    }
+                }
+                assert_eq!(leaf_tri_count(node), count, "{node:?}");
+                if count > 0 {
+                    assert_eq!(ends, node.primitive_base_idx + count, "{node:?}");
+                }
+            }
+            assert!(leaves > 500, "{leaves}");
+        }
     }
 
     /// The packet node test against the single-ray one (`slabs_avx2`) ray by ray, on
