@@ -518,6 +518,12 @@ fn shared_octant(packet: &Packet, lanes: u32) -> Option<[usize; 3]> {
     Some(out)
 }
 
+/// From how many triangles on (16 MiB of them) the closest-hit walk prefetches a
+/// node's leaf triangles ([`prefetch_leaf_tris`]). On spheres:144 (1 M triangles) the
+/// prefetch took about 7 % off a frame; on meshes whose triangles stay in the caches
+/// (the bunny, spheres:16: 4–8 MiB) it only cost its instructions, 2–3 % of a frame.
+const PREFETCH_FROM: usize = 1 << 18;
+
 /// Asks for the cache lines of the triangles of `node`'s leaf children (one line a
 /// triangle, [`RtTri`] being a line long and aligned), so that they arrive while the
 /// node test runs: on a million triangles the first load of a leaf's triangle was the
@@ -598,6 +604,7 @@ fn closest8<T: NodeTest>(
     rays: &[Ray; 8],
     active: u8,
 ) -> ([Option<(f32, u32)>; 8], u8) {
+    let far_tris = tris.len() >= PREFETCH_FROM;
     let packet = Packet::new(rays);
     let soa = Soa::new(rays);
     let octant = shared_octant(&packet, active as u32);
@@ -621,7 +628,9 @@ fn closest8<T: NodeTest>(
     let (mut idx, mut lanes) = (0u32, active as u32);
     'walk: loop {
         let node = &nodes[idx as usize];
-        prefetch_leaf_tris(node, tris);
+        if far_tris {
+            prefetch_leaf_tris(node, tris);
+        }
         // Nodes are culled a margin beyond the nearest hit, so that a tie is met even
         // where a node's entry distance rounds past the hit on its face.
         let mut far = [0f32; 8];
@@ -1251,6 +1260,19 @@ mod tests {
     #[test]
     fn packets_agree_with_single_rays_on_the_teapot() {
         packets_agree_with_single_rays(teapot());
+    }
+
+    /// A mesh above [`PREFETCH_FROM`], so that the walk that prefetches its leaf
+    /// triangles is the one compared.
+    #[test]
+    fn packets_agree_with_single_rays_on_a_mesh_they_prefetch() {
+        let mesh = konstrukt_mesh::uv_sphere(1.0, 370, 370);
+        assert!(
+            mesh.indices.len() >= PREFETCH_FROM,
+            "{}",
+            mesh.indices.len()
+        );
+        packets_agree_with_single_rays(Arc::new(mesh));
     }
 
     #[test]
