@@ -520,7 +520,7 @@ fn shared_octant(packet: &Packet, lanes: u32) -> Option<[usize; 3]> {
 
 /// From how many triangles on (16 MiB of them) the closest-hit walk prefetches a
 /// node's leaf triangles ([`prefetch_leaf_tris`]). On spheres:144 (1 M triangles) the
-/// prefetch took about 7 % off a frame; on meshes whose triangles stay in the caches
+/// prefetch took 7–8 % off a frame; on meshes whose triangles stay in the caches
 /// (the bunny, spheres:16: 4–8 MiB) it only cost its instructions, 2–3 % of a frame.
 const PREFETCH_FROM: usize = 1 << 18;
 
@@ -1018,7 +1018,7 @@ mod tests {
 
     /// The count of a node's leaf triangles that the closest-hit walk prefetches is
     /// the sum of its leaf children's counts, and they are the slots from
-    /// `primitive_base_idx` on, on every node of the teapot and of a big grid.
+    /// `primitive_base_idx` on, on every node of the teapot and of a 90×90 UV sphere.
     #[test]
     fn the_prefetched_block_is_the_nodes_leaf_triangles() {
         for mesh in [teapot(), Arc::new(konstrukt_mesh::uv_sphere(1.0, 90, 90))] {
