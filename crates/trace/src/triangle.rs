@@ -8,12 +8,9 @@ pub const EDGE_TOLERANCE: f32 = 1e-6;
 
 /// One triangle laid out for the Möller–Trumbore test (the layout of madmann91's `bvh`
 /// and obvhs's `RtTriangle`): `e1 = v0 − v1`, `e2 = v2 − v0`, `ng = e1 × e2`, which
-/// saves a negation per test. 64 bytes, four 16-byte lanes, aligned to a cache line:
-/// with the 16-byte alignment of its fields, a large `Vec` of them (glibc's `malloc`
-/// puts big blocks 16 bytes past a page) had every triangle straddle two lines, and a
-/// test that misses the cache then waits on two.
+/// saves a negation per test. 64 bytes, four 16-byte lanes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(C, align(64))]
+#[repr(C)]
 pub struct RtTri {
     /// The first corner.
     pub v0: Vec3A,
@@ -25,8 +22,6 @@ pub struct RtTri {
     /// area and pointing *against* the counter-clockwise normal.
     pub ng: Vec3A,
 }
-
-const _: () = assert!(std::mem::size_of::<RtTri>() == 64 && std::mem::align_of::<RtTri>() == 64);
 
 impl RtTri {
     /// Precomputes a triangle from its corners.

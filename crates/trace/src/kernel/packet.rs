@@ -524,10 +524,10 @@ fn shared_octant(packet: &Packet, lanes: u32) -> Option<[usize; 3]> {
 /// (the bunny, spheres:16: 4–8 MiB) it only cost its instructions, 2–3 % of a frame.
 const PREFETCH_FROM: usize = 1 << 18;
 
-/// Asks for the cache lines of the triangles of `node`'s leaf children (one line a
-/// triangle, [`RtTri`] being a line long and aligned), so that they arrive while the
-/// node test runs: on a million triangles the first load of a leaf's triangle was the
-/// closest-hit walk's hottest instruction.
+/// Asks for the first cache line of each triangle of `node`'s leaf children (an
+/// [`RtTri`] is a line long), so that they arrive while the node test runs: on a
+/// million triangles the first load of a leaf's triangle was the closest-hit walk's
+/// hottest instruction.
 #[inline(always)]
 fn prefetch_leaf_tris(node: &CwBvhNode, tris: &[RtTri]) {
     let start = node.primitive_base_idx as usize;
