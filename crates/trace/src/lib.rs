@@ -100,17 +100,8 @@ pub use triangle::{EDGE_TOLERANCE, RtTri};
 #[doc(no_inline)]
 pub use konstrukt_scene::RenderScene;
 
-/// For tests: Marsaglia's xorshift32 from `seed` (not 0); each call steps the state and
-/// returns it. Random inputs for the oracle tests, the same on every run.
 #[cfg(test)]
-pub(crate) fn xorshift32(mut seed: u32) -> impl FnMut() -> u32 {
-    move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 17;
-        seed ^= seed << 5;
-        seed
-    }
-}
+pub(crate) use konstrukt_testkit::xorshift32;
 
 /// For tests: [`xorshift32`]'s states as numbers in `0..=1`.
 #[cfg(test)]
